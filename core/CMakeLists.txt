@@ -1,0 +1,7 @@
+# The model library. It links no GL, GLFW or ImGui (STYLE.md item 1).
+file(GLOB PANOMAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(core STATIC ${PANOMAN_CORE_SOURCES})
+target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(core
+  PUBLIC Eigen3::Eigen
+  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD OpenMeshCore)

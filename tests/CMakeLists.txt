@@ -1,0 +1,14 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests mirror core/ (tests/core/<module>_test.cpp); end-to-end tests run the real programs.
+file(GLOB PANOMAN_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cpp)
+add_executable(panoman_tests ${PANOMAN_TEST_SOURCES})
+target_link_libraries(panoman_tests PRIVATE core GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(panoman_tests PRIVATE
+  PANOMAN_CLI="$<TARGET_FILE:panoman>"
+  PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(panoman_tests panoman)
+gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
