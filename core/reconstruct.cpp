@@ -1,0 +1,385 @@
+#include "core/reconstruct.h"
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <Eigen/SparseCore>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+
+namespace panoman {
+namespace {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// Frame of a triangle (a, b, c): columns u along a->b, v = n x u, n the unit normal.
+Mat3 triangleFrame(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 u = (b - a).normalized();
+  const Vec3 n = (b - a).cross(c - a).normalized();
+  Mat3 R;
+  R.col(0) = u;
+  R.col(1) = n.cross(u);
+  R.col(2) = n;
+  return R;
+}
+
+/// Nearest rotation to M (polar factor). Newton's iteration X <- (X + X^-T) / 2 converges
+/// quadratically for the near-orthogonal matrices the frame solve gives; anything else takes the
+/// SVD route, which also repairs reflections.
+Mat3 nearestRotation(const Mat3& M) {
+  Mat3 X = M;
+  const double det = X.determinant();
+  if (det > 0.5) {
+    for (int it = 0; it < 8; ++it) {
+      const Mat3 next = 0.5 * (X + X.inverse().transpose());
+      const double change = (next - X).cwiseAbs().maxCoeff();
+      X = next;
+      if (change < 1e-15) return X;
+    }
+    if ((X.transpose() * X - Mat3::Identity()).cwiseAbs().maxCoeff() < 1e-12) return X;
+  }
+  Eigen::JacobiSVD<Mat3> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 U = svd.matrixU();
+  const Mat3 V = svd.matrixV();
+  if ((U * V.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+  return U * V.transpose();
+}
+
+using Frames = std::vector<Mat3, Eigen::aligned_allocator<Mat3>>;
+
+}  // namespace
+
+struct Reconstructor::Impl {
+  Topology topo;
+  Points rest;
+  ReconstructorOptions options;
+  Eigen::VectorXd restLength, restAngle;
+
+  // Breadth-first spanning tree of the face graph rooted at face 0, in visiting order.
+  std::vector<int> treeOrder, treeParentEdge;
+  Mat3 rootFrame;
+  int anchorVertex = 0;
+
+  // Scalar face-graph Laplacian without the root face (unknown index f - 1), and the vertex-graph
+  // Laplacian weighted by faces per edge without the anchor vertex. Both depend only on topology.
+  Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<double>> faceSolver, vertexSolver;
+  std::vector<int> vertexUnknown;  // vertex -> unknown index, -1 for the anchor
+
+  // Scratch reused across calls.
+  Eigen::VectorXd length, angle;
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> localTri;  // per face: |ab|, cx, cy
+  Frames Q, G, Rt, R;
+  Eigen::Matrix<double, Eigen::Dynamic, 9> S, r, z, p, Ap;
+  ReconstructTimings timings;
+
+  Impl(const Topology& t, const Points& x, const ReconstructorOptions& o, const std::string& what)
+      : topo(t), rest(x), options(o) {
+    topo.requireClosedConnected(what);
+    if (rest.rows() != topo.numVertices())
+      throw Error(what + ": has " + std::to_string(rest.rows()) + " vertices, the topology " +
+                  std::to_string(topo.numVertices()));
+    if (!rest.allFinite()) throw Error(what + ": positions contain NaN or infinity");
+    restLength = computeEdgeLengths(topo, rest);
+    for (int e = 0; e < topo.numEdges(); ++e)
+      if (!(restLength[e] > 0))
+        throw Error(what + ": edge " + std::to_string(e) + " has zero length");
+    restAngle = computeDihedralAngles(topo, rest);
+    buildTree();
+    const auto& F = topo.faces();
+    rootFrame = triangleFrame(rest.row(F(0, 0)), rest.row(F(0, 1)), rest.row(F(0, 2)));
+    anchorVertex = F(0, 0);
+    factorLaplacians();
+    const int nf = topo.numFaces();
+    localTri.resize(nf, 3);
+    Q.resize(topo.numEdges());
+    G.resize(topo.numEdges());
+    Rt.resize(nf);
+    R.resize(nf);
+  }
+
+  void buildTree() {
+    const int nf = topo.numFaces();
+    treeParentEdge.assign(nf, -2);
+    treeOrder.clear();
+    treeOrder.reserve(nf);
+    treeOrder.push_back(0);
+    treeParentEdge[0] = -1;
+    for (size_t i = 0; i < treeOrder.size(); ++i) {
+      const int f = treeOrder[i];
+      for (int k = 0; k < 3; ++k) {
+        const int g = topo.faceNeighbors()(f, k);
+        if (treeParentEdge[g] != -2) continue;
+        treeParentEdge[g] = topo.faceEdges()(f, k);
+        treeOrder.push_back(g);
+      }
+    }
+  }
+
+  void factorLaplacians() {
+    const int nf = topo.numFaces(), nv = topo.numVertices();
+    const auto& EF = topo.edgeFaces();
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(4 * static_cast<size_t>(topo.numEdges()));
+    auto add = [&t](int i, int j, double w) {
+      if (i >= 0 && j >= 0) t.emplace_back(i, j, w);
+    };
+    for (int e = 0; e < topo.numEdges(); ++e) {
+      const int a = EF(e, 0) - 1, b = EF(e, 1) - 1;  // face 0 is fixed
+      add(a, a, 1);
+      add(b, b, 1);
+      add(a, b, -1);
+      add(b, a, -1);
+    }
+    Eigen::SparseMatrix<double> Lf(nf - 1, nf - 1);
+    Lf.setFromTriplets(t.begin(), t.end());
+    faceSolver.compute(Lf);
+    if (faceSolver.info() != Eigen::Success) throw Error("face-graph Laplacian: factorisation failed");
+
+    vertexUnknown.assign(nv, -1);
+    for (int v = 0, u = 0; v < nv; ++v)
+      if (v != anchorVertex) vertexUnknown[v] = u++;
+    t.clear();
+    const auto& E = topo.edges();
+    for (int e = 0; e < topo.numEdges(); ++e) {
+      const int a = vertexUnknown[E(e, 0)], b = vertexUnknown[E(e, 1)];
+      add(a, a, 2);  // every edge of a closed mesh is seen by two triangles
+      add(b, b, 2);
+      add(a, b, -2);
+      add(b, a, -2);
+    }
+    Eigen::SparseMatrix<double> Lv(nv - 1, nv - 1);
+    Lv.setFromTriplets(t.begin(), t.end());
+    vertexSolver.compute(Lv);
+    if (vertexSolver.info() != Eigen::Success)
+      throw Error("vertex-graph Laplacian: factorisation failed");
+  }
+
+  void checkInput(const Eigen::VectorXd& v, const char* name) const {
+    if (v.size() != topo.numEdges())
+      throw Error(std::string(name) + " has " + std::to_string(v.size()) + " entries; the mesh has " +
+                  std::to_string(topo.numEdges()) + " edges");
+    for (Eigen::Index e = 0; e < v.size(); ++e)
+      if (!std::isfinite(v[e]))
+        throw Error(std::string(name) + " entry " + std::to_string(e) + " is not finite");
+  }
+
+  /// Target triangle shapes in their own frames and the connection maps (Appendix A, Fig. 22).
+  void computeConnectionMaps() {
+    const auto& F = topo.faces();
+    const auto& FE = topo.faceEdges();
+    for (int f = 0; f < topo.numFaces(); ++f) {
+      const double lab = length[FE(f, 0)], lbc = length[FE(f, 1)], lca = length[FE(f, 2)];
+      const double cx = (lab * lab + lca * lca - lbc * lbc) / (2.0 * lab);
+      // Impossible triangles (noise) are flattened, never degenerate: keep a sliver of height.
+      const double floorH = 1e-6 * std::max({lab, lbc, lca});
+      const double cy = std::sqrt(std::max(lca * lca - cx * cx, floorH * floorH));
+      localTri.row(f) << lab, cx, cy;
+    }
+    auto corner = [&](int f, int v) -> Vec3 {
+      const int k = F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
+      if (k == 0) return Vec3::Zero();
+      if (k == 1) return Vec3(localTri(f, 0), 0, 0);
+      return Vec3(localTri(f, 1), localTri(f, 2), 0);
+    };
+    const auto& E = topo.edges();
+    const auto& EF = topo.edgeFaces();
+    const Vec3 zAxis = Vec3::UnitZ();
+    for (int e = 0; e < topo.numEdges(); ++e) {
+      const int f0 = EF(e, 0), f1 = EF(e, 1), v0 = E(e, 0), v1 = E(e, 1);
+      // Edge direction v0 -> v1 in each face's local frame; the normal of f1 is that of f0
+      // turned about the edge by the dihedral angle: n1 = Rot(t, a) n0.
+      const Vec3 t0 = (corner(f0, v1) - corner(f0, v0)).normalized();
+      const Vec3 t1 = (corner(f1, v1) - corner(f1, v0)).normalized();
+      const Vec3 n1 = Eigen::AngleAxisd(angle[e], t0) * zAxis;
+      Mat3 A, B;
+      A << t0, n1, t0.cross(n1);
+      B << t1, zAxis, t1.cross(zAxis);
+      Q[e] = A * B.transpose();  // f1's axes in f0's frame: R_f1 = R_f0 Q_e
+    }
+  }
+
+  /// (A X)_t = deg(t) X_t - sum_{f0(e)=t} X_f1 G_e^T - sum_{f1(e)=t} X_f0 G_e with row 0 (the
+  /// fixed root) treated as zero on input and output. X, Y: #F by 9, row t = X_t row-major.
+  void applyFrameOperator(const Eigen::Matrix<double, Eigen::Dynamic, 9>& X,
+                          Eigen::Matrix<double, Eigen::Dynamic, 9>& Y, bool rootIsZero) const {
+    const auto& EF = topo.edgeFaces();
+    Y = 3.0 * X;
+    auto block = [](const Eigen::Matrix<double, Eigen::Dynamic, 9>& M, int t) {
+      Mat3 b;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) b(i, j) = M(t, 3 * i + j);
+      return b;
+    };
+    auto sub = [&Y](int t, const Mat3& b) {
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) Y(t, 3 * i + j) -= b(i, j);
+    };
+    for (int e = 0; e < topo.numEdges(); ++e) {
+      const int f0 = EF(e, 0), f1 = EF(e, 1);
+      const Mat3 X0 = (rootIsZero && f0 == 0) ? Mat3::Zero() : block(X, f0);
+      const Mat3 X1 = (rootIsZero && f1 == 0) ? Mat3::Zero() : block(X, f1);
+      sub(f0, X1 * G[e].transpose());
+      sub(f1, X0 * G[e]);
+    }
+    Y.row(0).setZero();
+  }
+
+  void solveFrames() {
+    const int nf = topo.numFaces();
+    const auto& EF = topo.edgeFaces();
+    Rt[0] = rootFrame;
+    for (size_t i = 1; i < treeOrder.size(); ++i) {
+      const int c = treeOrder[i], e = treeParentEdge[c];
+      Rt[c] = EF(e, 1) == c ? Mat3(Rt[EF(e, 0)] * Q[e]) : Mat3(Rt[EF(e, 1)] * Q[e].transpose());
+    }
+    for (int e = 0; e < topo.numEdges(); ++e) G[e] = Rt[EF(e, 0)] * Q[e] * Rt[EF(e, 1)].transpose();
+
+    // S = I everywhere; CG on the correction with the face Laplacian as preconditioner.
+    S.setZero(nf, 9);
+    for (int i = 0; i < 3; ++i) S.col(4 * i).setOnes();
+    applyFrameOperator(S, r, false);
+    r = -r;
+    auto precondition = [&](const Eigen::Matrix<double, Eigen::Dynamic, 9>& in,
+                            Eigen::Matrix<double, Eigen::Dynamic, 9>& out) {
+      out.resize(nf, 9);
+      out.row(0).setZero();
+      out.bottomRows(nf - 1) = faceSolver.solve(in.bottomRows(nf - 1));
+    };
+    int it = 0;
+    double residual = r.cwiseAbs().maxCoeff();
+    if (residual > options.frameTolerance) {
+      precondition(r, z);
+      p = z;
+      double rz = (r.array() * z.array()).sum();
+      Eigen::Matrix<double, Eigen::Dynamic, 9> dS = Eigen::Matrix<double, Eigen::Dynamic, 9>::Zero(nf, 9);
+      for (; it < options.maxFrameIterations && residual > options.frameTolerance; ++it) {
+        applyFrameOperator(p, Ap, true);
+        const double pAp = (p.array() * Ap.array()).sum();
+        if (!(pAp > 0)) break;
+        const double alpha = rz / pAp;
+        dS += alpha * p;
+        r -= alpha * Ap;
+        residual = r.cwiseAbs().maxCoeff();
+        precondition(r, z);
+        const double rzNext = (r.array() * z.array()).sum();
+        p = z + (rzNext / rz) * p;
+        rz = rzNext;
+      }
+      S += dS;
+    }
+    timings.frame_iterations = it;
+    timings.frame_residual = residual;
+  }
+
+  void orthonormalise() {
+    R[0] = rootFrame;
+    for (int t = 1; t < topo.numFaces(); ++t) {
+      Mat3 St;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) St(i, j) = S(t, 3 * i + j);
+      R[t] = nearestRotation(St) * Rt[t];
+    }
+  }
+
+  Points solvePositions() {
+    const auto& F = topo.faces();
+    const int nv = topo.numVertices();
+    Eigen::Matrix<double, Eigen::Dynamic, 3> rhs =
+        Eigen::Matrix<double, Eigen::Dynamic, 3>::Zero(nv - 1, 3);
+    const Vec3 anchor = rest.row(anchorVertex).transpose();
+    for (int f = 0; f < topo.numFaces(); ++f) {
+      const Vec3 A = Vec3::Zero(), B(localTri(f, 0), 0, 0), C(localTri(f, 1), localTri(f, 2), 0);
+      const Vec3 corners[3] = {A, B, C};
+      for (int k = 0; k < 3; ++k) {
+        const int a = F(f, k), b = F(f, (k + 1) % 3);
+        // Target edge vector b - a in world coordinates; energy |x_b - x_a - d|^2.
+        const Vec3 d = R[f] * (corners[(k + 1) % 3] - corners[k]);
+        const int ua = vertexUnknown[a], ub = vertexUnknown[b];
+        if (ub >= 0) {
+          rhs.row(ub) += d.transpose();
+          if (ua < 0) rhs.row(ub) += anchor.transpose();
+        }
+        if (ua >= 0) {
+          rhs.row(ua) -= d.transpose();
+          if (ub < 0) rhs.row(ua) += anchor.transpose();
+        }
+      }
+    }
+    const Eigen::Matrix<double, Eigen::Dynamic, 3> x = vertexSolver.solve(rhs);
+    Points V(nv, 3);
+    for (int v = 0; v < nv; ++v) {
+      if (vertexUnknown[v] < 0)
+        V.row(v) = anchor.transpose();
+      else
+        V.row(v) = x.row(vertexUnknown[v]);
+    }
+    return V;
+  }
+
+  Points run(const Eigen::VectorXd& rl, const Eigen::VectorXd& ra) {
+    checkInput(rl, "RL vector");
+    checkInput(ra, "RA vector");
+    const auto t0 = Clock::now();
+    length = restLength.cwiseProduct((rl.array() + 1.0).max(1e-6).matrix());
+    angle = restAngle + ra;
+    computeConnectionMaps();
+    const auto t1 = Clock::now();
+    solveFrames();
+    const auto t2 = Clock::now();
+    orthonormalise();
+    const auto t3 = Clock::now();
+    Points V = solvePositions();
+    timings.connection_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    timings.frames_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+    timings.orthonormal_ms = std::chrono::duration<double, std::milli>(t3 - t2).count();
+    timings.poisson_ms = msSince(t3);
+    timings.total_ms = msSince(t0);
+    if (!V.allFinite()) throw Error("reconstruction produced non-finite positions");
+    return V;
+  }
+};
+
+Reconstructor::Reconstructor(const Topology& topo, const Points& rest,
+                             const ReconstructorOptions& options, const std::string& what)
+    : impl_(std::make_unique<Impl>(topo, rest, options, what)) {}
+Reconstructor::~Reconstructor() = default;
+Reconstructor::Reconstructor(Reconstructor&&) noexcept = default;
+Reconstructor& Reconstructor::operator=(Reconstructor&&) noexcept = default;
+
+Points Reconstructor::reconstruct(const Eigen::VectorXd& rl, const Eigen::VectorXd& ra) {
+  return impl_->run(rl, ra);
+}
+const ReconstructTimings& Reconstructor::lastTimings() const { return impl_->timings; }
+const Topology& Reconstructor::topology() const { return impl_->topo; }
+const Points& Reconstructor::rest() const { return impl_->rest; }
+
+Points reconstruct(const Topology& topo, const Points& rest, const Rla& x) {
+  Reconstructor g(topo, rest);
+  return g.reconstruct(x);
+}
+
+double rigidAlignedMaxError(const Points& a, const Points& b) {
+  const Eigen::RowVector3d ca = a.colwise().mean(), cb = b.colwise().mean();
+  const Eigen::MatrixX3d A = a.rowwise() - ca, B = b.rowwise() - cb;
+  const Mat3 H = A.transpose() * B;
+  Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 D = Mat3::Identity();
+  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
+  const Mat3 Rm = svd.matrixV() * D * svd.matrixU().transpose();
+  const Eigen::MatrixX3d aligned = (A * Rm.transpose()).rowwise() + cb;
+  return (aligned - b).rowwise().norm().maxCoeff();
+}
+
+}  // namespace panoman
