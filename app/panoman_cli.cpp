@@ -1,3 +1,195 @@
-// panoman — the command-line tool. Subcommands are added as core grows.
+// panoman — the command-line tool: template, rla, reconstruct, bench. Every subcommand has
+// --help; errors go to stderr as one line and exit with code 2.
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
-int main() { std::puts("panoman"); return 0; }
+#include <iostream>
+#include <numbers>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/articulation.h"
+#include "core/error.h"
+#include "core/mesh_io.h"
+#include "core/reconstruct.h"
+#include "core/rla.h"
+#include "core/rla_io.h"
+#include "core/template_mesh.h"
+#include "core/topology.h"
+
+namespace {
+
+using namespace panoman;
+
+constexpr int kBadInput = 2;
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+void runTemplate(const std::string& templatePath, const std::string& out) {
+  writeMesh(out, loadTemplate(templatePath));
+}
+
+/// Reads REST and a second mesh that must share its vertex count and triangles.
+std::pair<TriMesh, TriMesh> readPair(const std::string& restPath, const std::string& posePath) {
+  TriMesh rest = readMesh(restPath), pose = readMesh(posePath);
+  if (pose.V.rows() != rest.V.rows())
+    throw Error(posePath + ": has " + std::to_string(pose.V.rows()) + " vertices, " + restPath +
+                " has " + std::to_string(rest.V.rows()) + "; both must be poses of one mesh");
+  if (pose.F != rest.F)
+    throw Error(posePath + ": its triangles differ from those of " + restPath +
+                "; both must be poses of one mesh");
+  return {std::move(rest), std::move(pose)};
+}
+
+void runRla(const std::string& restPath, const std::string& posePath, const std::string& out) {
+  const auto [rest, pose] = readPair(restPath, posePath);
+  const Topology topo(rest.F, static_cast<int>(rest.V.rows()), restPath);
+  topo.requireClosedConnected(restPath);
+  writeRlaFile(out, topo, computeRla(topo, rest.V, pose.V));
+}
+
+void runReconstruct(const std::string& restPath, const std::string& rlaPath,
+                    const std::string& out) {
+  TriMesh rest = readMesh(restPath);
+  const Topology topo(rest.F, static_cast<int>(rest.V.rows()), restPath);
+  Reconstructor g(topo, rest.V, {}, restPath);
+  const Rla x = readRlaFile(rlaPath, topo);
+  writeMesh(out, TriMesh{g.reconstruct(x), rest.F});
+}
+
+nlohmann::json timingsJson(const std::vector<ReconstructTimings>& runs) {
+  auto med = [&](auto field) {
+    std::vector<double> v;
+    for (const auto& t : runs) v.push_back(t.*field);
+    return median(v);
+  };
+  return {{"connection_ms", med(&ReconstructTimings::connection_ms)},
+          {"frames_ms", med(&ReconstructTimings::frames_ms)},
+          {"orthonormal_ms", med(&ReconstructTimings::orthonormal_ms)},
+          {"poisson_ms", med(&ReconstructTimings::poisson_ms)},
+          {"frame_iterations", runs.back().frame_iterations}};
+}
+
+void runBench(const std::string& templatePath, int runs, bool json) {
+  using Clock = std::chrono::steady_clock;
+  const TriMesh mesh = loadTemplate(templatePath);
+  const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
+  const Points pose =
+      articulateLimb(mesh.V, templateLeftArm(), std::numbers::pi / 2, std::numbers::pi / 2);
+  const Rla x = computeRla(topo, mesh.V, pose);
+
+  const auto t0 = Clock::now();
+  Reconstructor g(topo, mesh.V);
+  const double setup_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+
+  auto measure = [&](const Rla& input, std::vector<ReconstructTimings>& parts, Points& last) {
+    std::vector<double> total;
+    for (int i = 0; i < runs; ++i) {
+      last = g.reconstruct(input);
+      parts.push_back(g.lastTimings());
+      total.push_back(g.lastTimings().total_ms);
+      if (!json) std::fprintf(stderr, "\rbench: g run %d/%d", i + 1, runs);
+    }
+    if (!json) std::fprintf(stderr, "\n");
+    return median(total);
+  };
+  std::vector<ReconstructTimings> parts, noisyParts;
+  Points V, Vn;
+  const double g_ms = measure(x, parts, V);
+
+  // Unrealisable input (uniform noise of 1e-2 on every entry): the least-squares path.
+  Rla noisy = x;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-1e-2, 1e-2);
+  for (Eigen::Index e = 0; e < x.rl.size(); ++e) {
+    noisy.rl[e] += u(rng);
+    noisy.ra[e] += u(rng);
+  }
+  const double noisy_ms = measure(noisy, noisyParts, Vn);
+
+  nlohmann::json out = {
+      {"g_ms", g_ms},
+      {"g_parts", timingsJson(parts)},
+      {"g_setup_ms", setup_ms},
+      {"g_runs", runs},
+      {"g_pose", "template, left elbow bent 90 deg more, forearm twisted 90 deg"},
+      {"g_roundtrip_max_error_m", rigidAlignedMaxError(V, pose)},
+      {"g_noisy_ms", noisy_ms},
+      {"g_noisy_parts", timingsJson(noisyParts)},
+      {"mesh", {{"vertices", topo.numVertices()}, {"faces", topo.numFaces()},
+                {"edges", topo.numEdges()}}},
+      {"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}},
+  };
+  if (json) {
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::printf("g on the template (%d vertices): %.2f ms median of %d runs (setup %.1f ms)\n",
+                topo.numVertices(), g_ms, runs, setup_ms);
+    std::printf("  parts: %s\n", out["g_parts"].dump().c_str());
+    std::printf("  round trip max error: %.3g m\n", out["g_roundtrip_max_error_m"].get<double>());
+    std::printf("  noisy input: %.2f ms, %s\n", noisy_ms, out["g_noisy_parts"].dump().c_str());
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"PanoMan Studio: a sparse localized components model of the whole human"};
+  app.require_subcommand(1);
+  std::string templatePath = kTemplatePath;
+
+  auto* tmpl = app.add_subcommand("template", "Write the built-in template as a triangle mesh");
+  std::string tmplOut;
+  tmpl->add_option("--out", tmplOut, "Output mesh (.obj or .ply)")->required();
+  tmpl->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
+  auto* rla = app.add_subcommand("rla", "RL / RA vectors of POSE against REST (paper Eq. 1)");
+  std::string restPath, posePath, rlaOut;
+  rla->add_option("REST", restPath, "Rest mesh (.obj or .ply)")->required();
+  rla->add_option("POSE", posePath, "Pose of the same mesh")->required();
+  rla->add_option("--out", rlaOut, "Output .npz with rl, ra (float64) and edges (int32)")
+      ->required();
+
+  auto* rec = app.add_subcommand("reconstruct", "g: a mesh from REST and RL / RA vectors");
+  std::string recRest, recRla, recOut;
+  rec->add_option("REST", recRest, "Rest mesh (.obj or .ply)")->required();
+  rec->add_option("RLA", recRla, ".npz written by `panoman rla`")->required();
+  rec->add_option("--out", recOut, "Output mesh, same vertex order as REST")->required();
+
+  auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
+  bool json = false;
+  int runs = 30;
+  bench->add_flag("--json", json, "Print one JSON object");
+  bench->add_option("--runs", runs, "Repetitions per measurement")->check(CLI::Range(1, 100000));
+  bench->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kBadInput;
+  }
+  try {
+    if (*tmpl) runTemplate(templatePath, tmplOut);
+    if (*rla) runRla(restPath, posePath, rlaOut);
+    if (*rec) runReconstruct(recRest, recRla, recOut);
+    if (*bench) runBench(templatePath, runs, json);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "panoman: %s\n", e.what());
+    return kBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "panoman: internal error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
