@@ -80,8 +80,8 @@ struct Reconstructor::Impl {
   // Scratch reused across calls.
   Eigen::VectorXd length, angle;
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> localTri;  // per face: |ab|, cx, cy
-  Frames Q, G, Rt, R;
-  Eigen::Matrix<double, Eigen::Dynamic, 9> S, r, z, p, Ap;
+  Frames Q, R, trial, trial2;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> grad, precGrad, prevGrad, prevPrec, dir;
   ReconstructTimings timings;
 
   Impl(const Topology& t, const Points& x, const ReconstructorOptions& o, const std::string& what)
@@ -104,8 +104,8 @@ struct Reconstructor::Impl {
     const int nf = topo.numFaces();
     localTri.resize(nf, 3);
     Q.resize(topo.numEdges());
-    G.resize(topo.numEdges());
-    Rt.resize(nf);
+    trial.resize(nf);
+    trial2.resize(nf);
     R.resize(nf);
   }
 
@@ -210,87 +210,106 @@ struct Reconstructor::Impl {
     }
   }
 
-  /// (A X)_t = deg(t) X_t - sum_{f0(e)=t} X_f1 G_e^T - sum_{f1(e)=t} X_f0 G_e with row 0 (the
-  /// fixed root) treated as zero on input and output. X, Y: #F by 9, row t = X_t row-major.
-  void applyFrameOperator(const Eigen::Matrix<double, Eigen::Dynamic, 9>& X,
-                          Eigen::Matrix<double, Eigen::Dynamic, 9>& Y, bool rootIsZero) const {
+  /// Frame energy of Appendix A, E = sum_e ||R_f0 Q_e - R_f1||_F^2 = sum_e (6 - 2 tr G_e) with
+  /// G_e = R_f0 Q_e R_f1^T, and its gradient with respect to left rotations R_t <- exp([w_t]) R_t
+  /// (#F by 3, row 0 zero: the root frame is fixed).
+  double frameEnergy(const Frames& frames, Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) const {
     const auto& EF = topo.edgeFaces();
-    Y = 3.0 * X;
-    auto block = [](const Eigen::Matrix<double, Eigen::Dynamic, 9>& M, int t) {
-      Mat3 b;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) b(i, j) = M(t, 3 * i + j);
-      return b;
-    };
-    auto sub = [&Y](int t, const Mat3& b) {
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) Y(t, 3 * i + j) -= b(i, j);
-    };
+    if (gradient) gradient->setZero(topo.numFaces(), 3);
+    double energy = 0;
     for (int e = 0; e < topo.numEdges(); ++e) {
-      const int f0 = EF(e, 0), f1 = EF(e, 1);
-      const Mat3 X0 = (rootIsZero && f0 == 0) ? Mat3::Zero() : block(X, f0);
-      const Mat3 X1 = (rootIsZero && f1 == 0) ? Mat3::Zero() : block(X, f1);
-      sub(f0, X1 * G[e].transpose());
-      sub(f1, X0 * G[e]);
+      const Mat3 Ge = frames[EF(e, 0)] * Q[e] * frames[EF(e, 1)].transpose();
+      energy += (Ge - Mat3::Identity()).squaredNorm();  // = 6 - 2 tr G_e, without cancellation
+      if (!gradient) continue;
+      // d E / d w_f0 = 4 c_e and d E / d w_f1 = -4 c_e, c_e = vee(skew(G_e)).
+      const Eigen::RowVector3d c(2.0 * (Ge(2, 1) - Ge(1, 2)), 2.0 * (Ge(0, 2) - Ge(2, 0)),
+                                 2.0 * (Ge(1, 0) - Ge(0, 1)));
+      gradient->row(EF(e, 0)) += c;
+      gradient->row(EF(e, 1)) -= c;
     }
-    Y.row(0).setZero();
+    if (gradient) gradient->row(0).setZero();
+    return energy;
   }
 
+  /// frames_t = exp([tau d_t]) base_t for every face but the root.
+  void rotateFrames(const Frames& base, const Eigen::Matrix<double, Eigen::Dynamic, 3>& d,
+                    double tau, Frames& out) const {
+    out[0] = base[0];
+    for (int t = 1; t < topo.numFaces(); ++t) {
+      const Vec3 w = tau * d.row(t).transpose();
+      const double theta = w.norm();
+      out[t] = theta > 0 ? Mat3(Eigen::AngleAxisd(theta, w / theta).toRotationMatrix() * base[t])
+                         : base[t];
+    }
+  }
+
+  /// Frames of Appendix A: argmin E over rotations with R_0 fixed. Start from frames propagated
+  /// along the spanning tree (the exact minimiser when the input is realisable), then nonlinear
+  /// conjugate gradients (Polak-Ribiere) preconditioned by 4 * (face-graph Laplacian) (x) I3,
+  /// which is exactly the energy's Hessian at a realisable input, with a safeguarded quadratic
+  /// line search so the energy never increases.
   void solveFrames() {
     const int nf = topo.numFaces();
     const auto& EF = topo.edgeFaces();
-    Rt[0] = rootFrame;
+    R[0] = rootFrame;
     for (size_t i = 1; i < treeOrder.size(); ++i) {
       const int c = treeOrder[i], e = treeParentEdge[c];
-      Rt[c] = EF(e, 1) == c ? Mat3(Rt[EF(e, 0)] * Q[e]) : Mat3(Rt[EF(e, 1)] * Q[e].transpose());
+      R[c] = EF(e, 1) == c ? Mat3(R[EF(e, 0)] * Q[e]) : Mat3(R[EF(e, 1)] * Q[e].transpose());
     }
-    for (int e = 0; e < topo.numEdges(); ++e) G[e] = Rt[EF(e, 0)] * Q[e] * Rt[EF(e, 1)].transpose();
-
-    // S = I everywhere; CG on the correction with the face Laplacian as preconditioner.
-    S.setZero(nf, 9);
-    for (int i = 0; i < 3; ++i) S.col(4 * i).setOnes();
-    applyFrameOperator(S, r, false);
-    r = -r;
-    auto precondition = [&](const Eigen::Matrix<double, Eigen::Dynamic, 9>& in,
-                            Eigen::Matrix<double, Eigen::Dynamic, 9>& out) {
-      out.resize(nf, 9);
+    auto precondition = [&](const Eigen::Matrix<double, Eigen::Dynamic, 3>& g,
+                            Eigen::Matrix<double, Eigen::Dynamic, 3>& out) {
+      out.resize(nf, 3);
       out.row(0).setZero();
-      out.bottomRows(nf - 1) = faceSolver.solve(in.bottomRows(nf - 1));
+      out.bottomRows(nf - 1) = faceSolver.solve(0.25 * g.bottomRows(nf - 1));
     };
+    double energy = frameEnergy(R, &grad);
+    precondition(grad, precGrad);
+    dir = -precGrad;
     int it = 0;
-    double residual = r.cwiseAbs().maxCoeff();
-    if (residual > options.frameTolerance) {
-      precondition(r, z);
-      p = z;
-      double rz = (r.array() * z.array()).sum();
-      Eigen::Matrix<double, Eigen::Dynamic, 9> dS = Eigen::Matrix<double, Eigen::Dynamic, 9>::Zero(nf, 9);
-      for (; it < options.maxFrameIterations && residual > options.frameTolerance; ++it) {
-        applyFrameOperator(p, Ap, true);
-        const double pAp = (p.array() * Ap.array()).sum();
-        if (!(pAp > 0)) break;
-        const double alpha = rz / pAp;
-        dS += alpha * p;
-        r -= alpha * Ap;
-        residual = r.cwiseAbs().maxCoeff();
-        precondition(r, z);
-        const double rzNext = (r.array() * z.array()).sum();
-        p = z + (rzNext / rz) * p;
-        rz = rzNext;
+    for (; it < options.maxFrameIterations; ++it) {
+      if (grad.cwiseAbs().maxCoeff() <= options.frameTolerance) break;
+      double slope = (grad.array() * dir.array()).sum();
+      if (!(slope < 0)) {  // not a descent direction: restart along the preconditioned gradient
+        dir = -precGrad;
+        slope = (grad.array() * dir.array()).sum();
       }
-      S += dS;
+      // E(tau) ~ E + slope tau + C tau^2: try tau = 1, then the minimiser of the fitted parabola.
+      rotateFrames(R, dir, 1.0, trial);
+      double tau = 1.0, best = frameEnergy(trial, nullptr);
+      const double C = best - energy - slope;
+      const double tauFit = C > 0 ? std::clamp(-slope / (2.0 * C), 0.05, 4.0) : 1.0;
+      if (tauFit < 0.7 || tauFit > 1.4) {  // tau = 1 is far from the parabola's minimum
+        rotateFrames(R, dir, tauFit, trial2);
+        const double fitted = frameEnergy(trial2, nullptr);
+        if (fitted < best) {
+          best = fitted;
+          tau = tauFit;
+          std::swap(trial, trial2);
+        }
+      }
+      while (!(best < energy) && tau > 1e-6) {  // backtrack
+        tau *= 0.25;
+        rotateFrames(R, dir, tau, trial);
+        best = frameEnergy(trial, nullptr);
+      }
+      if (!(best < energy)) break;  // no descent left at rounding level
+      std::swap(R, trial);
+      prevGrad = grad;
+      prevPrec = precGrad;
+      energy = frameEnergy(R, &grad);
+      precondition(grad, precGrad);
+      const double beta = std::max(
+          0.0, (grad.array() * (precGrad - prevPrec).array()).sum() /
+                   (prevGrad.array() * prevPrec.array()).sum());
+      dir = -precGrad + beta * dir;
     }
     timings.frame_iterations = it;
-    timings.frame_residual = residual;
+    timings.frame_residual = grad.cwiseAbs().maxCoeff();
   }
 
+  /// Rounding drift only: the Gauss-Newton updates are exact rotations.
   void orthonormalise() {
-    R[0] = rootFrame;
-    for (int t = 1; t < topo.numFaces(); ++t) {
-      Mat3 St;
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) St(i, j) = S(t, 3 * i + j);
-      R[t] = nearestRotation(St) * Rt[t];
-    }
+    for (int t = 1; t < topo.numFaces(); ++t) R[t] = nearestRotation(R[t]);
   }
 
   Points solvePositions() {

@@ -4,15 +4,17 @@
 // squares with one frame fixed, orthonormalisation, edge vectors, a Poisson solve with one vertex
 // fixed.
 //
-// The frame solve: its matrix depends on the connection maps, so it cannot be factorised once.
-// We change variables to R_t = S_t * R~_t, where R~ are frames propagated along a breadth-first
-// spanning tree of the face graph. In S the least-squares problem
-//     min sum_e || S_f0(e) G_e - S_f1(e) ||_F^2,  G_e = R~_f0 Q_e R~_f1^T,  S_root = I
-// has G_e = I on every tree edge and G_e ~ I elsewhere (exactly I when the RL / RA are realised
-// by a mesh), so the scalar face-graph Laplacian, factorised once per topology, is a near-perfect
-// preconditioner for conjugate gradients on it. Realisable input converges in zero or one
-// iteration; inconsistent input (blended components, noise) in a few more. Everything that
-// depends only on the topology or the rest shape is computed in the constructor.
+// The frame solve. Appendix A states it as
+//     argmin_{R_t rotations} sum_e || R_f0(e) Q_e - R_f1(e) ||_F^2,  R_0 fixed,
+// and its matrix depends on the connection maps, so it cannot be factorised once. We solve that
+// constrained problem directly: frames propagated along a breadth-first spanning tree of the
+// face graph are its exact minimiser when some mesh realises the RL / RA (every G_e = R_f0 Q_e
+// R_f1^T is then I), and otherwise a start from which nonlinear conjugate gradients on the
+// rotations converge in a few steps, preconditioned by the scalar face-graph Laplacian — the
+// energy's exact Hessian at a realisable input — which depends only on the topology and is
+// factorised once. The frames stay rotations throughout, so the orthonormalisation step of the
+// linear formulation only removes rounding drift. Everything that depends only on the topology
+// or the rest shape is computed in the constructor.
 
 #include <Eigen/Core>
 
@@ -27,17 +29,17 @@ namespace panoman {
 /// Wall-clock parts of the last reconstruction (ms) and how the frame solve went.
 struct ReconstructTimings {
   double connection_ms = 0;   ///< target triangles and connection maps Q_e
-  double frames_ms = 0;       ///< tree propagation and preconditioned CG for the frames
-  double orthonormal_ms = 0;  ///< nearest rotation of each frame
+  double frames_ms = 0;       ///< tree propagation and nonlinear CG for the frames
+  double orthonormal_ms = 0;  ///< nearest rotation of each frame (rounding drift)
   double poisson_ms = 0;      ///< edge vectors and the position solve
   double total_ms = 0;
-  int frame_iterations = 0;       ///< CG iterations of the frame solve
+  int frame_iterations = 0;       ///< nonlinear CG steps of the frame solve
   double frame_residual = 0;      ///< final max-abs gradient of the frame energy
 };
 
 struct ReconstructorOptions {
-  int maxFrameIterations = 300;     ///< CG iteration cap for inconsistent input
-  double frameTolerance = 1e-11;    ///< stop when the frame-energy gradient's max-abs is below
+  int maxFrameIterations = 200;  ///< nonlinear CG step cap for inconsistent input
+  double frameTolerance = 1e-9;   ///< stop when the frame-energy gradient's max-abs is below
 };
 
 /// Reusable g for one topology and rest shape (STYLE.md item 2): build once, call many times.

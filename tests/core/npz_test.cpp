@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/process.h"
 
 namespace fs = std::filesystem;
 using panoman::DType;
@@ -197,29 +198,9 @@ std::string readError(const fs::path& p) {
 
 // --- NumPy, when it is installed. ------------------------------------------------------------
 
-std::string shellQuoted(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-int runCommand(const std::string& command) {
-  const int status = std::system(command.c_str());
-  return status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-/// A Python interpreter that can import numpy ($PANOMAN_PYTHON, python3, /usr/bin/python3),
-/// or "" if there is none.
-std::string pythonWithNumpy() {
-  std::vector<std::string> candidates;
-  if (const char* env = std::getenv("PANOMAN_PYTHON")) candidates.emplace_back(env);
-  candidates.emplace_back("python3");
-  candidates.emplace_back("/usr/bin/python3");
-  for (const auto& c : candidates) {
-    if (runCommand(c + " -c \"import numpy\" >/dev/null 2>&1") == 0) return c;
-  }
-  return {};
-}
+using panoman::testproc::pythonWithNumpy;
+using panoman::testproc::runCommand;
+using panoman::testproc::shellQuoted;
 
 /// Elements 0..n-1 of the 3-d test pattern: 100*i + 10*j + k at index (i, j, k).
 std::vector<std::int64_t> pattern3d(std::int64_t d0, std::int64_t d1, std::int64_t d2) {

@@ -29,7 +29,8 @@ using panoman::Triangles;
 using panoman::TriMesh;
 
 fs::path scratch() {
-  const fs::path dir = fs::path(PANOMAN_TEST_TMP) / "template_mesh";
+  const fs::path dir = fs::path(PANOMAN_TEST_TMP) / "template_mesh" /
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name();
   fs::create_directories(dir);
   return dir;
 }

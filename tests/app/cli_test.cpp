@@ -1,0 +1,198 @@
+// End-to-end: the real `panoman` program on the real template.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <nlohmann/json.hpp>
+
+#include "core/articulation.h"
+#include "core/mesh_io.h"
+#include "core/npz.h"
+#include "core/reconstruct.h"
+#include "core/template_mesh.h"
+#include "tests/support/process.h"
+
+using namespace panoman;
+namespace fs = std::filesystem;
+using testproc::shellQuoted;
+
+namespace {
+
+class Cli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { mesh = new TriMesh(loadTemplate()); }
+  static void TearDownTestSuite() { delete mesh; }
+  // A folder of each test's own: ctest runs tests in parallel processes.
+  void SetUp() override {
+    dir = new fs::path(fs::path(PANOMAN_TEST_TMP) / "cli" /
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(*dir);
+    fs::create_directories(*dir);
+  }
+  void TearDown() override { delete dir; }
+  static testproc::Result panoman(const std::string& args) {
+    return testproc::run(shellQuoted(PANOMAN_CLI) + " " + args, *dir / "proc");
+  }
+  static std::string path(const std::string& name) { return shellQuoted((*dir / name).string()); }
+  static std::string raw(const std::string& name) { return (*dir / name).string(); }
+
+  /// Exit code 2 and a single line on stderr that contains `needle`.
+  static void expectBadInput(const std::string& args, const std::string& needle) {
+    const auto r = panoman(args);
+    EXPECT_EQ(r.exitCode, 2) << args << "\n" << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+
+  static fs::path* dir;
+  static TriMesh* mesh;
+};
+fs::path* Cli::dir = nullptr;
+TriMesh* Cli::mesh = nullptr;
+
+}  // namespace
+
+TEST_F(Cli, TemplateWritesTheFileOrder) {
+  ASSERT_EQ(panoman("template --out " + path("T.obj")).exitCode, 0);
+  const TriMesh t = readMesh(raw("T.obj"));
+  EXPECT_EQ(t.V.rows(), 13380);
+  EXPECT_EQ(t.V, mesh->V);
+  EXPECT_EQ(t.F, mesh->F);
+}
+
+TEST_F(Cli, RlaThenReconstructRoundTripsAnArticulatedPose) {
+  writeMesh(raw("rest.obj"), *mesh);
+  const Points pose = articulateLimb(mesh->V, templateLeftArm(), 1.3, -1.1);
+  writeMesh(raw("pose.obj"), TriMesh{pose, mesh->F});
+  ASSERT_EQ(panoman("rla " + path("rest.obj") + " " + path("pose.obj") + " --out " + path("x.npz"))
+                .exitCode,
+            0);
+  const NpzArchive a = readNpz(raw("x.npz"));
+  const Topology topo(mesh->F, static_cast<int>(mesh->V.rows()));
+  const std::int64_t ne = topo.numEdges();
+  EXPECT_NO_THROW(requireArray(a, "x.npz", "rl", DType::Float64, {ne}));
+  EXPECT_NO_THROW(requireArray(a, "x.npz", "ra", DType::Float64, {ne}));
+  EXPECT_NO_THROW(requireArray(a, "x.npz", "edges", DType::Int32, {ne, 2}));
+
+  ASSERT_EQ(panoman("reconstruct " + path("rest.obj") + " " + path("x.npz") + " --out " +
+                    path("out.obj"))
+                .exitCode,
+            0);
+  const TriMesh out = readMesh(raw("out.obj"));
+  ASSERT_EQ(out.V.rows(), mesh->V.rows());
+  EXPECT_EQ(out.F, mesh->F);
+  EXPECT_LT(rigidAlignedMaxError(out.V, pose), 1e-6);
+}
+
+TEST_F(Cli, RlaFileOpensWithNumpy) {
+  const std::string python = testproc::pythonWithNumpy();
+  if (python.empty()) GTEST_SKIP() << "no python3 with numpy";
+  writeMesh(raw("rest2.obj"), *mesh);
+  ASSERT_EQ(panoman("rla " + path("rest2.obj") + " " + path("rest2.obj") + " --out " +
+                    path("zero.npz"))
+                .exitCode,
+            0);
+  const std::string script =
+      "import numpy as np, sys; d = np.load(sys.argv[1]); e = d['edges'];"
+      "assert d['rl'].dtype == np.float64 and d['ra'].dtype == np.float64;"
+      "assert e.dtype == np.int32 and e.shape == (d['rl'].shape[0], 2);"
+      "assert (e[:, 0] < e[:, 1]).all() and e.max() < 13380;"
+      "assert not d['rl'].any() and not d['ra'].any()";
+  EXPECT_EQ(testproc::runCommand(python + " -c " + shellQuoted(script) + " " + path("zero.npz")),
+            0);
+}
+
+TEST_F(Cli, BenchPrintsOneJsonObject) {
+  const auto r = panoman("bench --json --runs 3");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j.at("g_ms").get<double>(), 0.0);
+  EXPECT_LT(j.at("g_roundtrip_max_error_m").get<double>(), 1e-6);
+  for (const char* part : {"connection_ms", "frames_ms", "orthonormal_ms", "poisson_ms"})
+    EXPECT_GE(j.at("g_parts").at(part).get<double>(), 0.0);
+}
+
+TEST_F(Cli, HelpAndUsageErrors) {
+  for (const char* sub : {"", "template ", "rla ", "reconstruct ", "bench "})
+    EXPECT_EQ(panoman(std::string(sub) + "--help").exitCode, 0) << sub;
+  EXPECT_EQ(panoman("").exitCode, 2);
+  EXPECT_EQ(panoman("no-such-command").exitCode, 2);
+  EXPECT_EQ(panoman("template").exitCode, 2);  // --out missing
+}
+
+TEST_F(Cli, MissingTemplateNamesThePackage) {
+  expectBadInput("template --template /nonexistent/human.zae --out " + path("t.obj"),
+                 "assimp-testmodels");
+  EXPECT_FALSE(fs::exists(raw("t.obj")));
+}
+
+TEST_F(Cli, PoseWithAnotherVertexCountIsRejected) {
+  writeMesh(raw("rest3.obj"), *mesh);
+  {
+    std::ofstream f(raw("small.obj"));
+    f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n";
+  }
+  expectBadInput("rla " + path("rest3.obj") + " " + path("small.obj") + " --out " + path("r.npz"),
+                 "vertices");
+  EXPECT_FALSE(fs::exists(raw("r.npz")));
+}
+
+TEST_F(Cli, OpenRestMeshIsRejectedByReconstruct) {
+  TriMesh open{mesh->V, mesh->F.topRows(mesh->F.rows() - 2)};
+  writeMesh(raw("open.obj"), open);
+  writeMesh(raw("rest4.obj"), *mesh);
+  ASSERT_EQ(panoman("rla " + path("rest4.obj") + " " + path("rest4.obj") + " --out " +
+                    path("z4.npz"))
+                .exitCode,
+            0);
+  expectBadInput("reconstruct " + path("open.obj") + " " + path("z4.npz") + " --out " +
+                     path("o.obj"),
+                 "open");
+  EXPECT_FALSE(fs::exists(raw("o.obj")));
+}
+
+TEST_F(Cli, DamagedRlaFilesAreRejected) {
+  writeMesh(raw("rest5.obj"), *mesh);
+  const Topology topo(mesh->F, static_cast<int>(mesh->V.rows()));
+  const std::int64_t ne = topo.numEdges();
+  std::vector<std::int32_t> edges(topo.edges().data(), topo.edges().data() + 2 * ne);
+  const std::vector<double> zeros(ne, 0.0);
+  auto base = [&] {
+    NpzArchive a;
+    a["rl"] = NpyArray::fromDoubles(zeros, {ne});
+    a["ra"] = NpyArray::fromDoubles(zeros, {ne});
+    a["edges"] = NpyArray::fromInt32(edges, {ne, 2});
+    return a;
+  };
+  auto check = [&](const std::string& name, NpzArchive a, const std::string& needle) {
+    writeNpz(raw(name), a);
+    expectBadInput("reconstruct " + path("rest5.obj") + " " + path(name) + " --out " +
+                       path("never.obj"),
+                   needle);
+    EXPECT_FALSE(fs::exists(raw("never.obj")));
+  };
+  NpzArchive missing = base();
+  missing.erase("ra");
+  check("missing.npz", missing, "'ra'");
+  NpzArchive shortRl = base();
+  shortRl["rl"] = NpyArray::fromDoubles(std::vector<double>(ne - 1, 0.0), {ne - 1});
+  check("short.npz", shortRl, "'rl'");
+  NpzArchive nan = base();
+  std::vector<double> bad = zeros;
+  bad[10] = std::numeric_limits<double>::quiet_NaN();
+  nan["ra"] = NpyArray::fromDoubles(bad, {ne});
+  check("nan.npz", nan, "nan");
+  NpzArchive otherMesh = base();
+  std::vector<std::int32_t> shuffled = edges;
+  std::swap(shuffled[1], shuffled[3]);  // edges 0 and 1 share vertex 0: swap their far ends
+  otherMesh["edges"] = NpyArray::fromInt32(shuffled, {ne, 2});
+  check("other.npz", otherMesh, "another mesh");
+  {
+    std::ofstream f(raw("truncated.npz"), std::ios::binary);
+    f << "PK\x03\x04garbage";
+  }
+  expectBadInput("reconstruct " + path("rest5.obj") + " " + path("truncated.npz") + " --out " +
+                     path("never.obj"),
+                 "truncated.npz");
+}
