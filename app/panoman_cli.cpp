@@ -2,12 +2,11 @@
 // --help; errors go to stderr as one line and exit with code 2.
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
 #include <string>
@@ -126,8 +125,8 @@ void runBench(const std::string& templatePath, int runs, bool json) {
       {"g_roundtrip_max_error_m", rigidAlignedMaxError(V, pose)},
       {"g_noisy_ms", noisy_ms},
       {"g_noisy_parts", timingsJson(noisyParts)},
-      {"mesh", {{"vertices", topo.numVertices()}, {"faces", topo.numFaces()},
-                {"edges", topo.numEdges()}}},
+      {"mesh",
+       {{"vertices", topo.numVertices()}, {"faces", topo.numFaces()}, {"edges", topo.numEdges()}}},
       {"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}},
   };
   if (json) {

@@ -1,7 +1,6 @@
 #include "core/articulation.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 
 namespace panoman {

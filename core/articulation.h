@@ -12,12 +12,12 @@ namespace panoman {
 
 /// Approximate joint centres (m) of a two-segment limb and which vertices belong to it.
 struct LimbChain {
-  Eigen::Vector3d root;    ///< proximal joint (shoulder)
-  Eigen::Vector3d middle;  ///< hinge joint (elbow)
-  Eigen::Vector3d end;     ///< distal joint (wrist)
-  int axis = 0;            ///< the limb is the set of vertices with coordinate `axis` ...
+  Eigen::Vector3d root;      ///< proximal joint (shoulder)
+  Eigen::Vector3d middle;    ///< hinge joint (elbow)
+  Eigen::Vector3d end;       ///< distal joint (wrist)
+  int axis = 0;              ///< the limb is the set of vertices with coordinate `axis` ...
   double minCoordinate = 0;  ///< ... above this value
-  double blend_m = 0.10;   ///< half-width of the smooth blend across the hinge (m)
+  double blend_m = 0.10;     ///< half-width of the smooth blend across the hinge (m)
 };
 
 /// The left arm of the built-in template (A-pose, character facing +z, its left at +x). Joint

@@ -4,7 +4,6 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <Eigen/SparseCore>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -145,7 +144,8 @@ struct Reconstructor::Impl {
     Eigen::SparseMatrix<double> Lf(nf - 1, nf - 1);
     Lf.setFromTriplets(t.begin(), t.end());
     faceSolver.compute(Lf);
-    if (faceSolver.info() != Eigen::Success) throw Error("face-graph Laplacian: factorisation failed");
+    if (faceSolver.info() != Eigen::Success)
+      throw Error("face-graph Laplacian: factorisation failed");
 
     vertexUnknown.assign(nv, -1);
     for (int v = 0, u = 0; v < nv; ++v)
@@ -168,8 +168,8 @@ struct Reconstructor::Impl {
 
   void checkInput(const Eigen::VectorXd& v, const char* name) const {
     if (v.size() != topo.numEdges())
-      throw Error(std::string(name) + " has " + std::to_string(v.size()) + " entries; the mesh has " +
-                  std::to_string(topo.numEdges()) + " edges");
+      throw Error(std::string(name) + " has " + std::to_string(v.size()) +
+                  " entries; the mesh has " + std::to_string(topo.numEdges()) + " edges");
     for (Eigen::Index e = 0; e < v.size(); ++e)
       if (!std::isfinite(v[e]))
         throw Error(std::string(name) + " entry " + std::to_string(e) + " is not finite");
@@ -213,7 +213,8 @@ struct Reconstructor::Impl {
   /// Frame energy of Appendix A, E = sum_e ||R_f0 Q_e - R_f1||_F^2 = sum_e (6 - 2 tr G_e) with
   /// G_e = R_f0 Q_e R_f1^T, and its gradient with respect to left rotations R_t <- exp([w_t]) R_t
   /// (#F by 3, row 0 zero: the root frame is fixed).
-  double frameEnergy(const Frames& frames, Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) const {
+  double frameEnergy(const Frames& frames,
+                     Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) const {
     const auto& EF = topo.edgeFaces();
     if (gradient) gradient->setZero(topo.numFaces(), 3);
     double energy = 0;
@@ -298,9 +299,8 @@ struct Reconstructor::Impl {
       prevPrec = precGrad;
       energy = frameEnergy(R, &grad);
       precondition(grad, precGrad);
-      const double beta = std::max(
-          0.0, (grad.array() * (precGrad - prevPrec).array()).sum() /
-                   (prevGrad.array() * prevPrec.array()).sum());
+      const double beta = std::max(0.0, (grad.array() * (precGrad - prevPrec).array()).sum() /
+                                            (prevGrad.array() * prevPrec.array()).sum());
       dir = -precGrad + beta * dir;
     }
     timings.frame_iterations = it;

@@ -17,7 +17,6 @@
 // or the rest shape is computed in the constructor.
 
 #include <Eigen/Core>
-
 #include <memory>
 
 #include "core/mesh.h"
@@ -33,13 +32,13 @@ struct ReconstructTimings {
   double orthonormal_ms = 0;  ///< nearest rotation of each frame (rounding drift)
   double poisson_ms = 0;      ///< edge vectors and the position solve
   double total_ms = 0;
-  int frame_iterations = 0;       ///< nonlinear CG steps of the frame solve
-  double frame_residual = 0;      ///< final max-abs gradient of the frame energy
+  int frame_iterations = 0;   ///< nonlinear CG steps of the frame solve
+  double frame_residual = 0;  ///< final max-abs gradient of the frame energy
 };
 
 struct ReconstructorOptions {
   int maxFrameIterations = 200;  ///< nonlinear CG step cap for inconsistent input
-  double frameTolerance = 1e-9;   ///< stop when the frame-energy gradient's max-abs is below
+  double frameTolerance = 1e-9;  ///< stop when the frame-energy gradient's max-abs is below
 };
 
 /// Reusable g for one topology and rest shape (STYLE.md item 2): build once, call many times.

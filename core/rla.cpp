@@ -1,7 +1,6 @@
 #include "core/rla.h"
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <numbers>
 #include <vector>

@@ -17,8 +17,7 @@ Topology::Topology(const Triangles& F, int numVertices, const std::string& what)
     for (int k = 0; k < 3; ++k) {
       if (F(f, k) < 0 || F(f, k) >= numVertices)
         throw Error(what + ": triangle " + std::to_string(f) + " uses vertex " +
-                    std::to_string(F(f, k)) + ", outside [0, " + std::to_string(numVertices) +
-                    ")");
+                    std::to_string(F(f, k)) + ", outside [0, " + std::to_string(numVertices) + ")");
     }
     if (F(f, 0) == F(f, 1) || F(f, 1) == F(f, 2) || F(f, 2) == F(f, 0))
       throw Error(what + ": triangle " + std::to_string(f) + " repeats a vertex");
@@ -56,8 +55,8 @@ Topology::Topology(const Triangles& F, int numVertices, const std::string& what)
       const bool forward = F(f, k) == half[h].lo;  // runs lo -> hi
       const int side = forward ? 0 : 1;
       if (ef[side] != -1)
-        throw Error(what + ": triangles " + std::to_string(ef[side]) + " and " +
-                    std::to_string(f) + " run " + edgeName +
+        throw Error(what + ": triangles " + std::to_string(ef[side]) + " and " + std::to_string(f) +
+                    " run " + edgeName +
                     " in the same direction; orient all triangles consistently");
       ef[side] = f;
       eo[side] = F(f, (k + 2) % 3);

@@ -3,7 +3,6 @@
 // and face adjacency. Built once per template; it never changes after construction.
 
 #include <Eigen/Core>
-
 #include <string>
 
 #include "core/mesh.h"

@@ -7,7 +7,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config
   libeigen3-dev libsuitesparse-dev libopenblas0-pthread
-  libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev libopenmesh-dev
+  libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
   assimp-testmodels
 )
 if [[ "${1:-}" == "--tests" ]]; then

@@ -3,8 +3,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <numbers>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "core/articulation.h"
 #include "core/mesh_io.h"
@@ -75,10 +75,10 @@ TEST_F(Cli, RlaThenReconstructRoundTripsAnArticulatedPose) {
   EXPECT_NO_THROW(requireArray(a, "x.npz", "ra", DType::Float64, {ne}));
   EXPECT_NO_THROW(requireArray(a, "x.npz", "edges", DType::Int32, {ne, 2}));
 
-  ASSERT_EQ(panoman("reconstruct " + path("rest.obj") + " " + path("x.npz") + " --out " +
-                    path("out.obj"))
-                .exitCode,
-            0);
+  ASSERT_EQ(
+      panoman("reconstruct " + path("rest.obj") + " " + path("x.npz") + " --out " + path("out.obj"))
+          .exitCode,
+      0);
   const TriMesh out = readMesh(raw("out.obj"));
   ASSERT_EQ(out.V.rows(), mesh->V.rows());
   EXPECT_EQ(out.F, mesh->F);
@@ -89,10 +89,10 @@ TEST_F(Cli, RlaFileOpensWithNumpy) {
   const std::string python = testproc::pythonWithNumpy();
   if (python.empty()) GTEST_SKIP() << "no python3 with numpy";
   writeMesh(raw("rest2.obj"), *mesh);
-  ASSERT_EQ(panoman("rla " + path("rest2.obj") + " " + path("rest2.obj") + " --out " +
-                    path("zero.npz"))
-                .exitCode,
-            0);
+  ASSERT_EQ(
+      panoman("rla " + path("rest2.obj") + " " + path("rest2.obj") + " --out " + path("zero.npz"))
+          .exitCode,
+      0);
   const std::string script =
       "import numpy as np, sys; d = np.load(sys.argv[1]); e = d['edges'];"
       "assert d['rl'].dtype == np.float64 and d['ra'].dtype == np.float64;"
@@ -142,13 +142,12 @@ TEST_F(Cli, OpenRestMeshIsRejectedByReconstruct) {
   TriMesh open{mesh->V, mesh->F.topRows(mesh->F.rows() - 2)};
   writeMesh(raw("open.obj"), open);
   writeMesh(raw("rest4.obj"), *mesh);
-  ASSERT_EQ(panoman("rla " + path("rest4.obj") + " " + path("rest4.obj") + " --out " +
-                    path("z4.npz"))
-                .exitCode,
-            0);
-  expectBadInput("reconstruct " + path("open.obj") + " " + path("z4.npz") + " --out " +
-                     path("o.obj"),
-                 "open");
+  ASSERT_EQ(
+      panoman("rla " + path("rest4.obj") + " " + path("rest4.obj") + " --out " + path("z4.npz"))
+          .exitCode,
+      0);
+  expectBadInput(
+      "reconstruct " + path("open.obj") + " " + path("z4.npz") + " --out " + path("o.obj"), "open");
   EXPECT_FALSE(fs::exists(raw("o.obj")));
 }
 
@@ -167,9 +166,9 @@ TEST_F(Cli, DamagedRlaFilesAreRejected) {
   };
   auto check = [&](const std::string& name, NpzArchive a, const std::string& needle) {
     writeNpz(raw(name), a);
-    expectBadInput("reconstruct " + path("rest5.obj") + " " + path(name) + " --out " +
-                       path("never.obj"),
-                   needle);
+    expectBadInput(
+        "reconstruct " + path("rest5.obj") + " " + path(name) + " --out " + path("never.obj"),
+        needle);
     EXPECT_FALSE(fs::exists(raw("never.obj")));
   };
   NpzArchive missing = base();

@@ -32,7 +32,8 @@ TEST(Reconstruct, RoundTripsArticulatedPosesUpToRigidMotion) {
   const std::vector<Points> poses = {
       testmesh::bendAndTwist(l.mesh.V, std::numbers::pi / 2, std::numbers::pi / 2),
       testmesh::bendAndTwist(l.mesh.V, -2.0, 2.5),
-      testmesh::transformed(testmesh::smoothNoise(l.mesh.V, 0.1, 4), testmesh::randomRigidMotion(rng)),
+      testmesh::transformed(testmesh::smoothNoise(l.mesh.V, 0.1, 4),
+                            testmesh::randomRigidMotion(rng)),
   };
   for (const Points& pose : poses) {
     const Points V = g.reconstruct(computeRla(l.topo, l.mesh.V, pose));

@@ -95,8 +95,7 @@ TEST(Rla, EdgeLengthGradientsMatchFiniteDifferences) {
         Points Vp = V, Vm = V;
         Vp(t.edges()(e, b), c) += h;
         Vm(t.edges()(e, b), c) -= h;
-        const double fd =
-            (computeEdgeLengths(t, Vp)[e] - computeEdgeLengths(t, Vm)[e]) / (2 * h);
+        const double fd = (computeEdgeLengths(t, Vp)[e] - computeEdgeLengths(t, Vm)[e]) / (2 * h);
         EXPECT_NEAR(g(e, 3 * b + c), fd, 1e-7);
       }
 }

@@ -2,7 +2,6 @@
 // Small closed meshes and smooth deformations for unit tests. Built in code, never read from disk.
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <map>
 #include <random>
@@ -92,7 +91,8 @@ inline Eigen::Isometry3d randomRigidMotion(std::mt19937& rng) {
 
 inline Points transformed(const Points& V, const Eigen::Isometry3d& T) {
   Points out(V.rows(), 3);
-  for (Eigen::Index i = 0; i < V.rows(); ++i) out.row(i) = (T * Eigen::Vector3d(V.row(i))).transpose();
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    out.row(i) = (T * Eigen::Vector3d(V.row(i))).transpose();
   return out;
 }
 
