@@ -3,8 +3,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 scripts/install-deps.sh
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPANOMAN_BUILD_TESTS=OFF > build.log 2>&1 \
-  || { cat build.log; exit 1; }
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPANOMAN_BUILD_TESTS=OFF
 cmake --build build -j"$(nproc)"
 mkdir -p out
 build/bin/panoman template --out out/template.obj
