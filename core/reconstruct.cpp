@@ -84,21 +84,10 @@ struct Reconstructor::Impl {
   ReconstructTimings timings;
 
   Impl(const Topology& t, const Points& x, const ReconstructorOptions& o, const std::string& what)
-      : topo(t), rest(x), options(o) {
+      : topo(t), options(o) {
     topo.requireClosedConnected(what);
-    if (rest.rows() != topo.numVertices())
-      throw Error(what + ": has " + std::to_string(rest.rows()) + " vertices, the topology " +
-                  std::to_string(topo.numVertices()));
-    if (!rest.allFinite()) throw Error(what + ": positions contain NaN or infinity");
-    restLength = computeEdgeLengths(topo, rest);
-    for (int e = 0; e < topo.numEdges(); ++e)
-      if (!(restLength[e] > 0))
-        throw Error(what + ": edge " + std::to_string(e) + " has zero length");
-    restAngle = computeDihedralAngles(topo, rest);
+    anchorVertex = topo.faces()(0, 0);
     buildTree();
-    const auto& F = topo.faces();
-    rootFrame = triangleFrame(rest.row(F(0, 0)), rest.row(F(0, 1)), rest.row(F(0, 2)));
-    anchorVertex = F(0, 0);
     factorLaplacians();
     const int nf = topo.numFaces();
     localTri.resize(nf, 3);
@@ -106,6 +95,23 @@ struct Reconstructor::Impl {
     trial.resize(nf);
     trial2.resize(nf);
     R.resize(nf);
+    setRest(x, what);
+  }
+
+  /// Everything that depends on the rest shape (and nothing that depends only on topology).
+  void setRest(const Points& x, const std::string& what) {
+    if (x.rows() != topo.numVertices())
+      throw Error(what + ": has " + std::to_string(x.rows()) + " vertices, the topology " +
+                  std::to_string(topo.numVertices()));
+    if (!x.allFinite()) throw Error(what + ": positions contain NaN or infinity");
+    Eigen::VectorXd lengths = computeEdgeLengths(topo, x);
+    for (int e = 0; e < topo.numEdges(); ++e)
+      if (!(lengths[e] > 0)) throw Error(what + ": edge " + std::to_string(e) + " has zero length");
+    rest = x;
+    restLength = std::move(lengths);
+    restAngle = computeDihedralAngles(topo, rest);
+    const auto& F = topo.faces();
+    rootFrame = triangleFrame(rest.row(F(0, 0)), rest.row(F(0, 1)), rest.row(F(0, 2)));
   }
 
   void buildTree() {
@@ -376,6 +382,10 @@ Reconstructor::Reconstructor(const Topology& topo, const Points& rest,
 Reconstructor::~Reconstructor() = default;
 Reconstructor::Reconstructor(Reconstructor&&) noexcept = default;
 Reconstructor& Reconstructor::operator=(Reconstructor&&) noexcept = default;
+
+void Reconstructor::setRest(const Points& rest, const std::string& what) {
+  impl_->setRest(rest, what);
+}
 
 Points Reconstructor::reconstruct(const Eigen::VectorXd& rl, const Eigen::VectorXd& ra) {
   return impl_->run(rl, ra);

@@ -54,6 +54,11 @@ class Reconstructor {
   Reconstructor(Reconstructor&&) noexcept;
   Reconstructor& operator=(Reconstructor&&) noexcept;
 
+  /// Replaces the rest shape (a new identity on the same topology) and keeps the factorisations
+  /// and tables that depend only on the topology. Same preconditions as the constructor; on an
+  /// Error the previous rest shape stays in force.
+  void setRest(const Points& rest, const std::string& what = "rest mesh");
+
   /// rl, ra  #E RL / RA vectors against the rest shape (Eq. 1), finite
   /// Returns #V by 3 positions: the least-squares mesh, exact (up to rounding) when some mesh
   /// realises rl, ra. Target lengths are floored at 1e-6 of the rest length and impossible

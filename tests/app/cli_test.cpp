@@ -195,3 +195,14 @@ TEST_F(Cli, DamagedRlaFilesAreRejected) {
                      path("never.obj"),
                  "truncated.npz");
 }
+
+TEST_F(Cli, NonManifoldMeshIsRejected) {
+  {
+    std::ofstream f(raw("fin.obj"));  // a tetrahedron with a fin on edge 1-2
+    f << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 1 1 1\n"
+         "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\nf 1 2 5\n";
+  }
+  expectBadInput("rla " + path("fin.obj") + " " + path("fin.obj") + " --out " + path("f.npz"),
+                 "manifold");
+  EXPECT_FALSE(fs::exists(raw("f.npz")));
+}

@@ -102,3 +102,17 @@ TEST(RigidAlignment, IsZeroForARigidCopyAndPositiveOtherwise) {
   EXPECT_LT(rigidAlignedMaxError(l.mesh.V, moved), 1e-9);
   EXPECT_GT(rigidAlignedMaxError(l.mesh.V, Points(1.1 * moved)), 0.1);
 }
+
+TEST(Reconstruct, SetRestMatchesAFreshReconstructor) {
+  Limb l;
+  Reconstructor g(l.topo, l.mesh.V);
+  const Points other = testmesh::smoothNoise(l.mesh.V, 0.2, 21);
+  const Rla x = computeRla(l.topo, other, testmesh::bendAndTwist(other, 1.0, 0.7));
+  g.setRest(other);
+  Reconstructor fresh(l.topo, other);
+  EXPECT_EQ(g.reconstruct(x), fresh.reconstruct(x));
+  Points bad = other;
+  bad(3, 1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(g.setRest(bad), Error);
+  EXPECT_EQ(g.reconstruct(x), fresh.reconstruct(x));  // the previous rest stays
+}
