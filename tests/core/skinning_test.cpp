@@ -140,6 +140,8 @@ TEST(MeshMeasure, InvertedTrianglesAreLocalFolds) {
   const Points turned = testmesh::transformed(s.V, testmesh::randomRigidMotion(rng));
   EXPECT_EQ(invertedTriangleFraction(s.V, turned, s.F), 0.0);
   Points dented = s.V;
-  dented.row(0) *= 0.8;  // push one vertex through its ring
+  // Drag vertex 0 across its neighbour: the triangles between them fold over.
+  const int n = s.F(0, 0) == 0 ? s.F(0, 1) : s.F(0, 0);
+  dented.row(0) = s.V.row(0) + 2.5 * (s.V.row(n) - s.V.row(0));
   EXPECT_GT(invertedTriangleFraction(s.V, dented, s.F), 0.0);
 }
