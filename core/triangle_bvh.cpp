@@ -6,7 +6,7 @@
 
 namespace panoman {
 
-TriangleBvh::TriangleBvh(const Points& V, const Triangles& F) {
+TriangleBvh::TriangleBvh(const Points& V, const Triangles& F) : F_(F) {
   const int nf = static_cast<int>(F.rows());
   a_.resize(nf);
   e1_.resize(nf);
@@ -74,23 +74,25 @@ bool segmentMeetsBox(const Eigen::AlignedBox3d& box, const Eigen::Vector3d& a,
 
 }  // namespace
 
-bool TriangleBvh::segmentHits(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                              double skip) const {
+template <typename Skip>
+bool TriangleBvh::hits(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t0, double t1,
+                       const Skip& skipTriangle) const {
   if (nodes_.empty()) return false;
   const Eigen::Vector3d d = b - a;
-  const double t0 = skip, t1 = 1.0 - skip;
-  std::vector<int> stack{0};
-  while (!stack.empty()) {
-    const Node& n = nodes_[stack.back()];
-    stack.pop_back();
+  int stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& n = nodes_[stack[--top]];
     if (!segmentMeetsBox(n.box, a, d, t0, t1)) continue;
     if (n.left >= 0) {
-      stack.push_back(n.left);
-      stack.push_back(n.right);
+      stack[top++] = n.left;
+      stack[top++] = n.right;
       continue;
     }
     for (int i = n.first; i < n.first + n.count; ++i) {
       const int f = order_[i];
+      if (skipTriangle(f)) continue;
       // Moller-Trumbore.
       const Eigen::Vector3d p = d.cross(e2_[f]);
       const double det = e1_[f].dot(p);
@@ -107,6 +109,30 @@ bool TriangleBvh::segmentHits(const Eigen::Vector3d& a, const Eigen::Vector3d& b
     }
   }
   return false;
+}
+
+bool TriangleBvh::segmentHits(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                              double skip) const {
+  return hits(a, b, skip, 1.0 - skip, [](int) { return false; });
+}
+
+bool TriangleBvh::edgeCrossesSurface(int va, int vb, const Eigen::Vector3d& a,
+                                     const Eigen::Vector3d& b) const {
+  return hits(a, b, 0.0, 1.0, [&](int f) {
+    for (int k = 0; k < 3; ++k)
+      if (F_(f, k) == va || F_(f, k) == vb) return true;
+    return false;
+  });
+}
+
+int TriangleBvh::countSelfIntersections(
+    const Points& V, const Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>& edges) const {
+  int count = 0;
+  for (Eigen::Index e = 0; e < edges.rows(); ++e) {
+    const int va = edges(e, 0), vb = edges(e, 1);
+    count += edgeCrossesSurface(va, vb, V.row(va).transpose(), V.row(vb).transpose());
+  }
+  return count;
 }
 
 }  // namespace panoman

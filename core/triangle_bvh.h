@@ -21,6 +21,14 @@ class TriangleBvh {
   /// ends on the surface does not hit the triangles it starts or ends on.
   bool segmentHits(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double skip = 1e-6) const;
 
+  /// Whether the mesh edge between vertices va and vb (positions a, b) crosses a triangle that
+  /// does not contain va or vb: a self-intersection of the surface.
+  bool edgeCrossesSurface(int va, int vb, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
+
+  /// Number of edges of `topo`-style list (#E by 2 vertex indices) crossing the surface.
+  int countSelfIntersections(const Points& V,
+                             const Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>& edges) const;
+
  private:
   struct Node {
     Eigen::AlignedBox3d box;
@@ -28,7 +36,11 @@ class TriangleBvh {
     int first = 0, count = 0;   // leaf: triangles order_[first, first + count)
   };
   int build(int first, int count, int depth);
+  template <typename Skip>
+  bool hits(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t0, double t1,
+            const Skip& skipTriangle) const;
 
+  Triangles F_;
   std::vector<Eigen::Vector3d> a_, e1_, e2_;  // per triangle: corner 0 and two edge vectors
   std::vector<Eigen::AlignedBox3d> boxes_;
   std::vector<int> order_;
