@@ -7,8 +7,9 @@ file(GLOB PANOMAN_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cpp)
 add_executable(panoman_tests ${PANOMAN_TEST_SOURCES})
 # libzip: template_mesh_test reads human.dae out of the .zae itself, independently of core.
+# stb: mesh_image_test decodes the PNGs it writes with stb_image.
 target_link_libraries(panoman_tests PRIVATE
-  core GTest::gtest_main nlohmann_json::nlohmann_json libzip::zip)
+  core GTest::gtest_main nlohmann_json::nlohmann_json libzip::zip stb::headers)
 target_compile_definitions(panoman_tests PRIVATE
   PANOMAN_CLI="$<TARGET_FILE:panoman>"
   PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
