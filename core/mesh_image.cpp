@@ -15,6 +15,7 @@
 #include <system_error>
 #include <type_traits>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 
 // The one translation unit that compiles stb_image_write's implementation. STATIC keeps its
@@ -391,52 +392,9 @@ Image contactSheet(const std::vector<Image>& tiles, int columns, int gap_px) {
 
 namespace {
 
-std::string errnoText(int code) { return std::error_code(code, std::generic_category()).message(); }
-
 void appendBytes(void* context, void* data, int size) {
   auto* bytes = static_cast<std::string*>(context);
   bytes->append(static_cast<const char*>(data), static_cast<std::size_t>(size));
-}
-
-/// Put `bytes` at `path` through a temporary file in the same folder and a rename.
-void replaceFile(const std::string& path, const std::string& bytes) {
-  static std::atomic<unsigned> serial{0};
-  const fs::path target(path);
-  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  // Appended piece by piece: GCC 12 reports a false -Wrestrict for a chain of operator+ here.
-  std::string name = ".";
-  name += target.filename().string();
-  name += ".tmp-";
-  name += std::to_string(::getpid());
-  name += "-";
-  name += std::to_string(serial++);
-  const fs::path temp = folder / name;
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    throw Error(path + ": not written: cannot create a temporary file in '" + folder.string() +
-                "' (" + errnoText(errno) + ")");
-  }
-  auto fail = [&](const std::string& what, int code, bool stillOpen) {
-    if (stillOpen) ::close(fd);
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": not written: " + what + " (" + errnoText(code) +
-                "); any previous file is unchanged");
-  };
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t k = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (k < 0) {
-      if (errno == EINTR) continue;
-      fail("write failed", errno, true);
-    }
-    done += static_cast<std::size_t>(k);
-  }
-  if (::fsync(fd) != 0) fail("cannot flush the file to disk", errno, true);
-  if (::close(fd) != 0) fail("closing the file failed", errno, false);
-  std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) fail("cannot replace the file", ec.value(), false);
 }
 
 }  // namespace
@@ -461,7 +419,7 @@ void writePng(const std::string& path, const Image& image) {
                              image.width * 3) == 0) {
     throw Error(path + ": not written: PNG encoding failed");
   }
-  replaceFile(path, bytes);
+  writeFileAtomically(path, bytes);
 }
 
 // ---------------------------------------------------------------------------------------------

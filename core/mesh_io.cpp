@@ -18,6 +18,7 @@
 #include <system_error>
 #include <vector>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/template_mesh.h"
 
@@ -710,54 +711,6 @@ void checkWritable(const std::string& path, const TriMesh& mesh) {
   }
 }
 
-std::string errnoText(int code) { return std::error_code(code, std::generic_category()).message(); }
-
-/// Write `bytes` to a temporary file next to `path`, flush it to disk and rename it over `path`.
-void writeAtomically(const std::string& path, const std::string& bytes) {
-  static std::atomic<unsigned> serial{0};
-  const fs::path target(path);
-  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const fs::path temp = folder / ("." + target.filename().string() + ".tmp-" +
-                                  std::to_string(::getpid()) + "-" + std::to_string(serial++));
-
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    throw Error(path + ": cannot create a temporary file in " + folder.string() + " (" +
-                errnoText(errno) + "); check that the folder exists and is writable");
-  }
-  auto abandon = [&](const std::string& what, int code) -> void {
-    ::close(fd);
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": " + what + " (" + errnoText(code) + "); the previous file is unchanged");
-  };
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      abandon("write failed", errno);
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) abandon("cannot flush the file to disk", errno);
-  if (::close(fd) != 0) {
-    const int code = errno;
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": closing the file failed (" + errnoText(code) +
-                "); the previous file is unchanged");
-  }
-  std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": cannot replace the file (" + ec.message() +
-                "); the previous file is unchanged");
-  }
-}
-
 }  // namespace
 
 TriMesh readMesh(const std::string& path) {
@@ -769,7 +722,7 @@ TriMesh readMesh(const std::string& path) {
 void writeMesh(const std::string& path, const TriMesh& mesh) {
   const Format format = formatOf(path);
   checkWritable(path, mesh);
-  writeAtomically(path, format == Format::Obj ? objText(mesh) : plyBytes(mesh));
+  writeFileAtomically(path, format == Format::Obj ? objText(mesh) : plyBytes(mesh));
 }
 
 }  // namespace panoman
