@@ -19,7 +19,7 @@ std::string errnoText(int code) { return std::error_code(code, std::generic_cate
 
 }  // namespace
 
-void writeFileAtomically(const std::string& path, std::string_view bytes) {
+AtomicFileWriter::AtomicFileWriter(const std::string& path) : path_(path) {
   static std::atomic<unsigned> serial{0};
   const fs::path target(path);
   const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
@@ -30,45 +30,57 @@ void writeFileAtomically(const std::string& path, std::string_view bytes) {
   name += std::to_string(::getpid());
   name += "-";
   name += std::to_string(serial++);
-  const fs::path temp = folder / name;
-
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) {
+  temp_ = (folder / name).string();
+  fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd_ < 0) {
     throw Error(path + ": not written: cannot create a temporary file in " + folder.string() +
                 " (" + errnoText(errno) + "); check that the folder exists and is writable");
   }
-  auto abandon = [&](const std::string& what, int code) -> void {
-    ::close(fd);
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": not written: " + what + " (" + errnoText(code) +
-                "); the previous file is unchanged");
-  };
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (fd_ >= 0) ::close(fd_);
+  if (!temp_.empty()) ::unlink(temp_.c_str());
+}
+
+void AtomicFileWriter::abandon(const std::string& what, int code) {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  ::unlink(temp_.c_str());
+  temp_.clear();
+  throw Error(path_ + ": not written: " + what + " (" + errnoText(code) +
+              "); the previous file is unchanged");
+}
+
+void AtomicFileWriter::write(std::string_view bytes) {
+  if (fd_ < 0) throw Error(path_ + ": not written: the file was already committed or abandoned");
   std::size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
       abandon("write failed", errno);
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0) abandon("cannot flush the file to disk", errno);
-  if (::close(fd) != 0) {
-    const int code = errno;
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": not written: closing the file failed (" + errnoText(code) +
-                "); the previous file is unchanged");
-  }
+}
+
+void AtomicFileWriter::commit() {
+  if (fd_ < 0) throw Error(path_ + ": not written: the file was already committed or abandoned");
+  if (::fsync(fd_) != 0) abandon("cannot flush the file to disk", errno);
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) abandon("closing the file failed", errno);
   std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": not written: cannot replace the file (" + ec.message() +
-                "); the previous file is unchanged");
-  }
+  fs::rename(temp_, path_, ec);
+  if (ec) abandon("cannot replace the file", ec.value());
+  temp_.clear();
+}
+
+void writeFileAtomically(const std::string& path, std::string_view bytes) {
+  AtomicFileWriter w(path);
+  w.write(bytes);
+  w.commit();
 }
 
 }  // namespace panoman

@@ -672,11 +672,13 @@ void validateForWrite(const std::string& path, const std::string& name, const Np
   }
 }
 
-/// Magic, version, header length and the header dict padded so the data starts at a multiple
-/// of 64 bytes, as numpy.lib.format writes it.
-std::string npyHeader(const NpyArray& a) {
-  std::string dict = "{'descr': '" + descrOf(a.dtype, a.itemsize) +
-                     "', 'fortran_order': False, 'shape': " + shapeString(a.shape) + ", }";
+std::string npyHeader(const NpyArray& a) { return npyHeaderFor(a.dtype, a.itemsize, a.shape); }
+
+}  // namespace
+
+std::string npyHeaderFor(DType dtype, int itemsize, const std::vector<std::int64_t>& shape) {
+  std::string dict = "{'descr': '" + descrOf(dtype, itemsize) +
+                     "', 'fortran_order': False, 'shape': " + shapeString(shape) + ", }";
   for (std::size_t prefix : {std::size_t{10}, std::size_t{12}}) {
     const std::size_t unpadded = prefix + dict.size() + 1;
     const std::size_t headerSize = dict.size() + (64 - unpadded % 64) % 64 + 1;
@@ -694,6 +696,8 @@ std::string npyHeader(const NpyArray& a) {
   }
   return {};  // unreachable: a 2.0 header holds 4 GiB
 }
+
+namespace {
 
 /// Removes a file on scope exit unless released.
 class TempFile {

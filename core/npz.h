@@ -105,6 +105,10 @@ struct NpyArray {
   std::vector<double> convertToDoubles() const;
 };
 
+/// The .npy header (magic, version, length, dict padded so data starts at a multiple of 64 bytes,
+/// as numpy.lib.format writes it) of a C-order array of `shape`; for streaming writers.
+std::string npyHeaderFor(DType dtype, int itemsize, const std::vector<std::int64_t>& shape);
+
 /// Arrays of one archive, by name: the zip entry name without its ".npy" suffix.
 using NpzArchive = std::map<std::string, NpyArray>;
 
