@@ -1,10 +1,9 @@
 #include "core/mesh_measure.h"
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 
-#include "core/topology.h"
+#include "core/rla.h"
 
 namespace panoman {
 
@@ -40,8 +39,8 @@ double crossSectionArea(const Points& V, const Triangles& F, const Eigen::Vector
   return std::abs(area);
 }
 
-double invertedTriangleFraction(const Points& rest, const Points& pose, const Triangles& F) {
-  const Topology topo(F, static_cast<int>(rest.rows()));
+double invertedTriangleFraction(const Topology& topo, const Points& rest, const Points& pose) {
+  const Triangles& F = topo.faces();
   auto normals = [&](const Points& V) {
     Points n(F.rows(), 3);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -61,6 +60,13 @@ double invertedTriangleFraction(const Points& rest, const Points& pose, const Tr
   Eigen::Index flipped = 0;
   for (int f = 0; f < topo.numFaces(); ++f) flipped += agrees(n0, f) && !agrees(n1, f);
   return F.rows() ? static_cast<double>(flipped) / static_cast<double>(F.rows()) : 0.0;
+}
+
+std::pair<double, double> edgeLengthRatioRange(const Topology& topo, const Points& rest,
+                                               const Points& pose) {
+  const Eigen::VectorXd r =
+      computeEdgeLengths(topo, pose).cwiseQuotient(computeEdgeLengths(topo, rest));
+  return {r.minCoeff(), r.maxCoeff()};
 }
 
 }  // namespace panoman

@@ -2,8 +2,10 @@
 // Measurements on meshes used by tests, data-quality reports and benchmarks.
 
 #include <Eigen/Core>
+#include <utility>
 
 #include "core/mesh.h"
+#include "core/topology.h"
 
 namespace panoman {
 
@@ -18,6 +20,10 @@ double crossSectionArea(const Points& V, const Triangles& F, const Eigen::Vector
 /// Fraction of triangles, in [0, 1], that are flipped in `pose`: a triangle's normal agrees with
 /// (has a positive dot product with) the sum of its neighbours' normals at rest but not in the
 /// pose. Local, so a limb turned as a whole does not count. Precondition: a manifold mesh.
-double invertedTriangleFraction(const Points& rest, const Points& pose, const Triangles& F);
+double invertedTriangleFraction(const Topology& topo, const Points& rest, const Points& pose);
+
+/// Smallest and largest ratio of posed to rest edge length.
+std::pair<double, double> edgeLengthRatioRange(const Topology& topo, const Points& rest,
+                                               const Points& pose);
 
 }  // namespace panoman

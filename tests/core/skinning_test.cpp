@@ -75,7 +75,8 @@ TEST(Skinning, WeightsFollowTheNearestBoneAndVarySmoothly) {
   const Topology t(l.mesh.F, static_cast<int>(l.mesh.V.rows()));
   double worst = 0;
   for (int e = 0; e < t.numEdges(); ++e)
-    worst = std::max(worst, (W.row(t.edges()(e, 0)) - W.row(t.edges()(e, 1))).cwiseAbs().maxCoeff());
+    worst =
+        std::max(worst, (W.row(t.edges()(e, 0)) - W.row(t.edges()(e, 1))).cwiseAbs().maxCoeff());
   EXPECT_LT(worst, 0.2);
 }
 
@@ -113,7 +114,8 @@ TEST(Skinning, TwistSpreadsAlongTheBoneWithoutCollapse) {
       const double r = crossSectionArea(l.mesh.V, l.mesh.F, {x, 0, 0}, axis, 2.0);
       EXPECT_NEAR(a / r, 1.0, 0.1) << "angle " << angle << " at x = " << x;
     }
-    EXPECT_EQ(invertedTriangleFraction(l.mesh.V, V, l.mesh.F), 0.0);
+    EXPECT_EQ(invertedTriangleFraction(Topology(l.mesh.F, static_cast<int>(V.rows())), l.mesh.V, V),
+              0.0);
   }
   EXPECT_GT(rest, 0.0);
 }
@@ -138,10 +140,14 @@ TEST(MeshMeasure, InvertedTrianglesAreLocalFolds) {
   const TriMesh s = testmesh::icosphere(3);
   std::mt19937 rng(4);
   const Points turned = testmesh::transformed(s.V, testmesh::randomRigidMotion(rng));
-  EXPECT_EQ(invertedTriangleFraction(s.V, turned, s.F), 0.0);
+  const Topology t(s.F, static_cast<int>(s.V.rows()));
+  EXPECT_EQ(invertedTriangleFraction(t, s.V, turned), 0.0);
   Points dented = s.V;
   // Drag vertex 0 across its neighbour: the triangles between them fold over.
   const int n = s.F(0, 0) == 0 ? s.F(0, 1) : s.F(0, 0);
   dented.row(0) = s.V.row(0) + 2.5 * (s.V.row(n) - s.V.row(0));
-  EXPECT_GT(invertedTriangleFraction(s.V, dented, s.F), 0.0);
+  EXPECT_GT(invertedTriangleFraction(t, s.V, dented), 0.0);
+  const auto [lo, hi] = edgeLengthRatioRange(t, s.V, turned);
+  EXPECT_NEAR(lo, 1.0, 1e-12);
+  EXPECT_NEAR(hi, 1.0, 1e-12);
 }
