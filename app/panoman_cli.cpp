@@ -1,4 +1,5 @@
-// panoman — the command-line tool: template, rla, reconstruct, bench. Every subcommand has
+// panoman — the command-line tool: template, skeleton, rla, reconstruct, bench. Every subcommand
+// has
 // --help; errors go to stderr as one line and exit with code 2.
 
 #include <CLI/CLI.hpp>
@@ -19,6 +20,7 @@
 #include "core/reconstruct.h"
 #include "core/rla.h"
 #include "core/rla_io.h"
+#include "core/skeleton.h"
 #include "core/template_mesh.h"
 #include "core/topology.h"
 
@@ -36,6 +38,47 @@ double median(std::vector<double> v) {
 
 void runTemplate(const std::string& templatePath, const std::string& out) {
   writeMesh(out, loadTemplate(templatePath));
+}
+
+/// The template's skeleton to `out` (JSON); optionally the template with a small octahedron at
+/// every joint (`obj`, for viewing) and a table of the joints on stdout.
+void runSkeleton(const std::string& templatePath, const std::string& out, const std::string& obj,
+                 bool table) {
+  const TriMesh mesh = loadTemplate(templatePath);
+  const Skeleton skeleton = computeTemplateSkeleton(mesh.V, mesh.F);
+  writeSkeleton(out, skeleton);
+  const Points J = regressJoints(skeleton, mesh.V);
+  if (!obj.empty()) {
+    const double r = 0.004;  // octahedron half-size (m)
+    const Eigen::Index nV = mesh.V.rows(), nF = mesh.F.rows(), nJ = J.rows();
+    TriMesh view{Points(nV + 6 * nJ, 3), Triangles(nF + 8 * nJ, 3)};
+    view.V.topRows(nV) = mesh.V;
+    view.F.topRows(nF) = mesh.F;
+    const int faces[8][3] = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                             {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+    for (Eigen::Index j = 0; j < nJ; ++j) {
+      const Eigen::Index b = nV + 6 * j;
+      for (int k = 0; k < 6; ++k) {
+        Eigen::RowVector3d d = Eigen::RowVector3d::Zero();
+        d[k / 2] = k % 2 ? -r : r;
+        view.V.row(b + k) = J.row(j) + d;
+      }
+      for (int k = 0; k < 8; ++k)
+        view.F.row(nF + 8 * j + k) << static_cast<int>(b + faces[k][0]),
+            static_cast<int>(b + faces[k][1]), static_cast<int>(b + faces[k][2]);
+    }
+    writeMesh(obj, view);
+  }
+  if (table) {
+    std::printf("%-12s %-12s %9s %9s %9s %8s\n", "joint", "parent", "x", "y", "z", "vertices");
+    for (int j = 0; j < skeleton.numJoints(); ++j) {
+      const int p = skeleton.parents[static_cast<size_t>(j)];
+      std::printf("%-12s %-12s %9.4f %9.4f %9.4f %8d\n",
+                  skeleton.names[static_cast<size_t>(j)].c_str(),
+                  p < 0 ? "-" : skeleton.names[static_cast<size_t>(p)].c_str(), J(j, 0), J(j, 1),
+                  J(j, 2), static_cast<int>(skeleton.regressor.row(j).nonZeros()));
+    }
+  }
 }
 
 /// Reads REST and a second mesh that must share its vertex count and triangles.
@@ -152,6 +195,16 @@ int main(int argc, char** argv) {
   tmpl->add_option("--out", tmplOut, "Output mesh (.obj or .ply)")->required();
   tmpl->add_option("--template", templatePath, "Template file (.zae or .dae)");
 
+  auto* skel = app.add_subcommand(
+      "skeleton", "Compute the template's skeleton (joint regressor) and write it as JSON");
+  std::string skelOut, skelObj;
+  bool skelTable = false;
+  skel->add_option("--out", skelOut, "Output skeleton (.json), e.g. assets/skeleton.json")
+      ->required();
+  skel->add_option("--obj", skelObj, "Also write the template with an octahedron at each joint");
+  skel->add_flag("--table", skelTable, "Print the joints (name, parent, position in m)");
+  skel->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
   auto* rla = app.add_subcommand("rla", "RL / RA vectors of POSE against REST (paper Eq. 1)");
   std::string restPath, posePath, rlaOut;
   rla->add_option("REST", restPath, "Rest mesh (.obj or .ply)")->required();
@@ -180,6 +233,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*tmpl) runTemplate(templatePath, tmplOut);
+    if (*skel) runSkeleton(templatePath, skelOut, skelObj, skelTable);
     if (*rla) runRla(restPath, posePath, rlaOut);
     if (*rec) runReconstruct(recRest, recRla, recOut);
     if (*bench) runBench(templatePath, runs, json);

@@ -10,6 +10,7 @@
 #include "core/mesh_io.h"
 #include "core/npz.h"
 #include "core/reconstruct.h"
+#include "core/skeleton.h"
 #include "core/template_mesh.h"
 #include "tests/support/process.h"
 
@@ -59,6 +60,27 @@ TEST_F(Cli, TemplateWritesTheFileOrder) {
   EXPECT_EQ(t.V.rows(), 13380);
   EXPECT_EQ(t.V, mesh->V);
   EXPECT_EQ(t.F, mesh->F);
+}
+
+TEST_F(Cli, SkeletonWritesTheCommittedAsset) {
+  const auto r =
+      panoman("skeleton --out " + path("s.json") + " --obj " + path("s.obj") + " --table");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const int n = static_cast<int>(mesh->V.rows());
+  const Skeleton made = readSkeleton(raw("s.json"), n);
+  const Skeleton committed = readSkeleton(std::string(PANOMAN_ASSETS_DIR) + "/skeleton.json", n);
+  EXPECT_EQ(made.names, committed.names);
+  EXPECT_EQ(made.parents, committed.parents);
+  EXPECT_LT(
+      (regressJoints(made, mesh->V) - regressJoints(committed, mesh->V)).cwiseAbs().maxCoeff(),
+      1e-9);
+  // The table: a header and one line per joint; the viewing mesh: template plus 55 octahedra.
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 56);
+  EXPECT_NE(r.out.find("elbow_l"), std::string::npos);
+  const TriMesh view = readMesh(raw("s.obj"));
+  EXPECT_EQ(view.V.rows(), mesh->V.rows() + 6 * 55);
+  EXPECT_EQ(view.F.rows(), mesh->F.rows() + 8 * 55);
+  expectBadInput("skeleton --out " + path("no/such/folder/s.json"), "s.json");
 }
 
 TEST_F(Cli, RlaThenReconstructRoundTripsAnArticulatedPose) {
@@ -114,7 +136,7 @@ TEST_F(Cli, BenchPrintsOneJsonObject) {
 }
 
 TEST_F(Cli, HelpAndUsageErrors) {
-  for (const char* sub : {"", "template ", "rla ", "reconstruct ", "bench "})
+  for (const char* sub : {"", "template ", "skeleton ", "rla ", "reconstruct ", "bench "})
     EXPECT_EQ(panoman(std::string(sub) + "--help").exitCode, 0) << sub;
   EXPECT_EQ(panoman("").exitCode, 2);
   EXPECT_EQ(panoman("no-such-command").exitCode, 2);
