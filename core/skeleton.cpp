@@ -19,6 +19,7 @@
 #include <system_error>
 #include <unordered_map>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 
 namespace panoman {
@@ -120,55 +121,6 @@ std::string shortest(double x) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof buf, x);
   return std::string(buf, r.ptr);
-}
-
-std::string errnoText(int code) { return std::error_code(code, std::generic_category()).message(); }
-
-/// Writes `bytes` to a temporary file next to `path`, flushes it and renames it over `path`.
-void writeFileAtomically(const std::string& path, const std::string& bytes) {
-  namespace fs = std::filesystem;
-  static std::atomic<unsigned> serial{0};
-  const fs::path target(path);
-  const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tempName = ".";
-  tempName += target.filename().string();
-  tempName += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(serial++);
-  const fs::path temp = folder / tempName;
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0)
-    throw Error(path + ": cannot create a temporary file in " + folder.string() + " (" +
-                errnoText(errno) + "); check that the folder exists and is writable");
-  auto fail = [&](const std::string& what, int code) {
-    if (fd >= 0) ::close(fd);
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": " + what + " (" + errnoText(code) + "); the previous file is unchanged");
-  };
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      fail("write failed", errno);
-    }
-    done += static_cast<size_t>(w);
-  }
-  if (::fsync(fd) != 0) fail("cannot flush the file to disk", errno);
-  if (::close(fd) != 0) {
-    const int code = errno;
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": closing the file failed (" + errnoText(code) +
-                "); the previous file is unchanged");
-  }
-  std::error_code ec;
-  fs::rename(temp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temp, ignored);
-    throw Error(path + ": cannot replace the file (" + ec.message() +
-                "); the previous file is unchanged");
-  }
 }
 
 }  // namespace

@@ -1,0 +1,88 @@
+#include "core/template_rig.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+
+#include "core/error.h"
+#include "core/template_mesh.h"
+
+#ifndef PANOMAN_SOURCE_ASSETS
+#define PANOMAN_SOURCE_ASSETS "assets"
+#endif
+
+namespace panoman {
+
+std::string defaultAssetsDir() {
+  if (const char* env = std::getenv("PANOMAN_ASSETS"); env && *env) return env;
+  return PANOMAN_SOURCE_ASSETS;
+}
+
+const std::vector<std::string>& twistJointNames() {
+  static const std::vector<std::string> names = {"shoulder_l", "shoulder_r", "elbow_l",
+                                                 "elbow_r",    "hip_l",      "hip_r"};
+  return names;
+}
+
+namespace {
+
+/// End of the bone of each leaf joint: the vertex farthest along the parent -> joint direction
+/// within a cylinder around it (a fingertip, the toe tip, the top of the head).
+Points leafTips(const Points& V, const Joints& joints) {
+  const int nj = static_cast<int>(joints.names.size());
+  Points tips = Points::Constant(nj, 3, std::numeric_limits<double>::quiet_NaN());
+  for (int j = 0; j < nj; ++j) {
+    bool leaf = true;
+    for (int c = 0; c < nj; ++c) leaf &= joints.parents[c] != j;
+    const int p = joints.parents[j];
+    const std::string& n = joints.names[j];
+    if (n == "head") leaf = true;  // its children (jaw, eyes) carry no skin of their own
+    if (!leaf || p < 0 || n == "jaw" || n.rfind("eye", 0) == 0) continue;
+    const Eigen::Vector3d a = joints.rest.row(p).transpose(), b = joints.rest.row(j).transpose();
+    const Eigen::Vector3d u = n == "head" ? Eigen::Vector3d::UnitY() : Eigen::Vector3d((b - a).normalized());
+    const double radius = n == "head" ? 0.08 : 0.6 * (b - a).norm();
+    double best = 0;
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      const Eigen::Vector3d d = V.row(v).transpose() - b;
+      const double along = d.dot(u);
+      if (along > best && (d - along * u).norm() < radius) {
+        best = along;
+        tips.row(j) = V.row(v);
+      }
+    }
+  }
+  return tips;
+}
+
+}  // namespace
+
+TemplateRig buildTemplateRig(const std::string& templatePath, const std::string& assetsDir) {
+  TriMesh mesh = loadTemplate(templatePath);
+  Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
+  Skeleton skeleton = readSkeleton(assetsDir + "/skeleton.json", static_cast<int>(mesh.V.rows()));
+  TemplateRig rig{std::move(mesh), std::move(topo), std::move(skeleton), {}};
+  rig.skin.joints.names = rig.skeleton.names;
+  rig.skin.joints.parents = rig.skeleton.parents;
+  rig.skin.joints.rest = regressJoints(rig.skeleton, rig.mesh.V);
+  BoneHeatOptions options;
+  options.skinned.assign(rig.skeleton.names.size(), true);
+  for (size_t j = 0; j < rig.skeleton.names.size(); ++j) {
+    const std::string& n = rig.skeleton.names[j];
+    if (n == "jaw" || n.rfind("eye", 0) == 0) options.skinned[j] = false;  // the face rig's
+  }
+  options.tips = leafTips(rig.mesh.V, rig.skin.joints);
+  rig.skin.weights = computeBoneHeatWeights(rig.mesh.V, rig.mesh.F, rig.skin.joints, options);
+  setTwistJoints(rig.skin, rig.mesh.V, twistJointNames());
+  return rig;
+}
+
+SkinningRig rigForIdentity(const TemplateRig& rig, const Points& restV, const Points& joints) {
+  SkinningRig out;
+  out.joints = rig.skin.joints;
+  out.joints.rest = joints;
+  out.weights = rig.skin.weights;
+  setTwistJoints(out, restV, twistJointNames());
+  return out;
+}
+
+}  // namespace panoman
