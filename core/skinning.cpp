@@ -116,20 +116,34 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> computeBoneHeatWeights(const Points
     throw Error("skinning: the bone-heat system could not be factorised (is the mesh closed?)");
   Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(nv, nj);
   for (const auto& t : pTriplets) rhs(t.row(), t.col()) = MH[t.row()];
-  const Eigen::MatrixXd W = solver.solve(rhs);
+  Eigen::MatrixXd W = solver.solve(rhs);
+  if (options.smoothing_m > 0) {
+    Eigen::SparseMatrix<double> S = options.smoothing_m * options.smoothing_m * K;
+    for (int v = 0; v < nv; ++v) S.coeffRef(v, v) += area[v];
+    Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<double>> smoother(S);
+    if (smoother.info() != Eigen::Success)
+      throw Error("skinning: the weight-smoothing system could not be factorised");
+    W = smoother.solve(area.asDiagonal() * W.cwiseMax(0.0));
+  }
 
+  // Small weights are removed by a soft threshold, w -> max(w - minWeight, 0), which is
+  // continuous in w: a hard cut would make neighbouring vertices jump between influence sets.
   std::vector<Eigen::Triplet<double>> wt;
   std::vector<std::pair<double, int>> row(nj);
   for (int v = 0; v < nv; ++v) {
-    for (int j = 0; j < nj; ++j) row[j] = {-std::max(W(v, j), 0.0), j};
+    for (int j = 0; j < nj; ++j) row[j] = {-std::max(W(v, j) - options.minWeight, 0.0), j};
     const int keep = std::min(options.maxInfluences, nj);
     std::partial_sort(row.begin(), row.begin() + keep, row.end());
     double sum = 0;
+    for (int k = 0; k < keep; ++k) sum -= row[k].first;
+    if (!(sum > 0)) {  // every weight under the threshold: keep the largest alone
+      int best = 0;
+      W.row(v).maxCoeff(&best);
+      wt.emplace_back(v, best, 1.0);
+      continue;
+    }
     for (int k = 0; k < keep; ++k)
-      if (-row[k].first >= options.minWeight) sum -= row[k].first;
-    if (!(sum > 0)) throw Error("skinning: vertex " + std::to_string(v) + " has no weight");
-    for (int k = 0; k < keep; ++k)
-      if (-row[k].first >= options.minWeight) wt.emplace_back(v, row[k].second, -row[k].first / sum);
+      if (row[k].first < 0) wt.emplace_back(v, row[k].second, -row[k].first / sum);
   }
   Eigen::SparseMatrix<double, Eigen::RowMajor> out(nv, nj);
   out.setFromTriplets(wt.begin(), wt.end());
@@ -160,7 +174,9 @@ void setTwistJoints(SkinningRig& rig, const Points& restV, const std::vector<std
       }
       const Vec3 a = rig.joints.rest.row(j).transpose(), b = rig.joints.rest.row(c).transpose();
       const Vec3 p = restV.row(v).transpose();
-      it.valueRef() = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      // A smooth ramp (C1 at both ends), so the twist rate has no kink where it starts.
+      const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      it.valueRef() = t * t * (3.0 - 2.0 * t);
     }
 }
 

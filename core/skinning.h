@@ -28,9 +28,13 @@ struct BoneHeatOptions {
   /// Per joint: end point of the bone of a joint without skinned children (fingertip, top of the
   /// head, toe tip); NaN rows where there is none. Empty: leaves get no bone of their own.
   Points tips;
-  int maxInfluences = 4;          ///< weights kept per vertex (largest first)
-  double minWeight = 1e-3;        ///< smaller weights are dropped before renormalising
+  int maxInfluences = 12;         ///< weights kept per vertex (largest first)
+  double minWeight = 1e-2;        ///< soft threshold subtracted from every weight before renormalising
   double heat = 1.0;              ///< Baran & Popovic's c in H = c / d^2
+  /// Diffusion length (m) of a final implicit smoothing (M + s^2 K) W' = M W of the weights, which
+  /// removes jumps across small features (nipples, ears, knuckles) where the nearest visible bone
+  /// changes from one vertex to the next. 0 disables it.
+  double smoothing_m = 0.015;
 };
 
 /// Bone-heat skinning weights: for each bone b, solve (K + M H) w_b = M H p_b on the mesh, K the

@@ -52,7 +52,7 @@ TEST(Skinning, BoneHeatWeightsArePartitionOfUnity) {
       ++count;
     }
     EXPECT_NEAR(sum, 1.0, 1e-12);
-    EXPECT_LE(count, 4);
+    EXPECT_LE(count, BoneHeatOptions{}.maxInfluences);
   }
 }
 
