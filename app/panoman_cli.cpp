@@ -15,6 +15,8 @@
 
 #include "core/articulation.h"
 #include "core/error.h"
+#include "core/face_landmarks.h"
+#include "core/face_rig.h"
 #include "core/mesh_io.h"
 #include "core/reconstruct.h"
 #include "core/rla.h"
@@ -36,6 +38,38 @@ double median(std::vector<double> v) {
 
 void runTemplate(const std::string& templatePath, const std::string& out) {
   writeMesh(out, loadTemplate(templatePath));
+}
+
+void runFaceLandmarks(const std::string& templatePath, const std::string& out) {
+  const TriMesh t = loadTemplate(templatePath);
+  writeFaceLandmarks(out, computeFaceLandmarks(t.V, t.F), t.V);
+}
+
+/// Poses REST (default: the template) with NAME=WEIGHT settings of the face rig.
+void runExpression(const std::string& templatePath, const std::string& restPath,
+                   const std::vector<std::string>& settings, const std::string& out) {
+  const TriMesh t = loadTemplate(templatePath);
+  TriMesh rest = restPath.empty() ? t : readMesh(restPath);
+  if (rest.V.rows() != t.V.rows() || rest.F != t.F)
+    throw Error(restPath + ": is not a shape of the template (other vertices or triangles)");
+  const FaceRig rig = buildFaceRig(rest.V, rest.F, computeFaceLandmarks(t.V, t.F));
+  std::vector<double> w(expressionNames().size(), 0.0);
+  for (const std::string& s : settings) {
+    const size_t eq = s.find('=');
+    const std::string name = s.substr(0, eq);
+    double value = 1;
+    if (eq != std::string::npos) {
+      try {
+        size_t used = 0;
+        value = std::stod(s.substr(eq + 1), &used);
+        if (used != s.size() - eq - 1) throw std::invalid_argument(s);
+      } catch (const std::exception&) {
+        throw Error("expression: '" + s + "' is not NAME=WEIGHT with a number for WEIGHT");
+      }
+    }
+    w[static_cast<size_t>(expressionIndex(name))] = value;
+  }
+  writeMesh(out, TriMesh{applyExpressions(rig, rest.V, w), rest.F});
 }
 
 /// Reads REST and a second mesh that must share its vertex count and triangles.
@@ -152,6 +186,22 @@ int main(int argc, char** argv) {
   tmpl->add_option("--out", tmplOut, "Output mesh (.obj or .ply)")->required();
   tmpl->add_option("--template", templatePath, "Template file (.zae or .dae)");
 
+  auto* faceLm =
+      app.add_subcommand("face-landmarks", "Write the template's face landmarks as JSON");
+  std::string faceLmOut;
+  faceLm->add_option("--out", faceLmOut, "Output .json (assets/face_landmarks.json)")->required();
+  faceLm->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
+  auto* expr = app.add_subcommand("expression", "Pose a face with the expression rig");
+  std::vector<std::string> exprSettings;
+  std::string exprRest, exprOut;
+  expr->add_option("SETTING", exprSettings, "NAME=WEIGHT (WEIGHT 1 if left out), e.g. smile_L=0.5")
+      ->required();
+  expr->add_option("--rest", exprRest,
+                   "Rest shape of the template (.obj/.ply); default the template");
+  expr->add_option("--out", exprOut, "Output mesh (.obj or .ply)")->required();
+  expr->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
   auto* rla = app.add_subcommand("rla", "RL / RA vectors of POSE against REST (paper Eq. 1)");
   std::string restPath, posePath, rlaOut;
   rla->add_option("REST", restPath, "Rest mesh (.obj or .ply)")->required();
@@ -180,6 +230,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (*tmpl) runTemplate(templatePath, tmplOut);
+    if (*faceLm) runFaceLandmarks(templatePath, faceLmOut);
+    if (*expr) runExpression(templatePath, exprRest, exprSettings, exprOut);
     if (*rla) runRla(restPath, posePath, rlaOut);
     if (*rec) runReconstruct(recRest, recRla, recOut);
     if (*bench) runBench(templatePath, runs, json);

@@ -4,4 +4,4 @@ add_library(core STATIC ${PANOMAN_CORE_SOURCES})
 target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(core
   PUBLIC Eigen3::Eigen
-  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD)
+  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD nlohmann_json::nlohmann_json)

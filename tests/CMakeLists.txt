@@ -11,6 +11,7 @@ target_link_libraries(panoman_tests PRIVATE
   core GTest::gtest_main nlohmann_json::nlohmann_json libzip::zip)
 target_compile_definitions(panoman_tests PRIVATE
   PANOMAN_CLI="$<TARGET_FILE:panoman>"
-  PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+  PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(panoman_tests panoman)
 gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
