@@ -349,8 +349,8 @@ void buildEye(Builder& b, int eyeIndex, EyeSocket& eye) {
     for (size_t k = 0; k < r->points.size(); ++k) {
       const double f = r->arc[k] / r->arc.back();
       const bool corner = k == 0 || k + 1 == r->points.size();
-      // Eased in over the last `cornerEase` of arc at each corner, where the blunt ends of the
-      // slit would otherwise be crushed.
+      // Halved at the corners and eased back to full over `cornerEase` of arc, so that the
+      // blunt ends of the slit close most of the way without being crushed.
       const double ease =
           0.5 + 0.5 * smoothstep(0, cornerEase, std::min(r->arc[k], r->arc.back() - r->arc[k]));
       r->angle.push_back(

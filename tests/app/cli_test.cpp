@@ -195,3 +195,20 @@ TEST_F(Cli, DamagedRlaFilesAreRejected) {
                      path("never.obj"),
                  "truncated.npz");
 }
+
+TEST_F(Cli, FaceLandmarksWritesTheAsset) {
+  ASSERT_EQ(panoman("face-landmarks --out " + path("lm.json")).exitCode, 0);
+  std::ifstream a(raw("lm.json")), b(std::string(PANOMAN_ASSETS_DIR) + "/face_landmarks.json");
+  const std::string written((std::istreambuf_iterator<char>(a)), std::istreambuf_iterator<char>());
+  const std::string stored((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(written, stored);
+}
+
+TEST_F(Cli, ExpressionPosesTheTemplate) {
+  ASSERT_EQ(panoman("expression smile_L=0.5 blink_R --out " + path("F.obj")).exitCode, 0);
+  const TriMesh f = readMesh(raw("F.obj"));
+  EXPECT_EQ(f.F, mesh->F);
+  EXPECT_GT((f.V - mesh->V).rowwise().norm().maxCoeff(), 0.003);
+  expectBadInput("expression grin --out " + path("G.obj"), "no expression called 'grin'");
+  expectBadInput("expression smile_L=much --out " + path("G.obj"), "NAME=WEIGHT");
+}
