@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/progress.h"
 #include "core/articulation.h"
 #include "core/error.h"
 #include "core/face_landmarks.h"
@@ -23,6 +24,7 @@
 #include "core/rla.h"
 #include "core/rla_io.h"
 #include "core/skeleton.h"
+#include "core/synth.h"
 #include "core/template_mesh.h"
 #include "core/topology.h"
 
@@ -113,6 +115,29 @@ void runExpression(const std::string& templatePath, const std::string& restPath,
     w[static_cast<size_t>(expressionIndex(name))] = value;
   }
   writeMesh(out, TriMesh{applyExpressions(rig, rest.V, w), rest.F});
+}
+
+void runSynth(const std::string& templatePath, SynthOptions options) {
+  const TemplateRig rig = buildTemplateRig(templatePath, defaultAssetsDir());
+  checkSynthInputs(rig, options);  // fail with one line before any progress is shown
+  app::ProgressBar bar;
+  options.progress = std::ref(bar);
+  const SynthReport r = synthesiseDataset(rig, options);
+  std::printf("dataset in %s (%.1f s): %d identities, extra self-intersections at most %d\n",
+              options.outDir.c_str(), r.seconds, r.identities, r.identitySelfIntersectionsMax);
+  std::printf("shape PCA explained variance:");
+  double total = 0;
+  for (double v : r.explainedVariance) {
+    total += v;
+    std::printf(" %.3f", v);
+  }
+  std::printf(" (10 components: %.3f)\n", total);
+  std::printf("%-6s %8s %10s %9s %14s %16s %7s\n", "subset", "samples", "identities", "redrawn",
+              "max inverted %", "edge ratio range", "finite");
+  for (const SubsetQuality& q : r.subsets)
+    std::printf("%-6s %8d %10d %9d %14.4f %8.3f..%-7.3f %7s\n", q.name.c_str(), q.samples,
+                q.identities, q.rejected, 100.0 * q.worstInvertedFraction, q.minEdgeRatio,
+                q.maxEdgeRatio, q.finite ? "yes" : "NO");
 }
 
 /// Reads REST and a second mesh that must share its vertex count and triangles.
@@ -267,6 +292,18 @@ int main(int argc, char** argv) {
   rec->add_option("RLA", recRla, ".npz written by `panoman rla`")->required();
   rec->add_option("--out", recOut, "Output mesh, same vertex order as REST")->required();
 
+  auto* synth = app.add_subcommand(
+      "synth", "Synthesise the built-in training data: identities, body, face and hand subsets");
+  SynthOptions synthOptions;
+  synth->add_option("--out", synthOptions.outDir, "Output folder")->required();
+  synth->add_flag("--quick", synthOptions.quick, "A small dataset (seconds), for tests");
+  synth->add_option("--seed", synthOptions.seed, "Random seed (same seed, same bytes)")
+      ->check(CLI::NonNegativeNumber);
+  synth->add_option("--threads", synthOptions.threads, "Worker threads")->check(CLI::Range(1, 64));
+  synth->add_option("--bvh-dir", synthOptions.bvhDir,
+                    "Folder with 01_01.bvh and Boxing_Toes.bvh (assimp-testmodels)");
+  synth->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
   auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
   bool json = false;
   int runs = 30;
@@ -287,6 +324,7 @@ int main(int argc, char** argv) {
     if (*expr) runExpression(templatePath, exprRest, exprSettings, exprOut);
     if (*rla) runRla(restPath, posePath, rlaOut);
     if (*rec) runReconstruct(recRest, recRla, recOut);
+    if (*synth) runSynth(templatePath, synthOptions);
     if (*bench) runBench(templatePath, runs, json);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());

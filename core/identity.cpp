@@ -1,7 +1,6 @@
 #include "core/identity.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -31,9 +30,10 @@ Points vertexNormals(const Points& V, const Triangles& F) {
 
 const std::vector<std::string>& IdentityParams::names() {
   static const std::vector<std::string> n = {
-      "height",     "upper_arm",  "forearm",     "thigh",      "shank",      "torso",  "neck",
-      "shoulder_width", "hip_width", "arm_girth", "leg_girth", "chest_girth", "waist_girth",
-      "neck_girth", "muscle",     "belly_m",     "fat_m",      "head",       "hand",   "foot"};
+      "height",    "upper_arm",   "forearm",        "thigh",      "shank",
+      "torso",     "neck",        "shoulder_width", "hip_width",  "arm_girth",
+      "leg_girth", "chest_girth", "waist_girth",    "neck_girth", "muscle",
+      "belly_m",   "fat_m",       "head",           "hand",       "foot"};
   return n;
 }
 
@@ -177,8 +177,9 @@ IdentityGenerator::IdentityGenerator(const Points& V, const Triangles& F, const 
     if (spine1 < 0) continue;
     const Vec3 d = V.row(v).transpose() - belly;
     const double front = std::clamp((V(v, 2) - (belly.z() - 0.12)) / 0.08, 0.0, 1.0);
-    bellyMask_[v] = torso * front *
-                    std::exp(-0.5 * (d.x() * d.x() / (0.12 * 0.12) + d.y() * d.y() / (0.11 * 0.11)));
+    bellyMask_[v] =
+        torso * front *
+        std::exp(-0.5 * (d.x() * d.x() / (0.12 * 0.12) + d.y() * d.y() / (0.11 * 0.11)));
   }
   floor_ = V.col(1).minCoeff();
 }

@@ -5,7 +5,6 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
-
 #include <random>
 #include <string>
 #include <vector>
@@ -18,8 +17,8 @@ namespace panoman {
 /// Shape parameters of one person, each a relative change against the template (0 = template)
 /// unless it says metres. Left and right sides always change together.
 struct IdentityParams {
-  double height = 0;         ///< log of the overall scale
-  double upperArm = 0;       ///< bone-length scales - 1
+  double height = 0;    ///< log of the overall scale
+  double upperArm = 0;  ///< bone-length scales - 1
   double forearm = 0;
   double thigh = 0;
   double shank = 0;
@@ -32,10 +31,10 @@ struct IdentityParams {
   double chestGirth = 0;
   double waistGirth = 0;
   double neckGirth = 0;
-  double muscle = 0;         ///< extra girth mid-bone on upper arms, forearms, thighs, calves
-  double belly_m = 0;        ///< outward displacement at the belly (m)
-  double fat_m = 0;          ///< outward displacement of the whole body but hands, face, feet (m)
-  double head = 0;           ///< uniform scales - 1
+  double muscle = 0;   ///< extra girth mid-bone on upper arms, forearms, thighs, calves
+  double belly_m = 0;  ///< outward displacement at the belly (m)
+  double fat_m = 0;    ///< outward displacement of the whole body but hands, face, feet (m)
+  double head = 0;     ///< uniform scales - 1
   double hand = 0;
   double foot = 0;
 

@@ -1,7 +1,6 @@
 #include "core/pose_sampler.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 
@@ -15,10 +14,13 @@ using Mat3 = Eigen::Matrix3d;
 
 bool startsWith(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
 bool endsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-Mat3 rot(double angle, const Vec3& axis) { return Eigen::AngleAxisd(angle, axis).toRotationMatrix(); }
+Mat3 rot(double angle, const Vec3& axis) {
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
 
 struct Index {
   const Joints& joints;
@@ -69,8 +71,8 @@ std::vector<JointFrame> anatomicalFrames(const Joints& joints) {
       f.twist = Vec3::UnitY();
     }
     const std::string side = endsWith(n, "_l") ? "_l" : (endsWith(n, "_r") ? "_r" : "");
-    const bool arm = startsWith(n, "shoulder") || startsWith(n, "elbow") || startsWith(n, "wrist") ||
-                     startsWith(n, "clavicle");
+    const bool arm = startsWith(n, "shoulder") || startsWith(n, "elbow") ||
+                     startsWith(n, "wrist") || startsWith(n, "clavicle");
     bool finger = false;
     for (const char* k : kFingers) finger |= startsWith(n, k);
     if (arm && !side.empty()) {
@@ -156,7 +158,7 @@ SkeletonPose sampleBodyPose(const Joints& joints, const std::vector<JointFrame>&
 }
 
 const std::vector<std::string>& handGestureNames() {
-  static const std::vector<std::string> names = {"relaxed", "fist", "point", "pinch",
+  static const std::vector<std::string> names = {"relaxed", "fist",   "point", "pinch",
                                                  "ok",      "spread", "claw"};
   return names;
 }
@@ -170,31 +172,34 @@ struct Gesture {
 };
 
 Gesture gesture(const std::string& name) {
-  const Gesture relaxed{{{0.15, 0.2, 0.2}, {0.3, 0.4, 0.3}, {0.35, 0.45, 0.3}, {0.4, 0.5, 0.35},
-                         {0.45, 0.55, 0.4}},
-                        0.05};
+  const Gesture relaxed{
+      {{0.15, 0.2, 0.2}, {0.3, 0.4, 0.3}, {0.35, 0.45, 0.3}, {0.4, 0.5, 0.35}, {0.45, 0.55, 0.4}},
+      0.05};
   if (name == "fist")
     return {{{0.5, 0.7, 0.7}, {1.45, 1.6, 1.0}, {1.5, 1.6, 1.0}, {1.5, 1.6, 1.0}, {1.5, 1.6, 1.0}},
             0.0};
   if (name == "point")
-    return {{{0.5, 0.6, 0.5}, {0.05, 0.05, 0.05}, {1.5, 1.6, 1.0}, {1.5, 1.6, 1.0},
-             {1.5, 1.6, 1.0}},
-            0.0};
+    return {
+        {{0.5, 0.6, 0.5}, {0.05, 0.05, 0.05}, {1.5, 1.6, 1.0}, {1.5, 1.6, 1.0}, {1.5, 1.6, 1.0}},
+        0.0};
   if (name == "pinch")
-    return {{{0.55, 0.45, 0.45}, {0.65, 0.75, 0.4}, {0.45, 0.5, 0.3}, {0.45, 0.55, 0.35},
+    return {{{0.55, 0.45, 0.45},
+             {0.65, 0.75, 0.4},
+             {0.45, 0.5, 0.3},
+             {0.45, 0.55, 0.35},
              {0.5, 0.6, 0.4}},
             0.05};
   if (name == "ok")
-    return {{{0.5, 0.55, 0.6}, {0.75, 1.0, 0.6}, {0.1, 0.1, 0.05}, {0.15, 0.1, 0.05},
-             {0.2, 0.15, 0.1}},
-            0.15};
+    return {
+        {{0.5, 0.55, 0.6}, {0.75, 1.0, 0.6}, {0.1, 0.1, 0.05}, {0.15, 0.1, 0.05}, {0.2, 0.15, 0.1}},
+        0.15};
   if (name == "spread")
     return {{{-0.1, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}},
             0.3};
   if (name == "claw")
-    return {{{0.3, 0.6, 0.6}, {0.1, 1.2, 1.0}, {0.1, 1.25, 1.0}, {0.1, 1.25, 1.0},
-             {0.1, 1.25, 1.0}},
-            0.15};
+    return {
+        {{0.3, 0.6, 0.6}, {0.1, 1.2, 1.0}, {0.1, 1.25, 1.0}, {0.1, 1.25, 1.0}, {0.1, 1.25, 1.0}},
+        0.15};
   return relaxed;
 }
 

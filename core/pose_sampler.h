@@ -5,7 +5,6 @@
 // the arm, the palm), so they follow any identity.
 
 #include <Eigen/Core>
-
 #include <random>
 #include <string>
 #include <vector>

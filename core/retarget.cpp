@@ -1,7 +1,6 @@
 #include "core/retarget.h"
 
 #include <Eigen/Geometry>
-
 #include <algorithm>
 
 #include "core/error.h"
@@ -33,8 +32,11 @@ RetargetMap cmuMap() {
 }
 
 RetargetMap boxingMap() {
-  RetargetMap m = {{"Hips", "pelvis"}, {"Ab", "spine1"}, {"Chest", "spine3"},
-                   {"Neck", "neck"},   {"Head", "head"}};
+  RetargetMap m = {{"Hips", "pelvis"},
+                   {"Ab", "spine1"},
+                   {"Chest", "spine3"},
+                   {"Neck", "neck"},
+                   {"Head", "head"}};
   for (const auto& [side, s] : {std::pair{"Left", "_l"}, std::pair{"Right", "_r"}}) {
     const std::string S = side;
     for (const auto& e : RetargetMap{{S + "Collar", "clavicle"},
@@ -60,11 +62,12 @@ Eigen::Matrix3d minimalRotation(const Eigen::Vector3d& a, const Eigen::Vector3d&
 RetargetMap retargetMapFor(const BvhMotion& motion, const std::string& source) {
   const RetargetMap map = motion.jointIndex("LowerBack") >= 0 ? cmuMap() : boxingMap();
   for (const BvhJoint& j : motion.joints) {
-    const bool known = std::any_of(map.begin(), map.end(),
-                                   [&](const auto& e) { return e.first == j.name; });
+    const bool known =
+        std::any_of(map.begin(), map.end(), [&](const auto& e) { return e.first == j.name; });
     if (!known)
-      throw Error(source + ": BVH joint '" + j.name +
-                  "' cannot be mapped to the template skeleton (known: CMU and Boxing_Toes naming)");
+      throw Error(
+          source + ": BVH joint '" + j.name +
+          "' cannot be mapped to the template skeleton (known: CMU and Boxing_Toes naming)");
   }
   return map;
 }

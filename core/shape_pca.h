@@ -2,7 +2,6 @@
 // Shape PCA of rest shapes (paper Eq. 2): B_S(alpha) = mean + S alpha.
 
 #include <Eigen/Core>
-
 #include <vector>
 
 #include "core/mesh.h"

@@ -2,7 +2,6 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Geometry>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -59,10 +58,8 @@ void cotanStiffness(const Points& V, const Triangles& F, Eigen::SparseMatrix<dou
 
 }  // namespace
 
-Eigen::SparseMatrix<double, Eigen::RowMajor> computeBoneHeatWeights(const Points& V,
-                                                                    const Triangles& F,
-                                                                    const Joints& joints,
-                                                                    const BoneHeatOptions& options) {
+Eigen::SparseMatrix<double, Eigen::RowMajor> computeBoneHeatWeights(
+    const Points& V, const Triangles& F, const Joints& joints, const BoneHeatOptions& options) {
   const int nv = static_cast<int>(V.rows());
   const int nj = static_cast<int>(joints.names.size());
   if (joints.rest.rows() != nj || static_cast<int>(joints.parents.size()) != nj)
@@ -184,8 +181,8 @@ void skeletonTransforms(const Joints& joints, const SkeletonPose& pose,
                         std::vector<Eigen::Matrix3d>& R, std::vector<Eigen::Vector3d>& t) {
   const int nj = static_cast<int>(joints.names.size());
   if (static_cast<int>(pose.local.size()) != nj)
-    throw Error("pose has " + std::to_string(pose.local.size()) + " joint rotations, the skeleton " +
-                std::to_string(nj));
+    throw Error("pose has " + std::to_string(pose.local.size()) +
+                " joint rotations, the skeleton " + std::to_string(nj));
   R.resize(nj);
   t.resize(nj);
   for (int j = 0; j < nj; ++j) {
@@ -264,8 +261,7 @@ Points skinMesh(const SkinningRig& rig, const Points& restV, const SkeletonPose&
     Eigen::Quaterniond br(0, 0, 0, 0), bd(0, 0, 0, 0), pivot(1, 0, 0, 0);
     bool first = true;
     Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator tf(rig.twistFraction, v);
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(rig.weights, v); it;
-         ++it) {
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(rig.weights, v); it; ++it) {
       const int j = static_cast<int>(it.col());
       DualQuat q = dq[j];
       if (anyTwist && rig.twistChild[j] >= 0) {

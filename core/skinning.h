@@ -6,7 +6,6 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
-
 #include <string>
 #include <vector>
 
@@ -28,9 +27,9 @@ struct BoneHeatOptions {
   /// Per joint: end point of the bone of a joint without skinned children (fingertip, top of the
   /// head, toe tip); NaN rows where there is none. Empty: leaves get no bone of their own.
   Points tips;
-  int maxInfluences = 12;         ///< weights kept per vertex (largest first)
-  double minWeight = 1e-2;        ///< soft threshold subtracted from every weight before renormalising
-  double heat = 1.0;              ///< Baran & Popovic's c in H = c / d^2
+  int maxInfluences = 12;   ///< weights kept per vertex (largest first)
+  double minWeight = 1e-2;  ///< soft threshold subtracted from every weight before renormalising
+  double heat = 1.0;        ///< Baran & Popovic's c in H = c / d^2
   /// Diffusion length (m) of a final implicit smoothing (M + s^2 K) W' = M W of the weights, which
   /// removes jumps across small features (nipples, ears, knuckles) where the nearest visible bone
   /// changes from one vertex to the next. 0 disables it.
@@ -57,7 +56,8 @@ struct SkinningRig {
   /// split into swing and twist about that axis; the twist reaches a vertex in proportion to
   /// twistFraction, from 0 at the joint to 1 at the child, so it spreads along the bone.
   std::vector<int> twistChild;
-  Eigen::SparseMatrix<double, Eigen::RowMajor> twistFraction;  ///< #V by #J, same pattern as weights
+  Eigen::SparseMatrix<double, Eigen::RowMajor>
+      twistFraction;  ///< #V by #J, same pattern as weights
 };
 
 /// Sets twistChild for the named joints (each twisted along its first child) and computes the

@@ -39,7 +39,8 @@ Points leafTips(const Points& V, const Joints& joints) {
     if (n == "head") leaf = true;  // its children (jaw, eyes) carry no skin of their own
     if (!leaf || p < 0 || n == "jaw" || n.rfind("eye", 0) == 0) continue;
     const Eigen::Vector3d a = joints.rest.row(p).transpose(), b = joints.rest.row(j).transpose();
-    const Eigen::Vector3d u = n == "head" ? Eigen::Vector3d::UnitY() : Eigen::Vector3d((b - a).normalized());
+    const Eigen::Vector3d u =
+        n == "head" ? Eigen::Vector3d::UnitY() : Eigen::Vector3d((b - a).normalized());
     const double radius = n == "head" ? 0.08 : 0.6 * (b - a).norm();
     double best = 0;
     for (Eigen::Index v = 0; v < V.rows(); ++v) {

@@ -42,10 +42,9 @@ int TriangleBvh::build(int first, int count, int depth) {
   int axis;
   box.sizes().maxCoeff(&axis);
   const int mid = first + count / 2;
-  std::nth_element(order_.begin() + first, order_.begin() + mid, order_.begin() + first + count,
-                   [&](int x, int y) {
-                     return boxes_[x].center()[axis] < boxes_[y].center()[axis];
-                   });
+  std::nth_element(
+      order_.begin() + first, order_.begin() + mid, order_.begin() + first + count,
+      [&](int x, int y) { return boxes_[x].center()[axis] < boxes_[y].center()[axis]; });
   const int left = build(first, mid - first, depth + 1);
   const int right = build(mid, first + count - mid, depth + 1);
   nodes_[id].left = left;

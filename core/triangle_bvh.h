@@ -4,7 +4,6 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-
 #include <vector>
 
 #include "core/mesh.h"
@@ -26,8 +25,8 @@ class TriangleBvh {
   bool edgeCrossesSurface(int va, int vb, const Eigen::Vector3d& a, const Eigen::Vector3d& b) const;
 
   /// Number of edges of `topo`-style list (#E by 2 vertex indices) crossing the surface.
-  int countSelfIntersections(const Points& V,
-                             const Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>& edges) const;
+  int countSelfIntersections(
+      const Points& V, const Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>& edges) const;
 
  private:
   struct Node {
