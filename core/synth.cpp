@@ -103,6 +103,16 @@ SkeletonPose attenuated(const SkeletonPose& pose, double s) {
 double attenuation(int attempt) { return attempt < 3 ? 1.0 : std::pow(0.85, attempt - 2); }
 constexpr int kMaxAttempts = 60;
 
+/// Identity parameters toned down towards the template by `s`.
+IdentityParams scaled(IdentityParams p, double s) {
+  for (double* v : {&p.height, &p.upperArm, &p.forearm, &p.thigh, &p.shank, &p.torso, &p.neck,
+                    &p.shoulderWidth, &p.hipWidth, &p.armGirth, &p.legGirth, &p.chestGirth,
+                    &p.waistGirth, &p.neckGirth, &p.muscle, &p.belly_m, &p.fat_m, &p.head,
+                    &p.hand, &p.foot})
+    *v *= s;
+  return p;
+}
+
 Quality check(const Topology& topo, const Points& rest, const Points& V) {
   Quality q;
   q.finite = V.allFinite();
@@ -241,10 +251,10 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   parallelFor(n.identities, options.threads, "identities", options.progress, [&](int i) {
     for (int attempt = 0;; ++attempt) {
       auto rng = streamRng(options.seed, 1, i, attempt);
-      const IdentityParams p = sampleIdentity(rng);
+      const IdentityParams p = scaled(sampleIdentity(rng), attenuation(attempt));
       auto id = generator.make(p);
       const int c = TriangleBvh(id.V, rig.mesh.F).countSelfIntersections(id.V, rig.topo.edges());
-      if (c > templateCrossings && attempt < 20) continue;
+      if (c > templateCrossings && attempt < kMaxAttempts) continue;
       params[i] = p;
       rests[i] = std::move(id.V);
       joints[i] = std::move(id.joints);
