@@ -1,5 +1,4 @@
 #include "core/face_landmarks.h"
-#include "core/skeleton.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -18,6 +17,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/skeleton.h"
 
 namespace panoman {
 namespace {
@@ -318,7 +318,6 @@ int FaceLandmarks::vertex(std::string_view name) const {
     if (p.name == name) return p.vertex;
   throw Error("face landmarks: no landmark called '" + std::string(name) + "'");
 }
-
 
 FaceLandmarks computeFaceLandmarks(const Points& V, const Triangles& F) {
   const int nv = static_cast<int>(V.rows());

@@ -166,6 +166,7 @@ IdentityGenerator::IdentityGenerator(const Points& V, const Triangles& F, const 
         belly = V.row(v).transpose();
       }
   }
+  belly.x() = 0;  // on the midline, so the mask is mirror-symmetric
   for (int v = 0; v < n; ++v) {
     double torso = 0, limbsAndTrunk = 0;
     for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(weights, v); it; ++it) {

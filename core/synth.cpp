@@ -105,10 +105,10 @@ constexpr int kMaxAttempts = 60;
 
 /// Identity parameters toned down towards the template by `s`.
 IdentityParams scaled(IdentityParams p, double s) {
-  for (double* v : {&p.height, &p.upperArm, &p.forearm, &p.thigh, &p.shank, &p.torso, &p.neck,
-                    &p.shoulderWidth, &p.hipWidth, &p.armGirth, &p.legGirth, &p.chestGirth,
-                    &p.waistGirth, &p.neckGirth, &p.muscle, &p.belly_m, &p.fat_m, &p.head,
-                    &p.hand, &p.foot})
+  for (double* v : {&p.height,   &p.upperArm,   &p.forearm,       &p.thigh,     &p.shank,
+                    &p.torso,    &p.neck,       &p.shoulderWidth, &p.hipWidth,  &p.armGirth,
+                    &p.legGirth, &p.chestGirth, &p.waistGirth,    &p.neckGirth, &p.muscle,
+                    &p.belly_m,  &p.fat_m,      &p.head,          &p.hand,      &p.foot})
     *v *= s;
   return p;
 }

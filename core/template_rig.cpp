@@ -1,5 +1,6 @@
 #include "core/template_rig.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -55,6 +56,34 @@ Points leafTips(const Points& V, const Joints& joints) {
   return tips;
 }
 
+/// The mean of the weights and their mirror image (vertex i <-> its mirror partner, joint _l <->
+/// _r), so left and right skin move alike exactly; bone heat alone breaks ties on the midline
+/// by rounding.
+Eigen::SparseMatrix<double, Eigen::RowMajor> symmetrised(
+    const Eigen::SparseMatrix<double, Eigen::RowMajor>& W, const Points& V,
+    const std::vector<std::string>& names) {
+  const std::vector<int> mirror = mirrorMap(V);
+  const int nj = static_cast<int>(names.size());
+  std::vector<int> partner(nj);
+  for (int j = 0; j < nj; ++j) {
+    std::string n = names[j];
+    const std::string tail = n.size() > 2 ? n.substr(n.size() - 2) : "";
+    if (tail == "_l") n.back() = 'r';
+    if (tail == "_r") n.back() = 'l';
+    const auto it = std::find(names.begin(), names.end(), n);
+    partner[j] = it == names.end() ? j : static_cast<int>(it - names.begin());
+  }
+  std::vector<Eigen::Triplet<double>> t;
+  for (int v = 0; v < W.outerSize(); ++v)
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it) {
+      t.emplace_back(v, static_cast<int>(it.col()), 0.5 * it.value());
+      t.emplace_back(mirror[v], partner[it.col()], 0.5 * it.value());
+    }
+  Eigen::SparseMatrix<double, Eigen::RowMajor> out(W.rows(), W.cols());
+  out.setFromTriplets(t.begin(), t.end());
+  return out;
+}
+
 }  // namespace
 
 TemplateRig buildTemplateRig(const std::string& templatePath, const std::string& assetsDir) {
@@ -72,7 +101,9 @@ TemplateRig buildTemplateRig(const std::string& templatePath, const std::string&
     if (n == "jaw" || n.rfind("eye", 0) == 0) options.skinned[j] = false;  // the face rig's
   }
   options.tips = leafTips(rig.mesh.V, rig.skin.joints);
-  rig.skin.weights = computeBoneHeatWeights(rig.mesh.V, rig.mesh.F, rig.skin.joints, options);
+  rig.skin.weights =
+      symmetrised(computeBoneHeatWeights(rig.mesh.V, rig.mesh.F, rig.skin.joints, options),
+                  rig.mesh.V, rig.skeleton.names);
   setTwistJoints(rig.skin, rig.mesh.V, twistJointNames());
   return rig;
 }

@@ -1,6 +1,5 @@
 // Face landmarks on the real template: mirror pairs, where they lie, the loops, the asset.
 #include "core/face_landmarks.h"
-#include "core/skeleton.h"
 
 #include <gtest/gtest.h>
 
@@ -11,6 +10,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/skeleton.h"
 #include "core/template_mesh.h"
 
 using namespace panoman;
