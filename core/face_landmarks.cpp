@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/topology.h"
 #include "core/skeleton.h"
 
 namespace panoman {
@@ -113,20 +114,6 @@ std::vector<int> traceLoop(const QuadMesh& q, int a, int b, int maxLength) {
 // ---------------------------------------------------------------------------------------------
 // Geometry helpers.
 
-std::vector<std::vector<int>> vertexNeighbors(const Triangles& F, int numVertices) {
-  std::vector<std::vector<int>> adj(numVertices);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      adj[a].push_back(b);
-      adj[b].push_back(a);
-    }
-  for (auto& list : adj) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return adj;
-}
 
 /// Signed mean curvature per vertex (1/m): H = -(Delta p . n) / 2 with the cotangent Laplacian
 /// Delta p and the area-weighted normal n; positive where the surface is convex (1/r on a sphere

@@ -12,6 +12,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "core/topology.h"
 
 namespace panoman {
 namespace {
@@ -85,20 +86,6 @@ std::string mirrorName(const std::string& n) {
 // ---------------------------------------------------------------------------------------------
 // Mesh helpers.
 
-std::vector<std::vector<int>> vertexNeighbors(const Triangles& F, int numVertices) {
-  std::vector<std::vector<int>> adj(numVertices);
-  for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      adj[a].push_back(b);
-      adj[b].push_back(a);
-    }
-  for (auto& list : adj) {
-    std::sort(list.begin(), list.end());
-    list.erase(std::unique(list.begin(), list.end()), list.end());
-  }
-  return adj;
-}
 
 /// Vertices on the far side of the closed loop `loop` from `outside` (a genus-0 surface: the
 /// loop cuts it in two). The loop itself is not included.

@@ -20,6 +20,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "core/template_mesh.h"
 
 namespace panoman {
@@ -49,22 +50,6 @@ std::string shown(std::string_view token) {
   return "'" + s + (token.size() > 32 ? "...'" : "'");
 }
 
-bool isSpace(char c) {
-  return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
-}
-
-std::vector<std::string_view> tokens(std::string_view text) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < text.size()) {
-    while (i < text.size() && isSpace(text[i])) ++i;
-    std::size_t j = i;
-    while (j < text.size() && !isSpace(text[j])) ++j;
-    if (j > i) out.push_back(text.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
 
 /// The whole token as a double (a leading '+' is allowed); false if it is not a number.
 bool parseReal(std::string_view tok, double& v) {

@@ -18,6 +18,7 @@
 #include <string_view>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace panoman {
 
@@ -81,19 +82,6 @@ constexpr std::string_view kRetry =
 
 bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f'; }
 
-/// Whitespace-separated tokens of an XML text node.
-std::vector<std::string_view> tokens(std::string_view text) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < text.size()) {
-    while (i < text.size() && isSpace(text[i])) ++i;
-    std::size_t j = i;
-    while (j < text.size() && !isSpace(text[j])) ++j;
-    if (j > i) out.push_back(text.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
 
 std::string shown(std::string_view token) {
   std::string s(token.substr(0, 32));

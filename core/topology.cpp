@@ -124,4 +124,19 @@ void Topology::requireClosedConnected(const std::string& what) const {
                 " vertices belong to no triangle; remove them");
 }
 
+std::vector<std::vector<int>> vertexNeighbors(const Triangles& F, int numVertices) {
+  std::vector<std::vector<int>> adj(numVertices);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      adj[a].push_back(b);
+      adj[b].push_back(a);
+    }
+  for (auto& list : adj) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+  return adj;
+}
+
 }  // namespace panoman

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "core/mesh.h"
 
@@ -65,5 +66,9 @@ class Topology {
   Triangles faceEdges_;
   Triangles faceNeighbors_;
 };
+
+/// Sorted, unique neighbours of each vertex through the triangles' edges.
+///   F  #F by 3 triangles with indices in [0, numVertices);  returns numVertices lists
+std::vector<std::vector<int>> vertexNeighbors(const Triangles& F, int numVertices);
 
 }  // namespace panoman
