@@ -295,69 +295,63 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
     s.resize(count);
     return s;
   };
-  const std::vector<double> noExpression(ne, 0.0);
+
+  // Every sample: a random identity of the subset and a draw; draws that fail the checks are
+  // redrawn, toned down from the third attempt on.
+  auto fill = [&](Subset& s, int ids, std::uint64_t purpose, const auto& draw) {
+    parallelFor(static_cast<int>(s.identity.size()), options.threads, s.name, options.progress,
+                [&](int i) {
+                  for (int attempt = 0;; ++attempt) {
+                    auto rng = streamRng(options.seed, purpose, i, attempt);
+                    const int id = std::uniform_int_distribution<int>(0, ids - 1)(rng);
+                    Eigen::MatrixXd theta = Eigen::MatrixXd::Zero(nj, 3);
+                    std::vector<double> expression(ne, 0.0);
+                    const Points V = draw(rng, id, attenuation(attempt), theta, expression);
+                    const Quality q = check(rig.topo, rests[id], V);
+                    if (!q.ok() && attempt < kMaxAttempts) continue;
+                    s.store(i, V, theta, expression);
+                    s.identity[i] = id;
+                    s.quality[i] = q;
+                    s.attempts[i] = attempt;
+                    return;
+                  }
+                });
+  };
 
   Subset body = makeSubset("body", n.body, n.bodyIds);
-  parallelFor(n.body, options.threads, "body", options.progress, [&](int i) {
-    for (int attempt = 0;; ++attempt) {
-      auto rng = streamRng(options.seed, 3, i, attempt);
-      const int id = std::uniform_int_distribution<int>(0, n.bodyIds - 1)(rng);
-      // Half motion capture, half poses within joint limits.
-      const bool mocap = std::uniform_int_distribution<int>(0, 1)(rng) == 0;
-      const int k = mocap ? std::uniform_int_distribution<int>(0, mocapPoses - 1)(rng)
-                          : std::uniform_int_distribution<int>(
-                                mocapPoses, static_cast<int>(poses.size()) - 1)(rng);
-      const SkeletonPose pose = attenuated(poses[k], attenuation(attempt));
-      const Points V = skinMesh(rigs[id], rests[id], pose);
-      const Quality q = check(rig.topo, rests[id], V);
-      if (!q.ok() && attempt < kMaxAttempts) continue;
-      body.store(i, V, poseToAxisAngle(pose), noExpression);
-      body.identity[i] = id;
-      body.quality[i] = q;
-      body.attempts[i] = attempt;
-      return;
-    }
-  });
+  fill(
+      body, n.bodyIds, 3,
+      [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd& theta, std::vector<double>&) {
+        // Half motion capture, half poses within joint limits.
+        const bool mocap = std::uniform_int_distribution<int>(0, 1)(rng) == 0;
+        const int last = static_cast<int>(poses.size()) - 1;
+        const int k = mocap ? std::uniform_int_distribution<int>(0, mocapPoses - 1)(rng)
+                            : std::uniform_int_distribution<int>(mocapPoses, last)(rng);
+        const SkeletonPose pose = attenuated(poses[k], tone);
+        theta = poseToAxisAngle(pose);
+        return skinMesh(rigs[id], rests[id], pose);
+      });
 
   Subset face = makeSubset("face", n.face, n.faceIds);
-  parallelFor(n.face, options.threads, "face", options.progress, [&](int i) {
-    for (int attempt = 0;; ++attempt) {
-      auto rng = streamRng(options.seed, 4, i, attempt);
-      const int id = std::uniform_int_distribution<int>(0, n.faceIds - 1)(rng);
-      // One to three expressions at a time, at random strengths.
-      std::vector<double> w(ne, 0.0);
-      const int k = std::uniform_int_distribution<int>(1, 3)(rng);
-      for (int e = 0; e < k; ++e)
-        w[std::uniform_int_distribution<int>(0, ne - 1)(rng)] =
-            std::uniform_real_distribution<double>(0.3, 1.0)(rng) * attenuation(attempt);
-      const Points V = applyExpressions(faceRigs[id], rests[id], w);
-      const Quality q = check(rig.topo, rests[id], V);
-      if (!q.ok() && attempt < kMaxAttempts) continue;
-      face.store(i, V, Eigen::MatrixXd::Zero(nj, 3), w);
-      face.identity[i] = id;
-      face.quality[i] = q;
-      face.attempts[i] = attempt;
-      return;
-    }
-  });
+  fill(face, n.faceIds, 4,
+       [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd&, std::vector<double>& w) {
+         // One to three expressions at a time, at random strengths.
+         const int k = std::uniform_int_distribution<int>(1, 3)(rng);
+         for (int e = 0; e < k; ++e)
+           w[std::uniform_int_distribution<int>(0, ne - 1)(rng)] =
+               std::uniform_real_distribution<double>(0.3, 1.0)(rng) * tone;
+         return applyExpressions(faceRigs[id], rests[id], w);
+       });
 
   Subset hand = makeSubset("hand", n.hand, n.handIds);
-  parallelFor(n.hand, options.threads, "hand", options.progress, [&](int i) {
-    for (int attempt = 0;; ++attempt) {
-      auto rng = streamRng(options.seed, 5, i, attempt);
-      const int id = std::uniform_int_distribution<int>(0, n.handIds - 1)(rng);
-      const SkeletonPose pose = attenuated(sampleHandPose(rigs[id].joints, identityFrames[id], rng),
-                                           attenuation(attempt));
-      const Points V = skinMesh(rigs[id], rests[id], pose);
-      const Quality q = check(rig.topo, rests[id], V);
-      if (!q.ok() && attempt < kMaxAttempts) continue;
-      hand.store(i, V, poseToAxisAngle(pose), noExpression);
-      hand.identity[i] = id;
-      hand.quality[i] = q;
-      hand.attempts[i] = attempt;
-      return;
-    }
-  });
+  fill(
+      hand, n.handIds, 5,
+      [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd& theta, std::vector<double>&) {
+        const SkeletonPose pose =
+            attenuated(sampleHandPose(rigs[id].joints, identityFrames[id], rng), tone);
+        theta = poseToAxisAngle(pose);
+        return skinMesh(rigs[id], rests[id], pose);
+      });
 
   // Write everything; each file appears complete or not at all.
   SynthReport report;

@@ -80,7 +80,6 @@ constexpr std::string_view kRetry =
     "; reinstall assimp-testmodels (apt-get install --reinstall assimp-testmodels) or pass an "
     "intact human.zae";
 
-bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f'; }
 
 
 std::string shown(std::string_view token) {
