@@ -202,8 +202,6 @@ void writeContactSheet(const std::string& path, const Subset& s, const Triangles
   writePng(path, contactSheet(tiles, focus.empty() ? 12 : 8));
 }
 
-}  // namespace
-
 constexpr const char* kClips[] = {"01_01.bvh", "Boxing_Toes.bvh"};  // never 01_03.bvh
 
 BvhReadOptions clipReadOptions() {
@@ -212,12 +210,18 @@ BvhReadOptions clipReadOptions() {
   return ro;
 }
 
-void checkSynthInputs(const TemplateRig& rig, const SynthOptions& options) {
+void makeOutputFolder(const std::string& dir) {
   std::error_code ec;
-  fs::create_directories(options.outDir, ec);
-  if (ec || !fs::is_directory(options.outDir))
-    throw Error(options.outDir + ": cannot create the output folder (" +
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw Error(dir + ": cannot create the output folder (" +
                 (ec ? ec.message() : std::string("a file is in the way")) + ")");
+}
+
+}  // namespace
+
+void checkSynthInputs(const TemplateRig& rig, const SynthOptions& options) {
+  makeOutputFolder(options.outDir);
   for (const char* clip : kClips) {
     const std::string path = options.bvhDir + "/" + clip;
     const BvhMotion motion = readBvh(path, clipReadOptions());
@@ -231,7 +235,8 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   const int nv = static_cast<int>(rig.mesh.V.rows());
   const int nj = rig.skeleton.numJoints();
   const std::string assets = options.assetsDir.empty() ? defaultAssetsDir() : options.assetsDir;
-  checkSynthInputs(rig, options);
+  // Motion capture first: a missing or broken clip fails before minutes of work.
+  makeOutputFolder(options.outDir);
   std::vector<SkeletonPose> poses;
   for (const char* clip : kClips) {
     const std::string path = options.bvhDir + "/" + clip;
