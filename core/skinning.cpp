@@ -81,6 +81,9 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> computeBoneHeatWeights(
     if (segments.empty() || segments.back().joint != j) segments.push_back({a, a, j});
   }
 
+  for (const auto& [j, end] : options.extraBones)
+    if (j >= 0 && j < nj && skinned(j)) segments.push_back({joints.rest.row(j).transpose(), end, j});
+
   // Nearest visible bone of every vertex.
   const TriangleBvh bvh(V, F);
   Eigen::VectorXd H = Eigen::VectorXd::Zero(nv);

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/mesh.h"
@@ -27,6 +28,9 @@ struct BoneHeatOptions {
   /// Per joint: end point of the bone of a joint without skinned children (fingertip, top of the
   /// head, toe tip); NaN rows where there is none. Empty: leaves get no bone of their own.
   Points tips;
+  /// Extra bones (joint, end point), e.g. from the head into the face so the face follows the
+  /// head rather than the neck.
+  std::vector<std::pair<int, Eigen::Vector3d>> extraBones;
   int maxInfluences = 12;   ///< weights kept per vertex (largest first)
   double minWeight = 1e-2;  ///< soft threshold subtracted from every weight before renormalising
   double heat = 1.0;        ///< Baran & Popovic's c in H = c / d^2

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/face_landmarks.h"
 #include "core/template_mesh.h"
 
 #ifndef PANOMAN_SOURCE_ASSETS
@@ -101,6 +102,16 @@ TemplateRig buildTemplateRig(const std::string& templatePath, const std::string&
     if (n == "jaw" || n.rfind("eye", 0) == 0) options.skinned[j] = false;  // the face rig's
   }
   options.tips = leafTips(rig.mesh.V, rig.skin.joints);
+  // Bones from the head into the face (to 85 % of the way to the skin), so the face is bound to
+  // the head; the face rig moves jaw and lids on top.
+  const FaceLandmarks face = readFaceLandmarks(assetsDir + "/face_landmarks.json");
+  const int head = rig.skeleton.index("head");
+  const Eigen::Vector3d headAt = rig.skin.joints.rest.row(head).transpose();
+  for (const char* name : {"nose_tip", "chin", "mouth_corner_L", "mouth_corner_R", "cheek_L",
+                           "cheek_R", "forehead"}) {
+    const Eigen::Vector3d p = rig.mesh.V.row(face.vertex(name)).transpose();
+    options.extraBones.emplace_back(head, headAt + 0.85 * (p - headAt));
+  }
   rig.skin.weights =
       symmetrised(computeBoneHeatWeights(rig.mesh.V, rig.mesh.F, rig.skin.joints, options),
                   rig.mesh.V, rig.skeleton.names);

@@ -71,6 +71,7 @@ TEST_F(RigFixture, EveryPhalanxHasItsOwnSkinAndTheFaceFollowsTheHead) {
     Eigen::Index best;
     W.row(lm.vertex(name)).maxCoeff(&best);
     EXPECT_EQ(best, head) << name;
+    EXPECT_GT(W(lm.vertex(name), head), 0.9) << name;
   }
 }
 
