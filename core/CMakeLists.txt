@@ -3,6 +3,6 @@ file(GLOB PANOMAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c
 add_library(core STATIC ${PANOMAN_CORE_SOURCES})
 target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(core
-  PUBLIC Eigen3::Eigen
-  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers nlohmann_json::nlohmann_json)
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers)
 target_compile_definitions(core PRIVATE PANOMAN_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets")

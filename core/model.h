@@ -1,0 +1,242 @@
+#pragma once
+// The trained PanoMan model and its evaluation (paper Eq. 3-5).
+//
+//   rest(alpha)   = shape_mean + sum_i alpha_i S_i                                  (Eq. 2)
+//   RL(beta)      = sum_g (mean_rl_g + M_rl_g beta_rl_g) + R_L(beta_body_rl, beta_body_ra)
+//   RA(beta)      = sum_g (mean_ra_g + M_ra_g beta_ra_g) + R_A(beta_body_rl, beta_body_ra)
+//   V(alpha,beta) = g(RL, RA, rest(alpha))                              (Eq. 3-5, Appendix A)
+//
+// g is core/reconstruct.h's Reconstructor. The groups g are body, face and hand; each kind
+// (RL, RA) has its own sparse localized components per group. R = (R_L, R_A) is the MLP
+// correction of the body's components (one hidden ReLU layer with a compressed output head).
+//
+// The neutral pose. The three groups' means add up, so the rest shape is reproduced only when
+//     sum_g (mean_k_g + M_k_g beta_neutral_k_g) + R_k(beta_neutral_body) = 0   for k = rl, ra.
+// A trainer either stores the data means and, as beta_neutral, the weights that cancel them, or
+// stores means that cancel by themselves with beta_neutral = 0 (the default when the file has
+// none). neutralParams() returns alpha = 0 and beta = beta_neutral; evaluating them gives the
+// mean shape exactly when the equation above holds (the loader does not enforce it).
+//
+// The model file is a NumPy .npz (core/npz.h), see saveModel for its arrays. Values are stored
+// as float32 and computed in double.
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <array>
+#include <cstdint>
+#include <nlohmann/json_fwd.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/mesh.h"
+#include "core/reconstruct.h"
+#include "core/topology.h"
+
+namespace panoman {
+
+/// Format version this code writes and the only one it reads.
+inline constexpr std::int32_t kModelFormatVersion = 1;
+/// Number of shape components (alpha has at most this many entries).
+inline constexpr int kModelShapeComponents = 10;
+
+/// The two kinds of edge quantities: relative length change RL and dihedral change RA (Eq. 1).
+enum ModelKind : int { kKindRl = 0, kKindRa = 1 };
+/// The three groups of components.
+enum ModelGroup : int { kGroupBody = 0, kGroupFace = 1, kGroupHand = 2 };
+inline constexpr int kModelKinds = 2;
+inline constexpr int kModelGroups = 3;
+/// File-name parts: kModelKindNames[k] is "rl" / "ra", kModelGroupNames[g] "body" / "face" /
+/// "hand"; arrays are named "{kind}_{group}_...".
+inline constexpr const char* kModelKindNames[kModelKinds] = {"rl", "ra"};
+inline constexpr const char* kModelGroupNames[kModelGroups] = {"body", "face", "hand"};
+
+/// Sparse localized components of one kind and group.
+struct ModelComponents {
+  /// #E mean (RL unitless, RA rad), edge order of Topology.
+  Eigen::VectorXd mean;
+  /// #E by K_g components, compressed column storage; column j is component j. Explicit zeros
+  /// are kept as stored.
+  Eigen::SparseMatrix<double> comp;
+  int numComponents() const { return static_cast<int>(comp.cols()); }
+};
+
+/// The MLP correction R(beta_body_rl, beta_body_ra) -> (R_L, R_A), one hidden layer of H ReLU
+/// units and a compressed output head:
+///   x = concat(beta_body_rl, beta_body_ra)      (2 K_body; K_body = body components per kind)
+///   h = max(0, w1 x + b1)                       (H)
+///   c = w2 h + b2                               (P coefficients)
+///   r = basis_mean + basis^T c                  (2 #E: R_L = r[0, #E), R_A = r[#E, 2 #E))
+/// A full output head (H -> 2 #E) is the special case P = 2 #E with basis = identity and
+/// basis_mean = 0; it is not stored in any other way. H = 0 means no MLP: then P = 0 and
+/// basis_mean = 0, so R = 0 (the loader checks this).
+struct ModelMlp {
+  Eigen::MatrixXd w1;         ///< H by 2 K_body
+  Eigen::VectorXd b1;         ///< H
+  Eigen::MatrixXd w2;         ///< P by H
+  Eigen::VectorXd b2;         ///< P
+  Eigen::MatrixXd basis;      ///< P by 2 #E residual basis (rows: RL part, then RA part)
+  Eigen::VectorXd basisMean;  ///< 2 #E
+  int numHidden() const { return static_cast<int>(w1.rows()); }
+  int numInputs() const { return static_cast<int>(w1.cols()); }
+  int numCoefficients() const { return static_cast<int>(w2.rows()); }
+};
+
+/// A loaded model. Treat as immutable once loaded: ModelEvaluator keeps a reference to it.
+struct PanoManModel {
+  std::int32_t formatVersion = kModelFormatVersion;
+  Triangles faces;                                               ///< #F by 3 vertex indices
+  Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor> edges;  ///< #E by 2, Topology's order
+  Points shapeMean;                                              ///< #V by 3 mean rest shape (m)
+  /// 10 by 3 #V: row i is S_i flattened (x0, y0, z0, x1, ...), scaled by its standard deviation
+  /// (m), so alpha ~ N(0, I) — as ShapePca::basis.
+  Eigen::MatrixXd shapeBasis;
+  /// components[kind][group], kind in ModelKind, group in ModelGroup.
+  std::array<std::array<ModelComponents, kModelGroups>, kModelKinds> components;
+  ModelMlp mlp;                         ///< the correction R
+  std::vector<std::string> jointNames;  ///< #J joint names (UTF-8), unique, non-empty
+  std::vector<int> jointParents;        ///< #J: -1 for joint 0, parents[j] in [0, j) otherwise
+  /// #J by #V joint regressor (CSC): joints = regressor * V.
+  Eigen::SparseMatrix<double> jointRegressor;
+  /// Optional betaNeutral[kind][group] (K_g each) — the beta of the rest pose; absent: zero.
+  std::optional<std::array<std::array<Eigen::VectorXd, kModelGroups>, kModelKinds>> betaNeutral;
+  std::string trainingData;  ///< free text: what the model was trained on
+  std::string date;          ///< creation date, e.g. ISO 8601 "2026-12-12T08:30:00Z"
+
+  int numVertices() const { return static_cast<int>(shapeMean.rows()); }
+  int numFaces() const { return static_cast<int>(faces.rows()); }
+  int numEdges() const { return static_cast<int>(edges.rows()); }
+  int numJoints() const { return static_cast<int>(jointNames.size()); }
+  /// K_g of `group` (the same for both kinds; the loader checks this).
+  int numComponents(int kind, int group) const { return components[kind][group].numComponents(); }
+};
+
+/// Writes `model` to the .npz file `path` (atomically, core/npz.h writeNpz) with the arrays
+///   format_version                 int32 scalar (kModelFormatVersion)
+///   faces                          int32 #F x 3
+///   edges                          int32 #E x 2 (Topology(faces).edges())
+///   shape_mean                     float32 #V x 3
+///   shape_basis                    float32 10 x #V x 3
+///   {k}_{g}_mean                   float32 #E            k in rl, ra; g in body, face, hand
+///   {k}_{g}_comp_data              float32 nnz           CSC of the #E x K_g components
+///   {k}_{g}_comp_indices           int32 nnz             row indices
+///   {k}_{g}_comp_indptr            int32 K_g + 1         column starts
+///   {k}_{g}_comp_shape             int32 [#E, K_g]
+///   {k}_{g}_beta_neutral           float32 K_g           (only when model.betaNeutral is set)
+///   joint_names                    Unicode #J
+///   joint_parents                  int32 #J
+///   joint_regressor_data/indices/indptr/shape   CSC of the #J x #V regressor, as above
+///   mlp_w1 (H x 2K_body), mlp_b1 (H), mlp_w2 (P x H), mlp_b2 (P), mlp_basis (P x 2#E),
+///   mlp_basis_mean (2#E)           float32
+///   info_training_data, info_date  Unicode scalars
+/// Doubles are rounded to float32. The archive is validated exactly as loadModel does before
+/// anything is written, so a model that could not be loaded back is never written.
+/// Throws panoman::Error naming `path` and the array at fault.
+void saveModel(const std::string& path, const PanoManModel& model);
+
+/// Reads a model written by saveModel (or by NumPy with the same arrays).
+/// Checks every array: present, dtype, shape consistent with #V (shape_mean), #F, #E, K_g, #J,
+/// H and P, values finite, CSC structure (indptr starts at 0, never decreases, ends at nnz;
+/// indices in range and strictly increasing within a column), faces in range and forming a
+/// closed, connected mesh that uses every vertex, edges equal to Topology(faces).edges(), joint
+/// names unique and non-empty, parents a tree in order, format_version supported.
+/// Throws panoman::Error with one line naming `path` and the array, also for a damaged or
+/// truncated file.
+PanoManModel loadModel(const std::string& path);
+
+/// Parameters of one evaluation.
+struct ModelParams {
+  /// Up to 10 shape coefficients (missing ones are 0), N(0, 1) each.
+  Eigen::VectorXd alpha;
+  /// beta[kind][group]: exactly K_g component weights each.
+  Eigen::VectorXd beta[kModelKinds][kModelGroups];
+};
+
+/// alpha = 0 and beta = model.betaNeutral (zero vectors of the right sizes when absent).
+ModelParams neutralParams(const PanoManModel& model);
+
+/// The MLP correction (ModelMlp) for input x = concat(beta_body_rl, beta_body_ra).
+///   returns 2 #E (R_L then R_A); zeros of length basisMean.size() when H = 0.
+/// Throws Error if x.size() != 2 K_body.
+Eigen::VectorXd mlpCorrection(const ModelMlp& mlp, const Eigen::VectorXd& x);
+
+/// Rest shape of alpha: shape_mean + sum_i alpha_i S_i (#V by 3, m). Throws Error if alpha has
+/// more than 10 entries.
+Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha);
+
+/// One-shot evaluation (Eq. 3-5): builds the topology and a Reconstructor, returns #V by 3
+/// positions (m), placed like the rest shape at face 0. Throws Error on wrong parameter sizes or
+/// non-finite parameters. For many calls use ModelEvaluator.
+Points evaluateModel(const PanoManModel& model, const ModelParams& params);
+
+/// Wall-clock parts (ms) of the last ModelEvaluator::evaluate.
+struct ModelTimings {
+  double rest_ms = 0;   ///< rest shape and Reconstructor::setRest (0 when alpha did not change)
+  double blend_ms = 0;  ///< sum_g mean_g + M_g beta_g for both kinds
+  double mlp_ms = 0;    ///< the MLP correction
+  double g_ms = 0;      ///< the reconstruction g
+  double total_ms = 0;
+  bool restRebuilt = false;  ///< whether this call rebuilt the rest shape
+  ReconstructTimings g;      ///< the Reconstructor's own parts of this call
+};
+
+/// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest
+/// replaced with setRest only when alpha changes), and scratch buffers, so that the blend and
+/// the MLP allocate nothing. Gives the same result as evaluateModel (up to rounding).
+class ModelEvaluator {
+ public:
+  /// `model` must outlive the evaluator and must not change while it is in use.
+  explicit ModelEvaluator(const PanoManModel& model, const ReconstructorOptions& options = {});
+
+  /// Positions (#V by 3, m) for `params`; the reference stays valid until the next call.
+  /// Throws Error as evaluateModel does.
+  const Points& evaluate(const ModelParams& params);
+
+  const ModelTimings& lastTimings() const { return timings_; }
+  /// How many times the rest shape was (re)built, the first evaluation included.
+  int restBuilds() const { return restBuilds_; }
+  /// RL and RA (#E) of the last evaluation, before g.
+  const Eigen::VectorXd& lastRl() const { return rl_; }
+  const Eigen::VectorXd& lastRa() const { return ra_; }
+  const Topology& topology() const { return topo_; }
+
+ private:
+  const PanoManModel& model_;
+  ReconstructorOptions options_;
+  Topology topo_;
+  std::optional<Reconstructor> recon_;
+  Eigen::VectorXd alpha_;  ///< alpha of the current rest (padded to 10)
+  Points rest_;
+  Eigen::VectorXd rl_, ra_, mlpIn_, mlpHidden_, mlpCoeff_, mlpOut_;
+  Points out_;
+  ModelTimings timings_;
+  int restBuilds_ = 0;
+};
+
+/// Counts of a model, what `panoman info` prints.
+struct ModelInfo {
+  std::string path;  ///< the file the model came from
+  std::int32_t formatVersion = 0;
+  int vertices = 0, faces = 0, edges = 0, joints = 0;
+  int shapeComponents = 0;                                ///< rows of the shape basis
+  int components[kModelKinds][kModelGroups] = {};         ///< K_g per kind and group
+  std::int64_t nonzeros[kModelKinds][kModelGroups] = {};  ///< stored entries of each M
+  std::int64_t nonzerosPerGroup[kModelGroups] = {};       ///< both kinds together
+  std::int64_t nonzerosTotal = 0;                         ///< all six matrices
+  double nonzerosPerEdge = 0;                             ///< nonzerosTotal / #E
+  int mlpInputs = 0, mlpHidden = 0, mlpCoefficients = 0, mlpOutputs = 0;  ///< 2K_body, H, P, 2#E
+  bool hasBetaNeutral = false;
+  std::string trainingData, date;
+};
+
+/// Counts of `model`; `path` is only copied into the result.
+ModelInfo describeModel(const PanoManModel& model, const std::string& path);
+
+/// {"path", "format_version", "vertices", "faces", "edges", "joints", "shape_components",
+///  "components": {"rl": {"body": K, ...}, "ra": {...}}, "nonzeros": {"rl": {...}, "ra": {...}},
+///  "nonzeros_per_group": {"body": n, ...}, "nonzeros_total", "nonzeros_per_edge",
+///  "mlp": {"inputs", "hidden", "coefficients", "outputs"}, "beta_neutral" (bool),
+///  "training_data", "date"}
+nlohmann::json toJson(const ModelInfo& info);
+
+}  // namespace panoman
