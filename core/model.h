@@ -187,6 +187,8 @@ class ModelEvaluator {
  public:
   /// `model` must outlive the evaluator and must not change while it is in use.
   explicit ModelEvaluator(const PanoManModel& model, const ReconstructorOptions& options = {});
+  /// A temporary model would dangle.
+  explicit ModelEvaluator(PanoManModel&&, const ReconstructorOptions& = {}) = delete;
 
   /// Positions (#V by 3, m) for `params`; the reference stays valid until the next call.
   /// Throws Error as evaluateModel does.
