@@ -165,7 +165,7 @@ NpzArchive toArchive(const PanoManModel& m) {
   {
     const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> b = m.shapeBasis;
     if (b.cols() != 3 * nv)
-      throw Error("shape basis has " + std::to_string(b.cols()) +
+      throw Error("array 'shape_basis' has " + std::to_string(b.cols()) +
                   " columns, expected 3 #V = " + std::to_string(3 * nv));
     a["shape_basis"] = floatArray(b.data(), b.size(), {b.rows(), nv, 3});
   }
