@@ -54,6 +54,24 @@ void forBlocks(Index n, int threads, const Fn& fn) {
   for (auto& th : pool) th.join();
 }
 
+/// Calls fn(i) for i in [0, count) on up to `threads` threads; fn must not throw.
+template <class Fn>
+void forEach(Index count, int threads, const Fn& fn) {
+  const Index t = std::max<Index>(1, std::min<Index>(threads, count));
+  std::atomic<Index> next{0};
+  auto work = [&]() {
+    for (Index i = next++; i < count; i = next++) fn(i);
+  };
+  if (t == 1) {
+    work();
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (Index i = 1; i < t; ++i) pool.emplace_back(work);
+  work();
+  for (auto& th : pool) th.join();
+}
+
 /// X C^T (F by K) and C C^T (K by K) for a sparse-in-practice C (K by n), exploiting its zeros.
 struct Cross {
   MatrixXd xc;
@@ -90,12 +108,19 @@ Cross crossTerms(const MatrixXd& X, const MatrixXd& C, int threads) {
   return out;
 }
 
-/// sum_k,i Lam(k,i) |C(k,i)| (C is 0 wherever Lam is infinite).
-double weightedL1(const MatrixXd& C, const MatrixXd& Lam) {
+/// sum_k,i Lam(k,i) |C(k,i)| (C is 0 wherever Lam is infinite), summed per block in a fixed
+/// order.
+double weightedL1(const MatrixXd& C, const MatrixXd& Lam, int threads) {
+  std::vector<double> part(static_cast<size_t>(numBlocks(C.cols())), 0.0);
+  forBlocks(C.cols(), threads, [&](int b, Index begin, Index len) {
+    double s = 0;
+    for (Index i = begin; i < begin + len; ++i)
+      for (Index k = 0; k < C.rows(); ++k)
+        if (C(k, i) != 0.0) s += Lam(k, i) * std::abs(C(k, i));
+    part[static_cast<size_t>(b)] = s;
+  });
   double s = 0;
-  for (Index i = 0; i < C.cols(); ++i)
-    for (Index k = 0; k < C.rows(); ++k)
-      if (C(k, i) != 0.0) s += Lam(k, i) * std::abs(C(k, i));
+  for (const double v : part) s += v;
   return s;
 }
 
@@ -107,38 +132,44 @@ double energyOf(double normX2, const MatrixXd& W, const Cross& cr, double lambda
 
 /// L1 weights Lambda (K by n) from distances and supports; +inf beyond the hard cut-off.
 void fillLambda(const MatrixXd& dist, const std::vector<double>& support, double freeFraction,
-                double cutoff, MatrixXd& Lam) {
+                double cutoff, int threads, MatrixXd& Lam) {
   Lam.resize(dist.rows(), dist.cols());
-  for (Index i = 0; i < dist.cols(); ++i)
-    for (Index k = 0; k < dist.rows(); ++k) {
-      const double d = dist(k, i), s = support[static_cast<size_t>(k)];
-      const double d0 = freeFraction * s;
-      Lam(k, i) = d >= cutoff ? kInf : std::clamp((d - d0) / (s - d0), 0.0, 1.0);
-    }
+  forBlocks(dist.cols(), threads, [&](int, Index begin, Index len) {
+    for (Index i = begin; i < begin + len; ++i)
+      for (Index k = 0; k < dist.rows(); ++k) {
+        const double d = dist(k, i), s = support[static_cast<size_t>(k)];
+        const double d0 = freeFraction * s;
+        Lam(k, i) = d >= cutoff ? kInf : std::clamp((d - d0) / (s - d0), 0.0, 1.0);
+      }
+  });
 }
 
-/// Adaptive support of one component: the radius holding kMassFraction of sum |C_k|, over
-/// freeFraction, clamped; `current` if the component is zero.
-double adaptedSupport(const MatrixXd& C, const MatrixXd& dist, Index k, const SplocOptions& o,
-                      double current) {
-  std::vector<std::pair<double, double>> m;
-  double total = 0;
+/// Adaptive supports: per component, the radius holding kMassFraction of sum |C_k|, over
+/// freeFraction, clamped to [minSupport_m, maxSupport_m]; unchanged for a zero component.
+void adaptSupports(const MatrixXd& C, const MatrixXd& dist, const SplocOptions& o,
+                   std::vector<double>& support) {
+  const Index K = C.rows();
+  std::vector<std::vector<std::pair<double, double>>> mass(static_cast<size_t>(K));
   for (Index i = 0; i < C.cols(); ++i)
-    if (C(k, i) != 0.0) {
-      m.emplace_back(dist(k, i), std::abs(C(k, i)));
-      total += std::abs(C(k, i));
+    for (Index k = 0; k < K; ++k)
+      if (C(k, i) != 0.0) mass[static_cast<size_t>(k)].emplace_back(dist(k, i), std::abs(C(k, i)));
+  forEach(K, o.threads, [&](Index k) {
+    auto& m = mass[static_cast<size_t>(k)];
+    double total = 0;
+    for (const auto& e : m) total += e.second;
+    if (!(total > 0)) return;
+    std::sort(m.begin(), m.end());
+    double acc = 0, r = m.back().first;
+    for (const auto& [d, a] : m) {
+      acc += a;
+      if (acc >= kMassFraction * total) {
+        r = d;
+        break;
+      }
     }
-  if (total <= 0) return current;
-  std::sort(m.begin(), m.end());
-  double acc = 0, r = m.back().first;
-  for (const auto& [d, a] : m) {
-    acc += a;
-    if (acc >= kMassFraction * total) {
-      r = d;
-      break;
-    }
-  }
-  return std::clamp(r / o.freeFraction, o.minSupport_m, o.maxSupport_m);
+    support[static_cast<size_t>(k)] =
+        std::clamp(r / o.freeFraction, o.minSupport_m, o.maxSupport_m);
+  });
 }
 
 /// Block-coordinate descent on the columns of W with |W| <= 1 (each column's update is exact).
@@ -308,14 +339,12 @@ SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distanc
   }
 
   res.support_m.assign(static_cast<size_t>(K), o.maxSupport_m);
-  if (o.adaptiveSupport)
-    for (Index k = 0; k < K; ++k)
-      res.support_m[static_cast<size_t>(k)] = adaptedSupport(C, dist, k, o, o.maxSupport_m);
+  if (o.adaptiveSupport) adaptSupports(C, dist, o, res.support_m);
   MatrixXd Lam;
-  fillLambda(dist, res.support_m, o.freeFraction, cutoff, Lam);
+  fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
 
   Cross cross = crossTerms(X, C, o.threads);
-  double l1 = weightedL1(C, Lam);
+  double l1 = weightedL1(C, Lam, o.threads);
   double E = energyOf(normX2, W, cross, lambda, l1);
 
   // ADMM state, warm-started across outer iterations.
@@ -356,7 +385,7 @@ SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distanc
         }
       });
       Cross cz = crossTerms(X, Z, o.threads);
-      const double l1z = weightedL1(Z, Lam);
+      const double l1z = weightedL1(Z, Lam, o.threads);
       const double Ez = energyOf(normX2, W, cz, lambda, l1z);
       if (Ez <= E) {
         C = Z;
@@ -378,11 +407,9 @@ SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distanc
     res.energy.push_back(E);
     if (o.progress) o.progress(it, E);
     if (o.adaptiveSupport) {
-      for (Index k = 0; k < K; ++k)
-        res.support_m[static_cast<size_t>(k)] =
-            adaptedSupport(C, dist, k, o, res.support_m[static_cast<size_t>(k)]);
-      fillLambda(dist, res.support_m, o.freeFraction, cutoff, Lam);
-      l1 = weightedL1(C, Lam);
+      adaptSupports(C, dist, o, res.support_m);
+      fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
+      l1 = weightedL1(C, Lam, o.threads);
       E = energyOf(normX2, W, cross, lambda, l1);
     }
   }
