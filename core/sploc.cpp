@@ -130,31 +130,40 @@ double energyOf(double normX2, const MatrixXd& W, const Cross& cr, double lambda
   return normX2 - 2.0 * W.cwiseProduct(cr.xc).sum() + G.cwiseProduct(cr.cc).sum() + lambda * l1;
 }
 
+/// Lambda of an entry at distance d (m) from the centre of a component with support s (m).
+double lambdaOf(double d, double s, double freeFraction, double cutoff) {
+  const double d0 = freeFraction * s;
+  return d >= cutoff ? kInf : std::clamp((d - d0) / (s - d0), 0.0, 1.0);
+}
+
 /// L1 weights Lambda (K by n) from distances and supports; +inf beyond the hard cut-off.
 void fillLambda(const MatrixXd& dist, const std::vector<double>& support, double freeFraction,
                 double cutoff, int threads, MatrixXd& Lam) {
   Lam.resize(dist.rows(), dist.cols());
   forBlocks(dist.cols(), threads, [&](int, Index begin, Index len) {
     for (Index i = begin; i < begin + len; ++i)
-      for (Index k = 0; k < dist.rows(); ++k) {
-        const double d = dist(k, i), s = support[static_cast<size_t>(k)];
-        const double d0 = freeFraction * s;
-        Lam(k, i) = d >= cutoff ? kInf : std::clamp((d - d0) / (s - d0), 0.0, 1.0);
-      }
+      for (Index k = 0; k < dist.rows(); ++k)
+        Lam(k, i) = lambdaOf(dist(k, i), support[static_cast<size_t>(k)], freeFraction, cutoff);
   });
 }
 
-/// Adaptive supports: per component, the radius holding kMassFraction of sum |C_k|, over
-/// freeFraction, clamped to [minSupport_m, maxSupport_m]; unchanged for a zero component.
-void adaptSupports(const MatrixXd& C, const MatrixXd& dist, const SplocOptions& o,
-                   std::vector<double>& support) {
+/// Adaptive supports. Proposes, per component, the radius holding kMassFraction of sum |C_k|,
+/// over freeFraction, clamped to [minSupport_m, maxSupport_m] (a zero component keeps its
+/// support). Proposals are taken in component order while the penalty they add, lambda times
+/// the change of sum Lambda |C_k|, fits in `slack` (support growth lowers the penalty and adds
+/// slack); slack = +inf takes them all.
+void adaptSupports(const MatrixXd& C, const MatrixXd& dist, const SplocOptions& o, double lambda,
+                   double slack, std::vector<double>& support) {
   const Index K = C.rows();
+  const double cutoff = o.maxSupport_m;
   std::vector<std::vector<std::pair<double, double>>> mass(static_cast<size_t>(K));
   for (Index i = 0; i < C.cols(); ++i)
     for (Index k = 0; k < K; ++k)
       if (C(k, i) != 0.0) mass[static_cast<size_t>(k)].emplace_back(dist(k, i), std::abs(C(k, i)));
+  std::vector<double> proposed = support, delta(static_cast<size_t>(K), 0.0);
   forEach(K, o.threads, [&](Index k) {
-    auto& m = mass[static_cast<size_t>(k)];
+    const size_t kk = static_cast<size_t>(k);
+    auto& m = mass[kk];
     double total = 0;
     for (const auto& e : m) total += e.second;
     if (!(total > 0)) return;
@@ -167,9 +176,21 @@ void adaptSupports(const MatrixXd& C, const MatrixXd& dist, const SplocOptions& 
         break;
       }
     }
-    support[static_cast<size_t>(k)] =
-        std::clamp(r / o.freeFraction, o.minSupport_m, o.maxSupport_m);
+    proposed[kk] = std::clamp(r / o.freeFraction, o.minSupport_m, o.maxSupport_m);
+    double change = 0;
+    for (const auto& [d, a] : m)
+      change += (lambdaOf(d, proposed[kk], o.freeFraction, cutoff) -
+                 lambdaOf(d, support[kk], o.freeFraction, cutoff)) *
+                a;
+    delta[kk] = lambda * change;
   });
+  for (size_t k = 0; k < support.size(); ++k) {
+    if (proposed[k] == support[k]) continue;
+    if (delta[k] <= 0 || delta[k] <= slack) {
+      support[k] = proposed[k];
+      slack -= delta[k];
+    }
+  }
 }
 
 /// Block-coordinate descent on the columns of W with |W| <= 1 (each column's update is exact).
@@ -339,13 +360,14 @@ SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distanc
   }
 
   res.support_m.assign(static_cast<size_t>(K), o.maxSupport_m);
-  if (o.adaptiveSupport) adaptSupports(C, dist, o, res.support_m);
+  if (o.adaptiveSupport) adaptSupports(C, dist, o, lambda, kInf, res.support_m);
   MatrixXd Lam;
   fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
 
   Cross cross = crossTerms(X, C, o.threads);
   double l1 = weightedL1(C, Lam, o.threads);
   double E = energyOf(normX2, W, cross, lambda, l1);
+  const double E0 = E;
 
   // ADMM state, warm-started across outer iterations.
   MatrixXd Z = C;
@@ -404,14 +426,29 @@ SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distanc
         E = Ew;
       }
     }
+    // Adaptive supports, kept only within the energy this iteration has gained (so that E never
+    // rises from one iteration to the next).
+    if (o.adaptiveSupport) {
+      const double bound = res.energy.empty() ? E0 : res.energy.back();
+      const std::vector<double> before = res.support_m;
+      // A margin against rounding: the exact E below is summed in a different order.
+      const double slack = (bound - E) - 1e-9 * std::abs(bound);
+      adaptSupports(C, dist, o, lambda, std::max(slack, 0.0), res.support_m);
+      if (res.support_m != before) {
+        fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
+        const double l1s = weightedL1(C, Lam, o.threads);
+        const double Es = energyOf(normX2, W, cross, lambda, l1s);
+        if (Es <= bound) {
+          l1 = l1s;
+          E = Es;
+        } else {
+          res.support_m = before;
+          fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
+        }
+      }
+    }
     res.energy.push_back(E);
     if (o.progress) o.progress(it, E);
-    if (o.adaptiveSupport) {
-      adaptSupports(C, dist, o, res.support_m);
-      fillLambda(dist, res.support_m, o.freeFraction, cutoff, o.threads, Lam);
-      l1 = weightedL1(C, Lam, o.threads);
-      E = energyOf(normX2, W, cross, lambda, l1);
-    }
   }
   const auto loopEnd = std::chrono::steady_clock::now();
 

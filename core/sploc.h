@@ -61,9 +61,12 @@ struct SplocOptions {
   /// Largest support radius (m), >= minSupport_m: the support of every component when
   /// adaptiveSupport is off, and the hard cut-off beyond which component entries are 0.
   double maxSupport_m = 0.3;
-  /// After the initialisation and after every outer iteration, set d_max_k to the distance
-  /// holding 95 % of sum |C_k| divided by freeFraction, clamped to [minSupport_m, maxSupport_m]
-  /// (so that this mass lies in the free zone). When false, d_max_k = maxSupport_m throughout.
+  /// After the initialisation and after every outer iteration, propose for each component
+  /// d_max_k = (distance holding 95 % of sum |C_k|) / freeFraction, clamped to
+  /// [minSupport_m, maxSupport_m], so that this mass lies in the free zone. After the
+  /// initialisation all proposals are taken; after an iteration they are taken in component order
+  /// as long as E stays at or below its value before the iteration (growth lowers E and always
+  /// passes; shrinking spends what the iteration gained). When false, d_max_k = maxSupport_m.
   bool adaptiveSupport = true;
   double freeFraction = 0.5;  ///< d_min_k / d_max_k, in (0, 1)
   double rho = 10.0;          ///< ADMM penalty, > 0: the C-update solves (W^T W + rho I) C = ...
@@ -83,8 +86,7 @@ struct SplocResult {
   std::vector<int> centres;                ///< K centre entries, in [0, n), distinct
   std::vector<double> support_m;           ///< K support radii d_max_k (m)
   /// E(W, C) after each outer iteration (before the final refit), with the supports in force
-  /// during that iteration. Non-increasing when adaptiveSupport is off; with it on, a support
-  /// change between iterations changes Lambda and so may raise E.
+  /// after it. Non-increasing, with or without adaptive supports.
   std::vector<double> energy;
   double seconds = 0;              ///< wall time of the whole computation (s)
   double secondsPerIteration = 0;  ///< mean wall time of one outer iteration (s)
@@ -95,9 +97,9 @@ struct SplocResult {
 /// entry with the largest residual norm over frames, C_k is the residual's projection on that
 /// entry's time series restricted to d < maxSupport_m, W_k its least-squares weights. Then
 /// `iterations` times: a C-step by ADMM (one K by K Cholesky, dense K by n updates; Z-step a
-/// weighted soft threshold) and a W-step by block-coordinate descent with |W| <= 1. Each step is
-/// kept only if it does not raise E. Throws Error on bad options, K > F or K > n, non-finite X,
-/// or distance.size() != n.
+/// weighted soft threshold), a W-step by block-coordinate descent with |W| <= 1, and the support
+/// update. Each step is kept only if it does not raise E. Throws Error on bad options, K > F or K >
+/// n, non-finite X, or distance.size() != n.
 SplocResult computeSplocs(const Eigen::MatrixXd& X, const EntryDistance& distance,
                           const SplocOptions& options);
 

@@ -183,13 +183,15 @@ TEST(Sploc, EnergyNeverIncreases) {
   EXPECT_LT(r.energy.back(), r.energy.front());
   for (double s : r.support_m) EXPECT_EQ(s, o.maxSupport_m);
 
-  // With adaptive supports Lambda changes between iterations (so E may rise when a support
-  // shrinks); the run still yields finite energies and keeps |W| <= 1.
+  // Adaptive supports are only kept within the energy an iteration gains: still monotone.
   o.adaptiveSupport = true;
   o.progress = nullptr;
   const SplocResult a = computeSplocs(p.X, p.dist, o);
-  for (double e : a.energy) EXPECT_TRUE(std::isfinite(e));
-  EXPECT_LE(a.weights.cwiseAbs().maxCoeff(), 1.0 + 1e-12);
+  for (size_t t = 1; t < a.energy.size(); ++t) EXPECT_LE(a.energy[t], a.energy[t - 1]);
+  EXPECT_LT(a.energy.back(), a.energy.front());
+  bool adapted = false;
+  for (double s : a.support_m) adapted = adapted || s < o.maxSupport_m;
+  EXPECT_TRUE(adapted);
 }
 
 TEST(Sploc, SameResultForAnyThreadCount) {
