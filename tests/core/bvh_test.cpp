@@ -15,8 +15,11 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/files.h"
 
 namespace {
+
+using panoman::testfiles::expectError;
 
 namespace fs = std::filesystem;
 using panoman::BvhChannel;
@@ -116,22 +119,6 @@ std::string smallUpTo(int n) {
   std::vector<std::string> lines = linesOf(kSmall);
   lines.resize(n);
   return joined(lines);
-}
-
-/// Runs `f`, expects a panoman::Error whose message is one line containing every part.
-std::string expectError(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no panoman::Error thrown";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    for (const std::string& part : parts) {
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-    }
-    return message;
-  }
-  return {};
 }
 
 /// Writes `text` to a file, reads it, and expects an Error starting "<path>:<line>: " and

@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/template_mesh.h"
+#include "tests/support/files.h"
 #include "tests/support/test_meshes.h"
 
 // The test decodes PNGs with its own static copy of stb_image (Debian's libstb-dev headers).
@@ -25,6 +26,10 @@
 #include <stb_image.h>
 
 namespace {
+
+using panoman::testfiles::expectError;
+using panoman::testfiles::readFile;
+using panoman::testfiles::writeFile;
 
 namespace fs = std::filesystem;
 using panoman::contactSheet;
@@ -44,31 +49,6 @@ fs::path scratch() {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
-}
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-void writeFile(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-/// Runs `f`, expects a panoman::Error with a one-line message containing every part.
-void expectError(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no panoman::Error thrown";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    for (const std::string& part : parts) {
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-    }
-  }
 }
 
 struct Rgb {

@@ -18,8 +18,13 @@
 
 #include "core/error.h"
 #include "core/template_mesh.h"
+#include "tests/support/files.h"
 
 namespace {
+
+using panoman::testfiles::expectError;
+using panoman::testfiles::readFile;
+using panoman::testfiles::writeFile;
 
 namespace fs = std::filesystem;
 using panoman::Error;
@@ -34,31 +39,6 @@ fs::path scratch(const std::string& test) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
-}
-
-void writeFile(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-/// Runs `f`, expects a panoman::Error with a one-line message containing every part.
-void expectError(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no panoman::Error thrown";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    for (const std::string& part : parts) {
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-    }
-  }
 }
 
 /// Bit-for-bit equality of positions (tells -0.0 from 0.0) and equality of triangles.

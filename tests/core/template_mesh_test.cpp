@@ -18,8 +18,12 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/support/files.h"
 
 namespace {
+
+using panoman::testfiles::expectError;
+using panoman::testfiles::writeFile;
 
 namespace fs = std::filesystem;
 using panoman::Error;
@@ -33,26 +37,6 @@ fs::path scratch() {
                        ::testing::UnitTest::GetInstance()->current_test_info()->name();
   fs::create_directories(dir);
   return dir;
-}
-
-void writeFile(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  ASSERT_TRUE(out.good()) << path;
-}
-
-/// Runs `f`, expects a panoman::Error with a one-line message containing every part.
-void expectError(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no panoman::Error thrown";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    for (const std::string& part : parts) {
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-    }
-  }
 }
 
 // --- An independent reader of the template: libzip for the archive, plain string search and
