@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/template_mesh.h"
 #include "core/winding.h"
+#include "tests/support/files.h"
 #include "tests/support/test_meshes.h"
 
 using namespace panoman;
@@ -57,17 +58,7 @@ std::string mirrorName(const std::string& n) {
   return n;
 }
 
-void expectError(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no panoman::Error thrown";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    for (const std::string& part : parts)
-      EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << message;
-  }
-}
+using panoman::testfiles::expectError;
 
 class TemplateSkeleton : public ::testing::Test {
  protected:
