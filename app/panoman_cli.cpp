@@ -20,6 +20,7 @@
 #include "core/face_landmarks.h"
 #include "core/face_rig.h"
 #include "core/mesh_io.h"
+#include "core/model.h"
 #include "core/reconstruct.h"
 #include "core/rla.h"
 #include "core/rla_io.h"
@@ -138,6 +139,20 @@ void runSynth(const std::string& templatePath, SynthOptions options) {
     std::printf("%-6s %8d %10d %9d %14.4f %8.3f..%-7.3f %7s\n", q.name.c_str(), q.samples,
                 q.identities, q.rejected, 100.0 * q.worstInvertedFraction, q.minEdgeRatio,
                 q.maxEdgeRatio, q.finite ? "yes" : "NO");
+}
+
+/// Summary of a model file: counts, non-zeros, MLP, training data, date.
+void runInfo(const std::string& path, bool json) {
+  if (path.empty())
+    throw Error("no built-in model yet: give a model file (panoman info MODEL.npz)");
+  const ModelInfo info = describeModel(loadModel(path), path);
+  const nlohmann::json j = toJson(info);
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  for (const auto& [key, value] : j.items())
+    std::printf("%-22s %s\n", key.c_str(), value.dump().c_str());
 }
 
 /// Reads REST and a second mesh that must share its vertex count and triangles.
@@ -292,6 +307,12 @@ int main(int argc, char** argv) {
   rec->add_option("RLA", recRla, ".npz written by `panoman rla`")->required();
   rec->add_option("--out", recOut, "Output mesh, same vertex order as REST")->required();
 
+  auto* info = app.add_subcommand("info", "Summarise a model file (--json for one JSON object)");
+  std::string infoModel;
+  bool infoJson = false;
+  info->add_option("MODEL", infoModel, "Model file (.npz)");
+  info->add_flag("--json", infoJson, "Print one JSON object");
+
   auto* synth = app.add_subcommand(
       "synth", "Synthesise the built-in training data: identities, body, face and hand subsets");
   SynthOptions synthOptions;
@@ -324,6 +345,7 @@ int main(int argc, char** argv) {
     if (*expr) runExpression(templatePath, exprRest, exprSettings, exprOut);
     if (*rla) runRla(restPath, posePath, rlaOut);
     if (*rec) runReconstruct(recRest, recRla, recOut);
+    if (*info) runInfo(infoModel, infoJson);
     if (*synth) runSynth(templatePath, synthOptions);
     if (*bench) runBench(templatePath, runs, json);
   } catch (const Error& e) {

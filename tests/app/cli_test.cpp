@@ -8,11 +8,14 @@
 
 #include "core/articulation.h"
 #include "core/mesh_io.h"
+#include "core/model.h"
 #include "core/npz.h"
 #include "core/reconstruct.h"
 #include "core/skeleton.h"
 #include "core/template_mesh.h"
 #include "tests/support/process.h"
+#include "tests/support/synthetic_model.h"
+#include "tests/support/test_meshes.h"
 
 using namespace panoman;
 namespace fs = std::filesystem;
@@ -244,4 +247,21 @@ TEST_F(Cli, ExpressionPosesTheTemplate) {
   EXPECT_GT((f.V - mesh->V).rowwise().norm().maxCoeff(), 0.003);
   expectBadInput("expression grin --out " + path("G.obj"), "no expression called 'grin'");
   expectBadInput("expression smile_L=much --out " + path("G.obj"), "NAME=WEIGHT");
+}
+
+TEST_F(Cli, InfoSummarisesAModelAndRejectsADamagedOne) {
+  const PanoManModel m = testmodel::syntheticModel(testmesh::icosphere(1), {}, 21);
+  saveModel(raw("m.npz"), m);
+  const auto r = panoman("info " + path("m.npz") + " --json");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j.at("vertices").get<int>(), m.numVertices());
+  EXPECT_EQ(j.at("edges").get<int>(), m.numEdges());
+  EXPECT_EQ(j.at("path").get<std::string>(), raw("m.npz"));
+  EXPECT_EQ(panoman("info " + path("m.npz")).exitCode, 0);
+  NpzArchive a = readNpz(raw("m.npz"));
+  a.erase("shape_basis");
+  writeNpz(raw("bad.npz"), a);
+  expectBadInput("info " + path("bad.npz"), "shape_basis");
+  expectBadInput("info", "model");
 }

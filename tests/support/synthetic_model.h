@@ -1,0 +1,88 @@
+#pragma once
+// A small random PanoMan model on a given mesh, for tests of the model file, the evaluator and
+// the programs that read models. Every value is float32-exact, so save -> load is lossless.
+
+#include <Eigen/SparseCore>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/model.h"
+#include "core/topology.h"
+
+namespace panoman::testmodel {
+
+// A double that float32 represents exactly, so save -> load is lossless.
+inline double q(double x) { return static_cast<double>(static_cast<float>(x)); }
+
+// #rows by #cols random sparse matrix, each entry present with probability `density`.
+inline Eigen::SparseMatrix<double> randomSparse(int rows, int cols, double density, double scale,
+                                                std::mt19937& rng) {
+  std::bernoulli_distribution present(density);
+  std::normal_distribution<double> n(0.0, scale);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int c = 0; c < cols; ++c)
+    for (int r = 0; r < rows; ++r)
+      if (present(rng)) t.emplace_back(r, c, q(n(rng)));
+  Eigen::SparseMatrix<double> m(rows, cols);
+  m.setFromTriplets(t.begin(), t.end());
+  m.makeCompressed();
+  return m;
+}
+
+inline Eigen::MatrixXd randomDense(Eigen::Index rows, Eigen::Index cols, double scale,
+                                   std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, scale);
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index c = 0; c < cols; ++c)
+    for (Eigen::Index r = 0; r < rows; ++r) m(r, c) = q(n(rng));
+  return m;
+}
+
+struct SynthSizes {
+  int k[kModelGroups] = {4, 3, 2};  // components per group (both kinds)
+  double density = 0.1;             // of the components
+  int hidden = 5, coeffs = 3;       // H, P
+  bool betaNeutral = true;
+};
+
+// A small random model on `mesh`: every value float32-exact.
+inline PanoManModel syntheticModel(const TriMesh& mesh, const SynthSizes& s, unsigned seed) {
+  std::mt19937 rng(seed);
+  const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()));
+  const int nv = static_cast<int>(mesh.V.rows()), ne = topo.numEdges();
+  PanoManModel m;
+  m.faces = mesh.F;
+  m.edges = topo.edges();
+  m.shapeMean = mesh.V.unaryExpr([](double x) { return q(x); });
+  m.shapeBasis = randomDense(kModelShapeComponents, 3 * nv, 0.01, rng);
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g) {
+      m.components[k][g].mean = randomDense(ne, 1, 0.001, rng);
+      m.components[k][g].comp = randomSparse(ne, s.k[g], s.density, 0.01, rng);
+    }
+  const int nb = s.k[kGroupBody];
+  m.mlp.w1 = randomDense(s.hidden, 2 * nb, 0.5, rng);
+  m.mlp.b1 = randomDense(s.hidden, 1, 0.5, rng);
+  m.mlp.w2 = randomDense(s.coeffs, s.hidden, 0.5, rng);
+  m.mlp.b2 = randomDense(s.coeffs, 1, 0.5, rng);
+  m.mlp.basis = randomDense(s.coeffs, 2 * ne, 0.001, rng);
+  if (s.hidden > 0)
+    m.mlp.basisMean = randomDense(2 * ne, 1, 0.001, rng);
+  else
+    m.mlp.basisMean = Eigen::VectorXd::Zero(2 * ne);
+  if (s.betaNeutral) {
+    m.betaNeutral.emplace();
+    for (int k = 0; k < kModelKinds; ++k)
+      for (int g = 0; g < kModelGroups; ++g)
+        (*m.betaNeutral)[k][g] = randomDense(s.k[g], 1, 1.0, rng);
+  }
+  m.jointNames = {"pelvis", "épaule_l", "手"};
+  m.jointParents = {-1, 0, 1};
+  m.jointRegressor = randomSparse(3, nv, 0.05, 0.1, rng);
+  m.trainingData = "synthetic test model (seed " + std::to_string(seed) + ")";
+  m.date = "2026-12-12T08:30:00Z";
+  return m;
+}
+
+}  // namespace panoman::testmodel
