@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/model_commands.h"
 #include "app/progress.h"
 #include "core/articulation.h"
 #include "core/error.h"
@@ -143,9 +144,8 @@ void runSynth(const std::string& templatePath, SynthOptions options) {
 
 /// Summary of a model file: counts, non-zeros, MLP, training data, date.
 void runInfo(const std::string& path, bool json) {
-  if (path.empty())
-    throw Error("no built-in model yet: give a model file (panoman info MODEL.npz)");
-  const ModelInfo info = describeModel(loadModel(path), path);
+  const std::string file = app::modelPathOrBuiltin(path);
+  const ModelInfo info = describeModel(loadModel(file), file);
   const nlohmann::json j = toJson(info);
   if (json) {
     std::cout << j.dump(2) << "\n";
@@ -196,7 +196,7 @@ nlohmann::json timingsJson(const std::vector<ReconstructTimings>& runs) {
           {"frame_iterations", runs.back().frame_iterations}};
 }
 
-void runBench(const std::string& templatePath, int runs, bool json) {
+void runBench(const std::string& templatePath, const std::string& modelPath, int runs, bool json) {
   using Clock = std::chrono::steady_clock;
   const TriMesh mesh = loadTemplate(templatePath);
   const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
@@ -246,6 +246,7 @@ void runBench(const std::string& templatePath, int runs, bool json) {
        {{"vertices", topo.numVertices()}, {"faces", topo.numFaces()}, {"edges", topo.numEdges()}}},
       {"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}},
   };
+  out.update(app::benchEval(modelPath, templatePath, runs));
   if (json) {
     std::cout << out.dump(2) << "\n";
   } else {
@@ -254,6 +255,11 @@ void runBench(const std::string& templatePath, int runs, bool json) {
     std::printf("  parts: %s\n", out["g_parts"].dump().c_str());
     std::printf("  round trip max error: %.3g m\n", out["g_roundtrip_max_error_m"].get<double>());
     std::printf("  noisy input: %.2f ms, %s\n", noisy_ms, out["g_noisy_parts"].dump().c_str());
+    if (out["eval_ms"].is_null())
+      std::printf("model evaluation: %s\n", out["eval_note"].get<std::string>().c_str());
+    else
+      std::printf("model evaluation (alpha, beta -> vertices): %.2f ms median, parts %s\n",
+                  out["eval_ms"].get<double>(), out["eval_parts_ms"].dump().c_str());
   }
 }
 
@@ -310,7 +316,7 @@ int main(int argc, char** argv) {
   auto* info = app.add_subcommand("info", "Summarise a model file (--json for one JSON object)");
   std::string infoModel;
   bool infoJson = false;
-  info->add_option("MODEL", infoModel, "Model file (.npz)");
+  info->add_option("MODEL", infoModel, "Model file (.npz); default the built-in model");
   info->add_flag("--json", infoJson, "Print one JSON object");
 
   auto* synth = app.add_subcommand(
@@ -325,12 +331,48 @@ int main(int argc, char** argv) {
                     "Folder with 01_01.bvh and Boxing_Toes.bvh (assimp-testmodels)");
   synth->add_option("--template", templatePath, "Template file (.zae or .dae)");
 
+  auto* build = app.add_subcommand(
+      "build-model", "Synthesise data (or read --data) and train a model; default the built-in one");
+  app::BuildModelArgs buildArgs;
+  build->add_option("--data", buildArgs.dataDir,
+                    "Dataset folder in `panoman synth`'s layout (your own registered meshes)");
+  build->add_option("--out", buildArgs.out, "Output model (.npz); default the built-in model");
+  build->add_flag("--quick", buildArgs.quick, "A small model in seconds, for tests");
+  build->add_flag("--keep-data", buildArgs.keepData, "Keep the synthesised data beside the model");
+  build->add_option("--components", buildArgs.components, "Counts body,face,hand (250,100,50)")
+      ->delimiter(',');
+  build->add_option("--mlp-coefficients", buildArgs.mlpCoefficients,
+                    "Size of the MLP's compressed output head (256)")
+      ->check(CLI::Range(1, 100000));
+  build->add_option("--seed", buildArgs.seed, "Random seed")->check(CLI::NonNegativeNumber);
+  build->add_option("--threads", buildArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
+  build->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
+  auto* pose = app.add_subcommand("pose", "Evaluate the model at alpha, beta and write the mesh");
+  app::PoseArgs poseArgs;
+  pose->add_option("MODEL", poseArgs.model, "Model file (.npz); default the built-in model");
+  pose->add_option("--alpha", poseArgs.alpha, "Shape coefficients a0,a1,... (N(0,1) each)");
+  pose->add_option("--beta", poseArgs.betas, "GROUP.KIND.INDEX=VALUE, e.g. body.ra.3=0.8");
+  pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply or .glb)")->required();
+
+  auto* eval = app.add_subcommand("eval", "Held-out errors of a model (--json for one object)");
+  app::EvalArgs evalArgs;
+  eval->add_option("MODEL", evalArgs.model, "Model file (.npz); default the built-in model");
+  eval->add_flag("--json", evalArgs.json, "Print one JSON object");
+  eval->add_flag("--quick", evalArgs.quick, "A few samples per subset (tests)");
+  eval->add_option("--seed", evalArgs.seed, "Seed of the held-out data")
+      ->check(CLI::NonNegativeNumber);
+  eval->add_option("--threads", evalArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
+  eval->add_option("--template", templatePath, "Template file (.zae or .dae)");
+
   auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
   bool json = false;
   int runs = 30;
   bench->add_flag("--json", json, "Print one JSON object");
   bench->add_option("--runs", runs, "Repetitions per measurement")->check(CLI::Range(1, 100000));
   bench->add_option("--template", templatePath, "Template file (.zae or .dae)");
+  std::string benchModel;
+  bench->add_option("--model", benchModel, "Model for eval_ms; default the built-in model");
 
   try {
     app.parse(argc, argv);
@@ -347,7 +389,16 @@ int main(int argc, char** argv) {
     if (*rec) runReconstruct(recRest, recRla, recOut);
     if (*info) runInfo(infoModel, infoJson);
     if (*synth) runSynth(templatePath, synthOptions);
-    if (*bench) runBench(templatePath, runs, json);
+    if (*build) {
+      buildArgs.templatePath = templatePath;
+      app::runBuildModel(buildArgs);
+    }
+    if (*pose) app::runPose(poseArgs);
+    if (*eval) {
+      evalArgs.templatePath = templatePath;
+      app::runEval(evalArgs);
+    }
+    if (*bench) runBench(templatePath, benchModel, runs, json);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

@@ -4,5 +4,6 @@ add_library(core STATIC ${PANOMAN_CORE_SOURCES})
 target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers)
-target_compile_definitions(core PRIVATE PANOMAN_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets")
+  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers BLAS::BLAS)
+target_compile_definitions(core PRIVATE PANOMAN_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets"
+  PANOMAN_BUILTIN_MODEL="${PROJECT_BINARY_DIR}/share/panoman/panoman-model.npz")

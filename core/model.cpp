@@ -335,7 +335,7 @@ void mlpForward(const ModelMlp& mlp, const Eigen::VectorXd& x, Eigen::VectorXd& 
     return;
   }
   hidden = mlp.b1;
-  hidden.noalias() += mlp.w1 * x;
+  hidden.noalias() += mlp.w1 * x.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
   hidden = hidden.cwiseMax(0.0);
   coeff = mlp.b2;
   coeff.noalias() += mlp.w2 * hidden;
@@ -405,6 +405,7 @@ Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
       v[k].noalias() += model.components[k][g].comp * params.beta[k][g];
     if (model.mlp.numHidden() > 0) v[k] += r.segment(k * ne, ne);
   }
+  v[kKindRl] = v[kKindRl].cwiseMax(kModelMinRl);
   Reconstructor recon(topo, rest, {}, "model rest shape");
   return recon.reconstruct(v[kKindRl], v[kKindRa]);
 }
@@ -470,6 +471,7 @@ const Points& ModelEvaluator::evaluate(const ModelParams& params) {
 
   // g.
   t = Clock::now();
+  rl_ = rl_.cwiseMax(kModelMinRl);
   out_ = recon_->reconstruct(rl_, ra_);
   timings_.g = recon_->lastTimings();
   timings_.g_ms = msSince(t);

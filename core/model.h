@@ -61,9 +61,20 @@ struct ModelComponents {
   int numComponents() const { return static_cast<int>(comp.cols()); }
 };
 
+/// Before g, RL is limited to at least kModelMinRl (every edge keeps a fifth of its rest length):
+/// a blend of components far outside the training poses can ask for an edge of length <= 0,
+/// which no mesh has and which would make g's connection maps meaningless.
+inline constexpr double kModelMinRl = -0.8;
+
+/// Inputs of the MLP are clamped to [-kMlpInputLimit, kMlpInputLimit]: the trainer scales every
+/// component so its weights span [-1, 1] over the training data, and a ReLU network extrapolates
+/// without bound beyond what it was trained on.
+inline constexpr double kMlpInputLimit = 1.0;
+
 /// The MLP correction R(beta_body_rl, beta_body_ra) -> (R_L, R_A), one hidden layer of H ReLU
 /// units and a compressed output head:
-///   x = concat(beta_body_rl, beta_body_ra)      (2 K_body; K_body = body components per kind)
+///   x = clamp(concat(beta_body_rl, beta_body_ra), -kMlpInputLimit, kMlpInputLimit)
+///                                               (2 K_body; K_body = body components per kind)
 ///   h = max(0, w1 x + b1)                       (H)
 ///   c = w2 h + b2                               (P coefficients)
 ///   r = basis_mean + basis^T c                  (2 #E: R_L = r[0, #E), R_A = r[#E, 2 #E))
@@ -197,7 +208,7 @@ class ModelEvaluator {
   const ModelTimings& lastTimings() const { return timings_; }
   /// How many times the rest shape was (re)built, the first evaluation included.
   int restBuilds() const { return restBuilds_; }
-  /// RL and RA (#E) of the last evaluation, before g.
+  /// RL and RA (#E) of the last evaluation, as given to g (RL limited to kModelMinRl).
   const Eigen::VectorXd& lastRl() const { return rl_; }
   const Eigen::VectorXd& lastRa() const { return ra_; }
   const Topology& topology() const { return topo_; }

@@ -551,10 +551,12 @@ std::uint64_t readLittleEndian(const std::uint8_t* p, std::size_t n) {
   return v;
 }
 
-/// Parses one .npy entry of uncompressed size `entrySize` (from the zip directory).
-NpyArray readNpyEntry(zip_file_t* f, std::uint64_t entrySize) {
+/// Parses one .npy stream of `entrySize` bytes (the zip directory's uncompressed size, or the
+/// file size); `readUpTo(out, n)` reads up to n bytes and returns how many it got (0 at the end).
+template <class Read>
+NpyArray readNpyStream(const Read& readUpTo, std::uint64_t entrySize) {
   std::array<std::uint8_t, 12> prefix{};
-  const std::size_t gotMagic = readUpTo(f, prefix.data(), 8);
+  const std::size_t gotMagic = readUpTo(prefix.data(), 8);
   if (gotMagic < kMagicSize || std::memcmp(prefix.data(), kMagic, kMagicSize) != 0) {
     throw EntryError{"bad magic, not an .npy file"};
   }
@@ -570,7 +572,7 @@ NpyArray readNpyEntry(zip_file_t* f, std::uint64_t entrySize) {
     throw EntryError{"unsupported NPY format version " + std::to_string(major) + "." +
                      std::to_string(minor) + " (supported: 1.0, 2.0)"};
   }
-  if (readUpTo(f, prefix.data() + 8, lenBytes) < lenBytes) {
+  if (readUpTo(prefix.data() + 8, lenBytes) < lenBytes) {
     throw EntryError{"truncated NPY header"};
   }
   const std::uint64_t prefixSize = 8 + lenBytes;
@@ -584,7 +586,7 @@ NpyArray readNpyEntry(zip_file_t* f, std::uint64_t entrySize) {
                      " runs past the end of the entry (" + std::to_string(entrySize) + " bytes)"};
   }
   std::string headerText(headerSize, '\0');
-  if (readUpTo(f, reinterpret_cast<std::uint8_t*>(headerText.data()), headerSize) < headerSize) {
+  if (readUpTo(reinterpret_cast<std::uint8_t*>(headerText.data()), headerSize) < headerSize) {
     throw EntryError{"truncated NPY header"};
   }
   const NpyHeader h = HeaderParser(headerText).parse();
@@ -614,7 +616,7 @@ NpyArray readNpyEntry(zip_file_t* f, std::uint64_t entrySize) {
   while (got < want) {
     const std::uint64_t step = std::min(kChunk, want - got);
     a.bytes.resize(static_cast<std::size_t>(got + step));
-    const std::size_t r = readUpTo(f, a.bytes.data() + got, static_cast<std::size_t>(step));
+    const std::size_t r = readUpTo(a.bytes.data() + got, static_cast<std::size_t>(step));
     got += r;
     if (r < step) break;
   }
@@ -623,7 +625,7 @@ NpyArray readNpyEntry(zip_file_t* f, std::uint64_t entrySize) {
                      std::to_string(want) + " bytes)"};
   }
   std::uint8_t extra = 0;
-  if (readUpTo(f, &extra, 1) != 0) {  // also makes libzip verify the CRC at end of entry
+  if (readUpTo(&extra, 1) != 0) {  // for zip entries also makes libzip verify the CRC
     throw EntryError{"entry holds more data than its zip directory size"};
   }
 
@@ -1057,12 +1059,40 @@ NpzArchive readNpz(const std::string& path) {
                   ")");
     }
     try {
-      out.emplace(name, readNpyEntry(f.get(), st.size));
+      out.emplace(name, readNpyStream([&](std::uint8_t* p, std::size_t n) {
+                    return readUpTo(f.get(), p, n);
+                  }, st.size));
     } catch (const EntryError& e) {
       throw Error(arrayContext(path, name) + e.message);
     }
   }
   return out;
+}
+
+NpyArray readNpy(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (ec || !fs::exists(status)) {
+    throw Error(path + ": cannot open (" + (ec ? ec.message() : "file not found") + ")");
+  }
+  if (fs::is_directory(status)) throw Error(path + ": is a folder, not an .npy file");
+  const std::uintmax_t fileSize = fs::file_size(path, ec);
+  if (ec) throw Error(path + ": cannot read its size (" + ec.message() + ")");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  try {
+    return readNpyStream(
+        [&](std::uint8_t* p, std::size_t n) {
+          const std::size_t got = std::fread(p, 1, n, f.get());
+          if (got < n && std::ferror(f.get())) {
+            throw EntryError{std::string("read error (") + std::strerror(errno) + ")"};
+          }
+          return got;
+        },
+        static_cast<std::uint64_t>(fileSize));
+  } catch (const EntryError& e) {
+    throw Error(path + ": " + e.message);
+  }
 }
 
 const NpyArray& requireArray(const NpzArchive& archive, const std::string& file,

@@ -142,6 +142,11 @@ void writeNpz(const std::string& path, const NpzArchive& arrays, bool compress =
 /// arrays are transposed to C order.
 NpzArchive readNpz(const std::string& path);
 
+/// Reads a single .npy file (numpy.save's format) with the same checks as an .npz entry: magic,
+/// header, dtype, and a data size that matches the file exactly; memory grows with the bytes
+/// actually read. Throws panoman::Error naming `path` and the problem.
+NpyArray readNpy(const std::string& path);
+
 /// Fetches the array `name` of `archive` and checks its dtype and shape; what loaders call for
 /// every array they need.
 ///

@@ -399,7 +399,7 @@ Points reconstruct(const Topology& topo, const Points& rest, const Rla& x) {
   return g.reconstruct(x);
 }
 
-double rigidAlignedMaxError(const Points& a, const Points& b) {
+Points rigidlyAligned(const Points& a, const Points& b) {
   const Eigen::RowVector3d ca = a.colwise().mean(), cb = b.colwise().mean();
   const Eigen::MatrixX3d A = a.rowwise() - ca, B = b.rowwise() - cb;
   const Mat3 H = A.transpose() * B;
@@ -407,8 +407,11 @@ double rigidAlignedMaxError(const Points& a, const Points& b) {
   Mat3 D = Mat3::Identity();
   if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
   const Mat3 Rm = svd.matrixV() * D * svd.matrixU().transpose();
-  const Eigen::MatrixX3d aligned = (A * Rm.transpose()).rowwise() + cb;
-  return (aligned - b).rowwise().norm().maxCoeff();
+  return (A * Rm.transpose()).rowwise() + cb;
+}
+
+double rigidAlignedMaxError(const Points& a, const Points& b) {
+  return (rigidlyAligned(a, b) - b).rowwise().norm().maxCoeff();
 }
 
 }  // namespace panoman

@@ -80,7 +80,11 @@ class Reconstructor {
 Points reconstruct(const Topology& topo, const Points& rest, const Rla& x);
 
 /// Rigid motion (rotation R, translation t) minimising sum_i |R a_i + t - b_i|^2 (Kabsch).
-/// Returns max_i |R a_i + t - b_i|: the distance of two meshes "up to a rigid motion".
+/// Returns the points R a_i + t (a moved onto b).
+Points rigidlyAligned(const Points& a, const Points& b);
+
+/// max_i |R a_i + t - b_i| for the motion above: the distance of two meshes "up to a rigid
+/// motion".
 double rigidAlignedMaxError(const Points& a, const Points& b);
 
 }  // namespace panoman

@@ -6,7 +6,10 @@
 
 namespace panoman {
 
-ShapePca computeShapePca(const std::vector<Points>& shapes, int k) {
+namespace {
+
+/// PCA about `centre` (the data mean when null).
+ShapePca pcaAbout(const std::vector<Points>& shapes, const Points* centre, int k) {
   const int n = static_cast<int>(shapes.size());
   if (n < 2 || k < 1 || k >= n)
     throw Error("shape PCA: need more shapes (" + std::to_string(n) + ") than components (" +
@@ -17,9 +20,13 @@ ShapePca computeShapePca(const std::vector<Points>& shapes, int k) {
     if (shapes[i].rows() != nv) throw Error("shape PCA: shapes differ in vertex count");
     X.col(i) = Eigen::Map<const Eigen::VectorXd>(shapes[i].data(), d);
   }
-  const Eigen::VectorXd mean = X.rowwise().mean();
+  if (centre && centre->rows() != nv) throw Error("shape PCA: the centre differs in vertex count");
+  const Eigen::VectorXd mean =
+      centre ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(centre->data(), d))
+             : Eigen::VectorXd(X.rowwise().mean());
   X.colwise() -= mean;
-  const Eigen::MatrixXd gram = X.transpose() * X / static_cast<double>(n - 1);
+  // Sample covariance about the data mean; second moment about a given centre.
+  const Eigen::MatrixXd gram = X.transpose() * X / static_cast<double>(centre ? n : n - 1);
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
   const Eigen::VectorXd values = eig.eigenvalues().reverse();  // decreasing
   const double total = values.sum();
@@ -43,6 +50,16 @@ ShapePca computeShapePca(const std::vector<Points>& shapes, int k) {
     pca.explainedVariance[i] = total > 0 ? lambda / total : 0.0;
   }
   return pca;
+}
+
+}  // namespace
+
+ShapePca computeShapePca(const std::vector<Points>& shapes, int k) {
+  return pcaAbout(shapes, nullptr, k);
+}
+
+ShapePca computeShapePcaAbout(const std::vector<Points>& shapes, const Points& centre, int k) {
+  return pcaAbout(shapes, &centre, k);
 }
 
 Points shapeFromAlpha(const ShapePca& pca, const Eigen::VectorXd& alpha) {

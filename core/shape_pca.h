@@ -22,6 +22,12 @@ struct ShapePca {
 /// shapes squared, not with #V squared.
 ShapePca computeShapePca(const std::vector<Points>& shapes, int k);
 
+/// PCA about a given centre instead of the data mean (e.g. the template, so that alpha = 0 is the
+/// template): the principal directions of the second moments of shapes - centre, stddev their
+/// root-mean-square extents. pca.mean is `centre`; explainedVariance is relative to the total
+/// second moment. Same preconditions as computeShapePca.
+ShapePca computeShapePcaAbout(const std::vector<Points>& shapes, const Points& centre, int k);
+
 /// mean + sum_i alpha_i S_i.  alpha  up to k coefficients (missing ones are 0).
 Points shapeFromAlpha(const ShapePca& pca, const Eigen::VectorXd& alpha);
 

@@ -226,6 +226,21 @@ DualQuat toDualQuat(const Eigen::Matrix3d& R, const Vec3& t) {
 
 }  // namespace
 
+Points linearBlendSkin(const SkinningRig& rig, const Points& restV, const SkeletonPose& pose) {
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Vec3> t;
+  skeletonTransforms(rig.joints, pose, R, t);
+  Points out = Points::Zero(restV.rows(), 3);
+  for (int v = 0; v < rig.weights.outerSize(); ++v) {
+    const Vec3 x = restV.row(v).transpose();
+    Vec3 y = Vec3::Zero();
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(rig.weights, v); it; ++it)
+      y += it.value() * (R[static_cast<std::size_t>(it.col())] * x + t[static_cast<std::size_t>(it.col())]);
+    out.row(v) = y.transpose();
+  }
+  return out;
+}
+
 Points skinMesh(const SkinningRig& rig, const Points& restV, const SkeletonPose& pose) {
   const Joints& J = rig.joints;
   const int nj = static_cast<int>(J.names.size());

@@ -81,6 +81,11 @@ void skeletonTransforms(const Joints& joints, const SkeletonPose& pose,
 /// Posed joint positions, #J by 3.
 Points posedJoints(const Joints& joints, const SkeletonPose& pose);
 
+/// Plain linear blend skinning, v' = sum_j w_j (R_j v + t_j), with the rig's weights and no twist
+/// distribution: the baseline whose twisted joints collapse (the candy wrapper).
+///   restV  #V by 3 rest positions of the rig's rest shape;  returns #V by 3 posed positions.
+Points linearBlendSkin(const SkinningRig& rig, const Points& restV, const SkeletonPose& pose);
+
 /// Dual-quaternion skinning with twist distribution.
 ///   restV  #V by 3 rest positions of the rig's rest shape;  returns #V by 3 posed positions.
 Points skinMesh(const SkinningRig& rig, const Points& restV, const SkeletonPose& pose);

@@ -18,6 +18,7 @@
 #include "core/mesh_image.h"
 #include "core/mesh_measure.h"
 #include "core/npy_file.h"
+#include "core/parallel.h"
 #include "core/pose_sampler.h"
 #include "core/retarget.h"
 #include "core/shape_pca.h"
@@ -48,43 +49,6 @@ std::mt19937_64 streamRng(std::uint64_t seed, std::uint64_t purpose, std::uint64
                     static_cast<std::uint32_t>(purpose), static_cast<std::uint32_t>(index),
                     static_cast<std::uint32_t>(attempt)};
   return std::mt19937_64(seq);
-}
-
-/// Runs fn(i) for i in [0, n) on `threads` threads; reports progress from the calling thread.
-void parallelFor(int n, int threads, const std::string& stage,
-                 const std::function<void(const std::string&, int, int)>& progress,
-                 const std::function<void(int)>& fn) {
-  std::atomic<int> next{0}, done{0};
-  std::exception_ptr failure;
-  std::mutex failureMutex;
-  auto work = [&] {
-    for (int i; (i = next++) < n;) {
-      try {
-        fn(i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failureMutex);
-        if (!failure) failure = std::current_exception();
-        next = n;
-      }
-      ++done;
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  std::thread reporter;
-  if (progress) {
-    reporter = std::thread([&] {
-      while (done < n && !failure) {
-        progress(stage, done, n);
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      }
-    });
-  }
-  work();
-  for (auto& t : pool) t.join();
-  if (reporter.joinable()) reporter.join();
-  if (failure) std::rethrow_exception(failure);
-  if (progress) progress(stage, n, n);
 }
 
 struct Quality {

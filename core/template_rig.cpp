@@ -20,6 +20,11 @@ std::string defaultAssetsDir() {
   return PANOMAN_SOURCE_ASSETS;
 }
 
+std::string builtinModelPath() {
+  if (const char* env = std::getenv("PANOMAN_MODEL"); env && *env) return env;
+  return PANOMAN_BUILTIN_MODEL;
+}
+
 const std::vector<std::string>& twistJointNames() {
   static const std::vector<std::string> names = {"shoulder_l", "shoulder_r", "elbow_l",
                                                  "elbow_r",    "hip_l",      "hip_r"};

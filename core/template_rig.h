@@ -15,6 +15,10 @@ namespace panoman {
 /// Where the programs find assets/: $PANOMAN_ASSETS if set, else the source tree's assets/.
 std::string defaultAssetsDir();
 
+/// Where the built-in model lives: $PANOMAN_MODEL if set, else share/panoman/panoman-model.npz in
+/// the build tree (what `panoman build-model` writes without --out).
+std::string builtinModelPath();
+
 struct TemplateRig {
   TriMesh mesh;
   Topology topo;

@@ -1,0 +1,278 @@
+#include "app/model_commands.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "app/progress.h"
+#include "core/atomic_file.h"
+#include "core/dataset.h"
+#include "core/error.h"
+#include "core/mesh_io.h"
+#include "core/model.h"
+#include "core/model_eval.h"
+#include "core/face_landmarks.h"
+#include "core/face_rig.h"
+#include "core/pose_sampler.h"
+#include "core/rla.h"
+#include "core/skeleton.h"
+#include "core/synth.h"
+#include "core/template_mesh.h"
+#include "core/template_rig.h"
+#include "core/train.h"
+
+namespace panoman::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Fails early, before minutes of work, if `path`'s folder cannot take the file.
+void requireWritableFolder(const std::string& path) {
+  fs::path folder = fs::path(path).parent_path();
+  if (folder.empty()) folder = ".";
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  if (ec || !fs::is_directory(folder))
+    throw Error(path + ": cannot create the folder " + folder.string() + " (" +
+                (ec ? ec.message() : "not a folder") + ")");
+  if (::access(folder.c_str(), W_OK) != 0)
+    throw Error(path + ": the folder " + folder.string() + " is not writable");
+}
+
+/// Removes a folder when the scope ends (the synthesised data of a build).
+struct RemoveOnExit {
+  std::string dir;
+  ~RemoveOnExit() {
+    if (dir.empty()) return;
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+  }
+};
+
+std::string withoutExtension(const std::string& path) {
+  const fs::path p(path);
+  return (p.parent_path() / p.stem()).string();
+}
+
+double parseNumber(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(v))
+    throw Error(what + ": '" + text + "' is not a finite number");
+  return v;
+}
+
+}  // namespace
+
+std::string modelPathOrBuiltin(const std::string& path) {
+  if (!path.empty()) return path;
+  const std::string builtin = builtinModelPath();
+  if (!fs::exists(builtin))
+    throw Error(builtin + ": the built-in model is not built yet; build it with `panoman "
+                          "build-model` (or ./run.sh), or give a model file");
+  return builtin;
+}
+
+void runBuildModel(const BuildModelArgs& a) {
+  const std::string out = a.out.empty() ? builtinModelPath() : a.out;
+  if (fs::path(out).extension() != ".npz") throw Error(out + ": the model file must end in .npz");
+  requireWritableFolder(out);
+  TrainOptions options = a.quick ? quickTrainOptions() : TrainOptions{};
+  options.threads = a.threads;
+  options.seed = a.seed;
+  if (!a.components.empty()) {
+    if (a.components.size() != 3)
+      throw Error("--components: give three counts, body,face,hand (e.g. 250,100,50)");
+    for (int g = 0; g < 3; ++g) options.groups[static_cast<std::size_t>(g)].components =
+        a.components[static_cast<std::size_t>(g)];
+  }
+  if (a.mlpCoefficients >= 0) options.mlpCoefficients = a.mlpCoefficients;
+
+  ProgressBar bar;
+  options.progress = std::ref(bar);
+  const TriMesh templ = loadTemplate(a.templatePath);
+  const Topology topo(templ.F, static_cast<int>(templ.V.rows()), a.templatePath);
+  std::string dataDir = a.dataDir;
+  RemoveOnExit cleanup;
+  if (dataDir.empty()) {
+    const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
+    SynthOptions so;
+    so.outDir = withoutExtension(out) + ".data";
+    so.quick = a.quick;
+    so.seed = a.seed;
+    so.threads = a.threads;
+    checkSynthInputs(rig, so);
+    if (!a.keepData) cleanup.dir = so.outDir;
+    so.progress = std::ref(bar);
+    synthesiseDataset(rig, so);
+    dataDir = so.outDir;
+  }
+  const Skeleton skeleton =
+      readSkeleton(defaultAssetsDir() + "/skeleton.json", static_cast<int>(templ.V.rows()));
+  std::fprintf(stderr, "reading the dataset in %s\n", dataDir.c_str());
+  const Dataset data = loadDataset(dataDir, topo);
+  checkTrainable(data, options);
+  TrainReport report;
+  const PanoManModel model = trainModel(data, topo, templ.V, skeleton, options, &report);
+  saveModel(out, model);
+  const nlohmann::json j = toJson(report);
+  writeFileAtomically(withoutExtension(out) + ".train.json", j.dump(2) + "\n");
+
+  std::printf("model %s (trained in %.1f s)\n", out.c_str(), report.seconds);
+  std::printf("%-5s %-3s %8s %7s %5s %10s %8s %8s %9s\n", "group", "kind", "samples", "frames",
+              "K", "nnz/E", "s/iter", "total s", "residual");
+  for (const auto& d : report.decompositions)
+    std::printf("%-5s %-3s %8d %7d %5d %10.3f %8.3f %8.1f %9.4f\n", d.group.c_str(),
+                d.kind.c_str(), d.samples, d.frames, d.components,
+                static_cast<double>(d.nonzeros) / model.numEdges(), d.secondsPerIteration,
+                d.seconds, d.relativeResidual);
+  const MlpReport& m = report.mlp;
+  if (m.hidden > 0)
+    std::printf(
+        "mlp: %d -> %d -> %d coefficients -> %d; best epoch %d of %d; validation residual %.4g, "
+        "with the MLP %.4g (head floor %.4g) in %.1f s\n",
+        m.inputs, m.hidden, m.coefficients, m.outputs, m.bestEpoch, m.epochs,
+        m.validationResidual, m.validationWithMlp, m.validationProjected, m.seconds);
+}
+
+void runPose(const PoseArgs& a) {
+  const std::string path = modelPathOrBuiltin(a.model);
+  const PanoManModel model = loadModel(path);
+  ModelParams p = neutralParams(model);
+  if (!a.alpha.empty()) {
+    std::vector<double> values;
+    std::stringstream ss(a.alpha);
+    for (std::string item; std::getline(ss, item, ',');)
+      values.push_back(parseNumber(item, "--alpha"));
+    if (values.size() > static_cast<std::size_t>(kModelShapeComponents))
+      throw Error("--alpha: " + std::to_string(values.size()) + " values, the model has " +
+                  std::to_string(kModelShapeComponents) + " shape components");
+    for (std::size_t i = 0; i < values.size(); ++i) p.alpha[static_cast<Eigen::Index>(i)] = values[i];
+  }
+  for (const std::string& b : a.betas) {
+    const auto eq = b.find('=');
+    const std::string key = b.substr(0, eq);
+    const auto d1 = key.find('.'), d2 = key.find('.', d1 == std::string::npos ? d1 : d1 + 1);
+    if (eq == std::string::npos || d1 == std::string::npos || d2 == std::string::npos)
+      throw Error("--beta '" + b + "': expected GROUP.KIND.INDEX=VALUE, e.g. body.rl.17=0.5");
+    const std::string group = key.substr(0, d1), kind = key.substr(d1 + 1, d2 - d1 - 1);
+    int g = -1, k = -1;
+    for (int i = 0; i < kModelGroups; ++i)
+      if (group == kModelGroupNames[i]) g = i;
+    for (int i = 0; i < kModelKinds; ++i)
+      if (kind == kModelKindNames[i]) k = i;
+    if (g < 0) throw Error("--beta '" + b + "': unknown group '" + group + "' (body, face, hand)");
+    if (k < 0) throw Error("--beta '" + b + "': unknown kind '" + kind + "' (rl, ra)");
+    const double index = parseNumber(key.substr(d2 + 1), "--beta '" + b + "' index");
+    const int count = model.numComponents(k, g);
+    if (index != std::floor(index) || index < 0 || index >= count)
+      throw Error("--beta '" + b + "': index out of range, " + group + "." + kind + " has " +
+                  std::to_string(count) + " components (0.." + std::to_string(count - 1) + ")");
+    p.beta[k][g][static_cast<Eigen::Index>(index)] = parseNumber(b.substr(eq + 1), "--beta '" + b + "' value");
+  }
+  const Points V = evaluateModel(model, p);
+  writeMesh(a.out, TriMesh{V, model.faces});
+}
+
+}  // namespace panoman::app
+
+namespace panoman::app {
+
+void runEval(const EvalArgs& a) {
+  const std::string path = modelPathOrBuiltin(a.model);
+  const PanoManModel model = loadModel(path);
+  const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
+  HeldOutOptions o;
+  o.quick = a.quick;
+  o.seed = a.seed;
+  o.threads = a.threads;
+  ProgressBar bar;
+  o.progress = std::ref(bar);
+  const HeldOutReport r = evaluateHeldOut(model, rig, o);
+  nlohmann::json j = toJson(r);
+  j["model"] = path;
+  if (a.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::printf("held-out errors of %s (mm, after rigid alignment)\n", path.c_str());
+  std::printf("%-10s %8s %10s %10s %14s %12s\n", "subset", "samples", "mean", "max",
+              "mean (no MLP)", "region mean");
+  for (const SubsetErrors* e : {&r.body, &r.face, &r.hand, &r.motion, &r.composite})
+    std::printf("%-10s %8d %10.3f %10.3f %14.3f %12.3f\n", e->name.c_str(), e->samples, e->meanMm,
+                e->maxMm, e->meanMmComponentsOnly, e->regionMeanMm);
+  for (const TwistResult& t : r.twist)
+    std::printf("forearm twist %3.0f deg: min section area %.3f (PanoMan), %.3f (LBS), %.3f (rig)\n",
+                t.degrees, t.areaRatio, t.areaRatioLbs, t.areaRatioRig);
+  std::printf("non-zeros per edge %.2f; %.1f s\n", r.nonzerosPerEdge, r.seconds);
+}
+
+}  // namespace panoman::app
+
+namespace panoman::app {
+
+nlohmann::json benchEval(const std::string& modelPath, const std::string& templatePath, int runs) {
+  const std::string path = modelPath.empty() ? builtinModelPath() : modelPath;
+  if (!fs::exists(path))
+    return {{"eval_ms", nullptr},
+            {"eval_note", path + " does not exist; build it with `panoman build-model`"}};
+  const PanoManModel model = loadModel(path);
+  const TemplateRig rig = buildTemplateRig(templatePath, defaultAssetsDir());
+  std::mt19937_64 rng(11);
+  const auto frames = anatomicalFrames(rig.skin.joints);
+  SkeletonPose pose = sampleBodyPose(rig.skin.joints, frames, rng, 0.7);
+  const SkeletonPose gesture = sampleHandPose(rig.skin.joints, frames, rng);
+  // Fingers (the joints below the wrists) from the gesture.
+  std::vector<char> finger(pose.local.size(), 0);
+  for (std::size_t j = 0; j < pose.local.size(); ++j) {
+    const int parent = rig.skin.joints.parents[j];
+    if (parent < 0) continue;
+    const auto pj = static_cast<std::size_t>(parent);
+    finger[j] = finger[pj] || rig.skin.joints.names[pj].rfind("wrist", 0) == 0;
+    if (finger[j]) pose.local[j] = gesture.local[j];
+  }
+  std::vector<double> w(expressionNames().size(), 0.0);
+  w[0] = 0.6;
+  const FaceRig face =
+      buildFaceRig(rig.mesh.V, rig.mesh.F, readFaceLandmarks(defaultAssetsDir() + "/face_landmarks.json"));
+  const Points target = skinMesh(rig.skin, applyExpressions(face, rig.mesh.V, w), pose);
+  const Rla r = computeRla(rig.topo, rig.mesh.V, target);
+  ModelParams p = fitBeta(model, r.rl, r.ra);
+  ModelEvaluator evaluator(model);
+  evaluator.evaluate(p);  // builds the rest shape once, as the editor does on start
+  std::vector<double> total, blend, mlp, g;
+  const double start = p.beta[kKindRa][kGroupBody][0];
+  for (int i = 0; i < runs; ++i) {
+    p.beta[kKindRa][kGroupBody][0] = start + 0.3 * std::sin(0.2 * i);
+    evaluator.evaluate(p);
+    const ModelTimings& t = evaluator.lastTimings();
+    total.push_back(t.total_ms);
+    blend.push_back(t.blend_ms);
+    mlp.push_back(t.mlp_ms);
+    g.push_back(t.g_ms);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  return {{"eval_ms", median(total)},
+          {"eval_parts_ms", {{"blend", median(blend)}, {"mlp", median(mlp)}, {"g", median(g)}}},
+          {"eval_model", path},
+          {"eval_pose", "template; sampled body pose, hand gesture and an expression, projected; "
+                        "beta.body.ra.0 swept like a dragged slider"}};
+}
+
+}  // namespace panoman::app

@@ -1,0 +1,54 @@
+#pragma once
+// The model subcommands of `panoman`: build-model, pose, eval. Each throws panoman::Error with a
+// one-line message for bad input; main() prints it and exits with code 2.
+
+#include <cstdint>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+
+namespace panoman::app {
+
+struct BuildModelArgs {
+  std::string templatePath;
+  std::string dataDir;  ///< empty: synthesise the built-in data
+  std::string out;      ///< empty: the built-in model's place
+  bool quick = false;
+  bool keepData = false;  ///< keep the synthesised data next to the model
+  std::uint64_t seed = 1;
+  int threads = 2;
+  std::vector<int> components;  ///< body, face, hand counts; empty: the defaults
+  int mlpCoefficients = -1;     ///< -1: the default
+};
+void runBuildModel(const BuildModelArgs& args);
+
+/// The model to use: `path`, or the built-in model when empty (with a message naming the command
+/// that builds it when it is missing).
+std::string modelPathOrBuiltin(const std::string& path);
+
+struct PoseArgs {
+  std::string model;
+  std::string alpha;               ///< "a0,a1,..."
+  std::vector<std::string> betas;  ///< "GROUP.KIND.INDEX=VALUE"
+  std::string out;
+};
+void runPose(const PoseArgs& args);
+
+struct EvalArgs {
+  std::string model;
+  std::string templatePath;
+  bool json = false;
+  bool quick = false;  ///< fewer held-out samples (tests)
+  std::uint64_t seed = 7;
+  int threads = 2;
+};
+void runEval(const EvalArgs& args);
+
+/// The evaluation benchmark of `panoman bench`: median alpha, beta -> vertices (MLP and g
+/// included) over `runs` calls of a slider drag (one body component moving) from a held-out pose
+/// (a body pose, a gesture and an expression projected on the model). Returns {"eval_ms",
+/// "eval_parts_ms": {blend, mlp, g}, "eval_model"}; {"eval_ms": null, "eval_note"} when the model
+/// file does not exist.
+nlohmann::json benchEval(const std::string& modelPath, const std::string& templatePath, int runs);
+
+}  // namespace panoman::app

@@ -1,0 +1,91 @@
+#pragma once
+// Held-out evaluation of a trained model (issue 4; paper §6.1): samples the training never saw —
+// new identities drawn with another seed, body poses, expressions, gestures, the CMU clip
+// 01_03.bvh (never read by synthesis) and composite samples (a body pose, an expression and a
+// gesture at once, as in the paper's motion composition) — made by the same rig as the training
+// data. For each, the sample's RL / RA against its identity's rest (Eq. 1) are projected on the
+// model's components by least squares (beta), the identity's rest on the shape basis (alpha), and
+// the model is evaluated with and without the MLP correction; errors are vertex distances after
+// rigid alignment (the model places the mesh at face 0, the rig anywhere).
+//
+// The twist test poses the template's left forearm twisted by 90 and 150 degrees with the
+// twist-distributing rig, evaluates the model on its projection, and compares the smallest
+// forearm cross-section area (relative to rest) with plain linear blend skinning on the same rig.
+
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+
+#include "core/model.h"
+#include "core/template_rig.h"
+
+namespace panoman {
+
+struct HeldOutOptions {
+  bool quick = false;  ///< a few samples per subset (tests)
+  std::uint64_t seed = 7;
+  int threads = 2;
+  std::string bvhDir = "/usr/share/assimp/models/BVH";
+  std::string assetsDir;  ///< empty: defaultAssetsDir()
+  std::function<void(const std::string&, int, int)> progress;
+};
+
+/// Errors (mm) of one held-out subset.
+struct SubsetErrors {
+  std::string name;
+  int samples = 0;
+  double meanMm = 0, maxMm = 0;                          ///< with the MLP, all vertices
+  double meanMmComponentsOnly = 0, maxMmComponentsOnly = 0;
+  /// Mean over the subset's own region (face: the head the face rig moves; hand: the vertices
+  /// skinned mostly to the hands), with the MLP; equal to meanMm for body, motion and composite.
+  double regionMeanMm = 0;
+};
+
+struct TwistResult {
+  double degrees = 0;
+  double areaRatio = 0;     ///< PanoMan: min over forearm sections of posed / rest area
+  double areaRatioLbs = 0;  ///< the same for linear blend skinning
+  double areaRatioRig = 0;  ///< the twist-distributing rig that made the target
+};
+
+struct HeldOutReport {
+  SubsetErrors body, face, hand, motion, composite;
+  std::vector<TwistResult> twist;  ///< 90 and 150 degrees
+  double nonzerosPerEdge = 0;
+  double seconds = 0;
+};
+
+/// Evaluates `model` on held-out data made with `rig` (the template's, buildTemplateRig). Throws
+/// Error if the model's topology is not the template's or an input file is missing.
+HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
+                              const HeldOutOptions& options);
+
+/// The JSON of `panoman eval --json`: body_mean_mm, body_mean_mm_components_only, body_max_mm,
+/// face_mean_mm, hand_mean_mm (region means), heldout_motion_mean_mm, composite_mean_mm,
+/// twist90/150_area_ratio(_lbs), nnz_per_edge, and every subset in full under "subsets".
+nlohmann::json toJson(const HeldOutReport& report);
+
+/// The model without its MLP correction (H = 0), for the components-alone figures.
+PanoManModel withoutMlp(const PanoManModel& model);
+
+/// Least-squares alpha (10) of a rest shape in the model's shape basis.
+Eigen::VectorXd fitAlpha(const PanoManModel& model, const Points& rest);
+
+/// Least-squares beta of RL / RA vectors on all groups' components of each kind at once; with
+/// `robust`, iteratively reweighted with Huber weights, so that a few entries the components
+/// cannot represent (a crease folded by nearly pi) do not distort the rest of the fit.
+ModelParams fitBeta(const PanoManModel& model, const Eigen::VectorXd& rl, const Eigen::VectorXd& ra,
+                    bool robust = false);
+
+/// Mean and max distance (m) between corresponding vertices of A and B after the rigid motion
+/// (rotation and translation, no scale) of A that best fits B; `region` (vertex flags) limits
+/// the mean when not empty.
+struct AlignedError {
+  double mean = 0, max = 0, regionMean = 0;
+};
+AlignedError rigidAlignedError(const Points& A, const Points& B,
+                               const std::vector<char>& region = {});
+
+}  // namespace panoman

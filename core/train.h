@@ -1,0 +1,107 @@
+#pragma once
+// Training the PanoMan model from a dataset (paper §4.2-4.4, DESIGN.md §1 and §4):
+//   1. shape PCA of the population's rest shapes (Eq. 2), about the template so alpha = 0 is it;
+//   2. per group (body, face, hand) and kind (RL, RA): the samples' RL / RA against their own
+//      identity's rest shape (Eq. 1), and sparse localized components of them (core/sploc.h)
+//      with adaptive supports measured by geodesics on the template;
+//   3. the MLP correction R(beta_body) -> (R_L, R_A) on the body subset's residuals, with its
+//      output compressed to a PCA basis of those residuals (ModelMlp).
+//
+// The components decompose the data itself, not its deviation from a mean: the rest pose has
+// RL = RA = 0, so storing zero means makes beta = 0 the rest pose exactly (no beta_neutral), and a
+// group's components stay zero where its subset never moves (a body component never touches the
+// fingers, a face component never the knees) — what lets the groups be combined (§4.4).
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/dataset.h"
+#include "core/model.h"
+#include "core/skeleton.h"
+#include "core/topology.h"
+
+namespace panoman {
+
+/// Decomposition settings of one group.
+struct GroupTrainOptions {
+  int components = 50;         ///< K_g, for both RL and RA
+  double minSupport_m = 0.02;  ///< adaptive support radius range (SplocOptions)
+  double maxSupport_m = 0.3;
+  /// Frames given to the decomposition (evenly spaced over the subset); 0: all. The weights of
+  /// every sample are fitted afterwards by least squares.
+  int maxFrames = 0;
+};
+
+struct TrainOptions {
+  /// groups[g] in ModelGroup order; the paper's counts are 250 / 100 / 50.
+  std::array<GroupTrainOptions, kModelGroups> groups = {
+      GroupTrainOptions{250, 0.05, 0.6, 1500}, GroupTrainOptions{100, 0.01, 0.12, 1500},
+      GroupTrainOptions{50, 0.01, 0.08, 1500}};
+  int splocIterations = 10;
+  double sparsity = 0.01;
+  int mlpHidden = 1500;       ///< H; 0 trains no MLP
+  /// P, coefficients of the compressed head (a PCA basis of the body residuals); 0: a full head
+  /// (P = 2 #E, identity basis) — ~0.5 GB and memory-bound, for comparison only.
+  int mlpCoefficients = 256;
+  int mlpEpochs = 80;             ///< at most; the best epoch on the validation split is kept
+  int mlpBatch = 64;
+  double mlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
+  double mlpWeightDecay = 1e-4;   ///< decoupled (AdamW)
+  double mlpValidation = 0.1;     ///< fraction of body samples held out for early stopping
+  std::uint64_t seed = 1;
+  int threads = 2;
+  /// Called as work advances: stage, items done, items in the stage.
+  std::function<void(const std::string&, int, int)> progress;
+};
+
+/// What one decomposition did.
+struct DecompositionReport {
+  std::string group, kind;
+  int samples = 0, frames = 0, components = 0;
+  std::int64_t nonzeros = 0;
+  double seconds = 0, secondsPerIteration = 0;
+  int iterations = 0;
+  /// ||X - W C||_F / ||X||_F over all samples of the subset with least-squares weights.
+  double relativeResidual = 0;
+  double meanSupport_m = 0;  ///< mean adaptive support radius
+};
+
+struct MlpReport {
+  int hidden = 0, coefficients = 0, inputs = 0, outputs = 0;
+  int epochs = 0, bestEpoch = 0;
+  int trainSamples = 0, validationSamples = 0;
+  /// Mean squared residual (2 #E entries summed) on the validation split: of the components
+  /// alone, after the basis projection of the true residual (the head's floor), and with the MLP.
+  double validationResidual = 0, validationProjected = 0, validationWithMlp = 0;
+  double seconds = 0;
+};
+
+struct TrainReport {
+  std::vector<double> shapeExplainedVariance;
+  std::vector<DecompositionReport> decompositions;  ///< 6, group-major, rl then ra
+  MlpReport mlp;
+  double rlaSeconds = 0, shapeSeconds = 0, seconds = 0;
+};
+
+/// Trains a model on `data` (loadDataset against `topo`), whose meshes share the template's
+/// topology. `templateV` is the template (the shape PCA's centre and where geodesics are
+/// measured), `skeleton` the joints, parents and regressor stored in the model. Throws Error
+/// naming the dataset when it cannot train the asked model (e.g. fewer frames than components).
+PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points& templateV,
+                        const Skeleton& skeleton, const TrainOptions& options,
+                        TrainReport* report = nullptr);
+
+/// Throws Error naming data.dir if `options` asks for what `data` cannot give (a group with fewer
+/// samples than components, too few body samples to validate the MLP, bad option values).
+void checkTrainable(const Dataset& data, const TrainOptions& options);
+
+/// Options sized for the --quick dataset (tests): small counts, few iterations, a small MLP.
+TrainOptions quickTrainOptions();
+
+/// JSON of a report (for build-model's summary and meta files).
+nlohmann::json toJson(const TrainReport& report);
+
+}  // namespace panoman
