@@ -39,6 +39,13 @@ pkg_check_modules(STB REQUIRED stb)
 add_library(stb::headers INTERFACE IMPORTED)
 set_target_properties(stb::headers PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${STB_INCLUDE_DIRS}")
 
+# tinygltf (libtinygltf-dev): one header, whose implementation core/gltf_io.cpp compiles itself
+# without image support, rather than Debian's libtinygltf.so. A system include, like stb above.
+find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
+add_library(tinygltf::headers INTERFACE IMPORTED)
+set_target_properties(tinygltf::headers PROPERTIES INTERFACE_INCLUDE_DIRECTORIES
+  "${TINYGLTF_INCLUDE_DIR}")
+
 add_subdirectory(core)
 add_subdirectory(app)
 

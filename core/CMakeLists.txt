@@ -4,5 +4,5 @@ add_library(core STATIC ${PANOMAN_CORE_SOURCES})
 target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers)
+  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers tinygltf::headers)
 target_compile_definitions(core PRIVATE PANOMAN_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets")

@@ -17,6 +17,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/vertex_normals.h"
 
 // The one translation unit that compiles stb_image_write's implementation. STATIC keeps its
 // functions local to this file, so nothing clashes with Debian's libstb or another copy.
@@ -274,25 +275,8 @@ Image renderMesh(const Points& V, const Triangles& F, const RenderView& view,
   }
 
   // --- area-weighted vertex normals in view space
-  Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> N =
-      Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>::Zero(nv, 3);
-  {
-    Points acc = Points::Zero(nv, 3);
-    for (Eigen::Index t = 0; t < F.rows(); ++t) {
-      const Eigen::Vector3d p0 = P.row(F(t, 0)).transpose(), p1 = P.row(F(t, 1)).transpose(),
-                            p2 = P.row(F(t, 2)).transpose();
-      const Eigen::RowVector3d cross = (p1 - p0).cross(p2 - p0).transpose();  // 2 * area * n
-      for (int k = 0; k < 3; ++k) acc.row(F(t, k)) += cross;
-    }
-    for (Eigen::Index i = 0; i < nv; ++i) {
-      const double len = acc.row(i).norm();
-      if (len > 0) {
-        N.row(i) = (acc.row(i) / len).cast<float>();
-      } else {
-        N.row(i) << 0.0f, 0.0f, 1.0f;
-      }
-    }
-  }
+  const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> N =
+      vertexNormals(P, F).cast<float>();
 
   // --- shade the visible samples and box-filter them down
   const Eigen::Vector3f key = keyLight();

@@ -20,6 +20,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/gltf_io.h"
 #include "core/text.h"
 #include "core/template_mesh.h"
 
@@ -28,7 +29,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-enum class Format { Obj, Ply };
+enum class Format { Obj, Ply, Glb };
 
 constexpr long long kMaxIndex = std::numeric_limits<int>::max();
 
@@ -37,8 +38,9 @@ Format formatOf(const std::string& path) {
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (ext == ".obj") return Format::Obj;
   if (ext == ".ply") return Format::Ply;
-  if (ext.empty()) throw Error(path + ": has no extension; name the mesh file .obj or .ply");
-  throw Error(path + ": unknown mesh extension '" + ext + "'; use .obj or .ply");
+  if (ext == ".glb") return Format::Glb;
+  if (ext.empty()) throw Error(path + ": has no extension; name the mesh file .obj, .ply or .glb");
+  throw Error(path + ": unknown mesh extension '" + ext + "'; use .obj, .ply or .glb");
 }
 
 /// A token quoted for a one-line message: at most 32 characters, unprintables as '?'.
@@ -672,41 +674,49 @@ std::string plyBytes(const TriMesh& mesh) {
   return out;
 }
 
+}  // namespace
+
 // ---------------------------------------------------------------------------------------------
 // Writing
 
-void checkWritable(const std::string& path, const TriMesh& mesh) {
-  if (mesh.F.rows() == 0) {
+void checkWritableMesh(const std::string& path, const Points& V, const Triangles& F) {
+  if (F.rows() == 0) {
     throw Error(path + ": not written: the mesh has no faces; a mesh file needs at least one");
   }
-  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) {
-    if (!mesh.V.row(i).allFinite()) {
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    if (!V.row(i).allFinite()) {
       throw Error(path + ": not written: vertex " + std::to_string(i) +
                   " has a NaN or infinite coordinate");
     }
   }
-  for (Eigen::Index t = 0; t < mesh.F.rows(); ++t) {
+  for (Eigen::Index t = 0; t < F.rows(); ++t) {
     for (int k = 0; k < 3; ++k) {
-      if (mesh.F(t, k) < 0 || mesh.F(t, k) >= mesh.V.rows()) {
+      if (F(t, k) < 0 || F(t, k) >= V.rows()) {
         throw Error(path + ": not written: triangle " + std::to_string(t) + " uses vertex " +
-                    std::to_string(mesh.F(t, k)) + " outside [0, " + std::to_string(mesh.V.rows()) +
+                    std::to_string(F(t, k)) + " outside [0, " + std::to_string(V.rows()) +
                     ")");
       }
     }
   }
 }
 
-}  // namespace
-
 TriMesh readMesh(const std::string& path) {
   const Format format = formatOf(path);
+  if (format == Format::Glb) {
+    GlbMesh glb = readGlb(path);
+    return TriMesh{std::move(glb.V), std::move(glb.F)};
+  }
   const std::string data = readFile(path);
   return format == Format::Obj ? readObj(path, data) : readPly(path, data);
 }
 
 void writeMesh(const std::string& path, const TriMesh& mesh) {
   const Format format = formatOf(path);
-  checkWritable(path, mesh);
+  if (format == Format::Glb) {
+    writeGlb(path, mesh.V, mesh.F);
+    return;
+  }
+  checkWritableMesh(path, mesh.V, mesh.F);
   writeFileAtomically(path, format == Format::Obj ? objText(mesh) : plyBytes(mesh));
 }
 

@@ -304,7 +304,7 @@ TEST(MeshIo, UnknownExtension) {
   const fs::path dir = scratch("extension");
   writeFile(dir / "mesh.stl", "solid x\n");
   expectError([&] { readMesh((dir / "mesh.stl").string()); },
-              {"mesh.stl", "'.stl'", ".obj or .ply"});
+              {"mesh.stl", "'.stl'", ".obj, .ply or .glb"});
   expectError([&] { readMesh((dir / "mesh").string()); }, {"mesh", "no extension"});
   expectError([&] { writeMesh((dir / "out.off").string(), awkwardMesh()); }, {"out.off", "'.off'"});
   EXPECT_FALSE(fs::exists(dir / "out.off"));
