@@ -122,8 +122,7 @@ void runBuildModel(const BuildModelArgs& a) {
   }
   const Skeleton skeleton =
       readSkeleton(defaultAssetsDir() + "/skeleton.json", static_cast<int>(templ.V.rows()));
-  std::fprintf(stderr, "reading the dataset in %s\n", dataDir.c_str());
-  const Dataset data = loadDataset(dataDir, topo);
+  const Dataset data = loadDataset(dataDir, topo, a.threads, std::ref(bar));
   checkTrainable(data, options);
   TrainReport report;
   const PanoManModel model = trainModel(data, topo, templ.V, skeleton, options, &report);
@@ -209,10 +208,10 @@ void runEval(const EvalArgs& a) {
     return;
   }
   std::printf("held-out errors of %s (mm, after rigid alignment)\n", path.c_str());
-  std::printf("%-10s %8s %10s %10s %14s %12s\n", "subset", "samples", "mean", "max",
+  std::printf("%-28s %8s %10s %10s %14s %12s\n", "subset", "samples", "mean", "max",
               "mean (no MLP)", "region mean");
-  for (const SubsetErrors* e : {&r.body, &r.face, &r.hand, &r.motion, &r.composite})
-    std::printf("%-10s %8d %10.3f %10.3f %14.3f %12.3f\n", e->name.c_str(), e->samples, e->meanMm,
+  for (const SubsetErrors* e : {&r.body, &r.bodyGenerator, &r.face, &r.hand, &r.motion, &r.composite})
+    std::printf("%-28s %8d %10.3f %10.3f %14.3f %12.3f\n", e->name.c_str(), e->samples, e->meanMm,
                 e->maxMm, e->meanMmComponentsOnly, e->regionMeanMm);
   for (const TwistResult& t : r.twist)
     std::printf("forearm twist %3.0f deg: min section area %.3f (PanoMan), %.3f (LBS), %.3f (rig)\n",

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/npz.h"
+#include "core/parallel.h"
 
 namespace panoman {
 
@@ -105,7 +106,8 @@ Points DatasetSubset::restOf(int i, int numVertices) const {
 
 Points Dataset::identityRest(int i) const { return pointsAt(shapeRest, i, numVertices); }
 
-Dataset loadDataset(const std::string& dir, const Topology& topo) {
+Dataset loadDataset(const std::string& dir, const Topology& topo, int threads,
+                    const std::function<void(const std::string&, int, int)>& progress) {
   if (!fs::is_directory(dir)) throw Error(dir + ": no such dataset folder");
   Dataset d;
   d.dir = dir;
@@ -141,10 +143,10 @@ Dataset loadDataset(const std::string& dir, const Topology& topo) {
       checkRegistered(topo, pointsAt(s.rest, i, nv), nullptr, rPath,
                       "identity " + std::to_string(i));
     }
-    for (int i = 0; i < s.samples; ++i) {
+    parallelFor(s.samples, threads, "read " + s.name, progress, [&](int i) {
       const Points rest = s.restOf(i, nv);
       checkRegistered(topo, s.sample(i, nv), &rest, vPath, "sample " + std::to_string(i));
-    }
+    });
     const std::string tPath = sub + "/theta.npy";
     if (fs::exists(tPath)) {
       const NpyArray t = readChecked(tPath, DType::Float32, {s.samples, -1},

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -50,7 +51,9 @@ inline constexpr const char* kDatasetSubsets[3] = {"body", "face", "hand"};
 /// value must be finite and every identity index in range; a sample or rest shape with an edge
 /// of length 0, or a sample whose edges stretch or shrink by more than a factor of 10 against its
 /// rest shape, is not registered to the template. Throws panoman::Error with one line naming the
-/// file and the problem (missing folder or file, wrong shape, NaN, ...).
-Dataset loadDataset(const std::string& dir, const Topology& topo);
+/// file and the problem (missing folder or file, wrong shape, NaN, ...). The samples are checked
+/// on `threads` threads, reporting progress(stage, done, total) if given.
+Dataset loadDataset(const std::string& dir, const Topology& topo, int threads = 2,
+                    const std::function<void(const std::string&, int, int)>& progress = {});
 
 }  // namespace panoman

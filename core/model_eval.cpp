@@ -1,6 +1,7 @@
 #include "core/model_eval.h"
 
 #include <Eigen/Geometry>
+#include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <algorithm>
 #include <chrono>
@@ -9,6 +10,7 @@
 #include <numbers>
 #include <random>
 
+#include "core/beta_fit.h"
 #include "core/bvh.h"
 #include "core/error.h"
 #include "core/face_landmarks.h"
@@ -27,65 +29,6 @@ namespace {
 
 using Eigen::Index;
 using Eigen::VectorXd;
-
-/// Huber thresholds of the robust fit: residuals beyond them count linearly, not squared. About
-/// ten times the typical residual of a well-represented pose (relative length, radians).
-constexpr double kHuberRl = 0.05;
-constexpr double kHuberRa = 0.25;
-
-/// Least-squares weights of RL or RA on all groups' components of one kind, factorised once.
-class BetaFitter {
- public:
-  BetaFitter(const PanoManModel& m, int kind) : model_(m), kind_(kind) {
-    const Index E = m.numEdges();
-    Index K = 0;
-    for (int g = 0; g < kModelGroups; ++g) K += m.numComponents(kind, g);
-    std::vector<Eigen::Triplet<double>> trip;
-    Index col = 0;
-    mean_ = VectorXd::Zero(E);
-    for (int g = 0; g < kModelGroups; ++g) {
-      const ModelComponents& c = m.components[kind][g];
-      mean_ += c.mean;
-      for (int k = 0; k < c.comp.outerSize(); ++k)
-        for (Eigen::SparseMatrix<double>::InnerIterator it(c.comp, k); it; ++it)
-          trip.emplace_back(static_cast<int>(it.row()), static_cast<int>(col + k), it.value());
-      col += c.numComponents();
-    }
-    all_.resize(E, K);
-    all_.setFromTriplets(trip.begin(), trip.end());
-    const Eigen::MatrixXd cc = Eigen::MatrixXd(all_.transpose() * all_);
-    solver_.compute(cc);
-  }
-
-  /// Writes the weights of x into params.beta[kind][*]. With robust set, iteratively reweighted
-  /// least squares with Huber weights: entries the components cannot represent (a crease folded
-  /// by nearly pi in an extreme pose) do not pull the weights of the rest of the body.
-  void fit(const VectorXd& x, ModelParams& p, bool robust = false) const {
-    const VectorXd y = x - mean_;
-    VectorXd w = solver_.solve(VectorXd(all_.transpose() * y));
-    for (int it = 0; robust && it < 4; ++it) {
-      const VectorXd r = y - all_ * w;
-      const double c = kind_ == kKindRl ? kHuberRl : kHuberRa;
-      const VectorXd d = r.cwiseAbs().unaryExpr([c](double v) { return v <= c ? 1.0 : c / v; });
-      const Eigen::SparseMatrix<double> wa = d.asDiagonal() * all_;
-      const Eigen::MatrixXd cc = Eigen::MatrixXd(all_.transpose() * wa);
-      w = cc.completeOrthogonalDecomposition().solve(VectorXd(wa.transpose() * y));
-    }
-    Index col = 0;
-    for (int g = 0; g < kModelGroups; ++g) {
-      const int k = model_.numComponents(kind_, g);
-      p.beta[kind_][g] = w.segment(col, k);
-      col += k;
-    }
-  }
-
- private:
-  const PanoManModel& model_;
-  int kind_;
-  VectorXd mean_;
-  Eigen::SparseMatrix<double> all_;
-  Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> solver_;
-};
 
 /// One held-out sample: the posed mesh and the row of its identity.
 struct Sample {
@@ -195,18 +138,6 @@ Eigen::VectorXd fitAlpha(const PanoManModel& model, const Points& rest) {
   return Eigen::MatrixXd(B * B.transpose()).completeOrthogonalDecomposition().solve(B * x);
 }
 
-ModelParams fitBeta(const PanoManModel& model, const Eigen::VectorXd& rl,
-                    const Eigen::VectorXd& ra, bool robust) {
-  if (rl.size() != model.numEdges() || ra.size() != model.numEdges())
-    throw Error("fitBeta: RL / RA have " + std::to_string(rl.size()) + " / " +
-                std::to_string(ra.size()) + " entries, the model has " +
-                std::to_string(model.numEdges()) + " edges");
-  ModelParams p = neutralParams(model);
-  BetaFitter(model, kKindRl).fit(rl, p, robust);
-  BetaFitter(model, kKindRa).fit(ra, p, robust);
-  return p;
-}
-
 AlignedError rigidAlignedError(const Points& A, const Points& B, const std::vector<char>& region) {
   const Eigen::VectorXd d = (rigidlyAligned(A, B) - B).rowwise().norm();
   AlignedError e;
@@ -241,18 +172,32 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
   const int nBody = o.quick ? 3 : 40, nFace = o.quick ? 2 : 20, nHand = o.quick ? 2 : 20;
   const int nMotion = o.quick ? 2 : 20, nComposite = o.quick ? 2 : 20;
 
-  // Held-out identities: another seed than the training data's.
+  // Held-out identities. The pose figures use people drawn from the model's own shape space
+  // (alpha ~ N(0, I), clamped to 2.5 standard deviations, as the population), so they measure
+  // the pose model alone; bodyGenerator repeats the body figure on people made by the identity
+  // generator with another seed than the training data's, whose rest shapes the 10 shape
+  // components only approximate (the full path, shape fit included).
   const IdentityGenerator generator(rig.mesh.V, F, rig.skin.joints, rig.skin.weights);
   const FaceLandmarks landmarks = readFaceLandmarks(assets + "/face_landmarks.json");
-  std::vector<HeldOutIdentity> people(static_cast<std::size_t>(ids));
-  parallelFor(ids, o.threads, "identities", o.progress, [&](int i) {
+  std::vector<HeldOutIdentity> people(static_cast<std::size_t>(2 * ids));
+  parallelFor(2 * ids, o.threads, "identities", o.progress, [&](int i) {
     auto rng = rngFor(o.seed, 101, static_cast<std::uint64_t>(i));
-    const auto id = generator.make(sampleIdentity(rng));
     HeldOutIdentity& h = people[static_cast<std::size_t>(i)];
-    h.rest = id.V;
-    h.skin = rigForIdentity(rig, id.V, id.joints);
+    Points joints;
+    if (i < ids) {
+      std::normal_distribution<double> normal(0.0, 1.0);
+      Eigen::VectorXd alpha(kModelShapeComponents);
+      for (Index k = 0; k < alpha.size(); ++k) alpha[k] = std::clamp(normal(rng), -2.5, 2.5);
+      h.rest = modelRestShape(model, alpha);
+      joints = regressJoints(rig.skeleton, h.rest);
+    } else {
+      auto id = generator.make(sampleIdentity(rng));
+      h.rest = std::move(id.V);
+      joints = std::move(id.joints);
+    }
+    h.skin = rigForIdentity(rig, h.rest, joints);
     h.frames = anatomicalFrames(h.skin.joints);
-    h.face = buildFaceRig(id.V, F, landmarks);
+    h.face = buildFaceRig(h.rest, F, landmarks);
   });
 
   const std::string clip = o.bvhDir + "/01_03.bvh";
@@ -260,21 +205,24 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
   const Retargeter retarget(motion, rig.skin.joints, retargetMapFor(motion, clip), clip);
   const std::vector<char> hand = handJoints(rig.skin.joints);
 
-  auto makeSubset = [&](const std::string& name, int n, std::uint64_t purpose, auto draw) {
+  auto makeSubset = [&](const std::string& name, int n, std::uint64_t purpose, auto draw,
+                        int firstId = 0) {
     std::vector<Sample> s(static_cast<std::size_t>(n));
     parallelFor(n, o.threads, "held-out " + name, o.progress, [&](int i) {
       auto rng = rngFor(o.seed, purpose, static_cast<std::uint64_t>(i));
-      const int id = i % ids;
+      const int id = firstId + i % ids;
       const HeldOutIdentity& h = people[static_cast<std::size_t>(id)];
       s[static_cast<std::size_t>(i)] = {draw(rng, h, i), id};
     });
     return s;
   };
-  const auto bodySamples = makeSubset("body", nBody, 102, [&](auto& rng, const auto& h, int) {
+  const auto drawBody = [&](auto& rng, const auto& h, int) {
     const SkeletonPose pose = sampleBodyPose(h.skin.joints, h.frames, rng);
     return plausible(topo, h.rest,
                      [&](double s) { return skinMesh(h.skin, h.rest, scaledPose(pose, s)); });
-  });
+  };
+  const auto bodySamples = makeSubset("body", nBody, 102, drawBody);
+  const auto generatorSamples = makeSubset("body (generator)", nBody, 102, drawBody, ids);
   const auto faceSamples = makeSubset("face", nFace, 103, [&](auto& rng, const auto& h, int) {
     const std::vector<double> w = randomExpression(rng, 1.0);
     return applyExpressions(h.face, h.rest, w);
@@ -340,6 +288,7 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
   };
   HeldOutReport rep;
   rep.body = evaluate("body", bodySamples, {});
+  rep.bodyGenerator = evaluate("body (generator identities)", generatorSamples, {});
   rep.face = evaluate("face", faceSamples, templateFace.head);
   rep.hand = evaluate("hand", handSamples, handMask);
   rep.motion = evaluate("motion", motionSamples, {});
@@ -388,6 +337,7 @@ nlohmann::json toJson(const HeldOutReport& r) {
       {"body_mean_mm", r.body.meanMm},
       {"body_mean_mm_components_only", r.body.meanMmComponentsOnly},
       {"body_max_mm", r.body.maxMm},
+      {"body_generator_identities_mean_mm", r.bodyGenerator.meanMm},
       {"face_mean_mm", r.face.regionMeanMm},
       {"hand_mean_mm", r.hand.regionMeanMm},
       {"heldout_motion_mean_mm", r.motion.meanMm},
@@ -399,6 +349,7 @@ nlohmann::json toJson(const HeldOutReport& r) {
         {"face", subset(r.face)},
         {"hand", subset(r.hand)},
         {"motion_01_03", subset(r.motion)},
+        {"body_generator_identities", subset(r.bodyGenerator)},
         {"composite", subset(r.composite)}}}};
   for (const TwistResult& t : r.twist) {
     const std::string key = "twist" + std::to_string(static_cast<int>(t.degrees)) + "_area_ratio";

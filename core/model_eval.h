@@ -8,6 +8,10 @@
 // the model is evaluated with and without the MLP correction; errors are vertex distances after
 // rigid alignment (the model places the mesh at face 0, the rig anywhere).
 //
+// Identities: the pose figures use people drawn from the model's own shape space (so they measure
+// the pose model), and the body figure is repeated on people of the identity generator, whose
+// rest shapes the 10 shape components only approximate.
+//
 // The twist test poses the template's left forearm twisted by 90 and 150 degrees with the
 // twist-distributing rig, evaluates the model on its projection, and compares the smallest
 // forearm cross-section area (relative to rest) with plain linear blend skinning on the same rig.
@@ -18,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "core/beta_fit.h"
 #include "core/model.h"
 #include "core/template_rig.h"
 
@@ -51,7 +56,10 @@ struct TwistResult {
 };
 
 struct HeldOutReport {
+  /// Pose figures on identities drawn from the model's shape space.
   SubsetErrors body, face, hand, motion, composite;
+  /// The body poses again on identities of the identity generator (shape fit included).
+  SubsetErrors bodyGenerator;
   std::vector<TwistResult> twist;  ///< 90 and 150 degrees
   double nonzerosPerEdge = 0;
   double seconds = 0;
@@ -63,7 +71,7 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
                               const HeldOutOptions& options);
 
 /// The JSON of `panoman eval --json`: body_mean_mm, body_mean_mm_components_only, body_max_mm,
-/// face_mean_mm, hand_mean_mm (region means), heldout_motion_mean_mm, composite_mean_mm,
+/// body_generator_identities_mean_mm, face_mean_mm, hand_mean_mm (region means), heldout_motion_mean_mm, composite_mean_mm,
 /// twist90/150_area_ratio(_lbs), nnz_per_edge, and every subset in full under "subsets".
 nlohmann::json toJson(const HeldOutReport& report);
 
@@ -72,12 +80,6 @@ PanoManModel withoutMlp(const PanoManModel& model);
 
 /// Least-squares alpha (10) of a rest shape in the model's shape basis.
 Eigen::VectorXd fitAlpha(const PanoManModel& model, const Points& rest);
-
-/// Least-squares beta of RL / RA vectors on all groups' components of each kind at once; with
-/// `robust`, iteratively reweighted with Huber weights, so that a few entries the components
-/// cannot represent (a crease folded by nearly pi) do not distort the rest of the fit.
-ModelParams fitBeta(const PanoManModel& model, const Eigen::VectorXd& rl, const Eigen::VectorXd& ra,
-                    bool robust = false);
 
 /// Mean and max distance (m) between corresponding vertices of A and B after the rigid motion
 /// (rotation and translation, no scale) of A that best fits B; `region` (vertex flags) limits

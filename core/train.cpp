@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 
+#include "core/beta_fit.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/rla.h"
@@ -307,8 +308,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   }
 
   const EdgeGeodesicDistance distance(topo, templateV);
-  MatrixXd bodyBeta[kModelKinds];
-  MatrixXd bodyResidual[kModelKinds];
+  MatrixXd bodyRla[kModelKinds];
   for (int g = 0; g < kModelGroups; ++g) {
     const auto& go = o.groups[static_cast<std::size_t>(g)];
     const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
@@ -338,7 +338,9 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
 
       const double norm = X[k].norm();
       const MatrixXd W = splocWeights(res.components, X[k]);
-      subtractComponents(X[k], W, res.components);  // X[k] is now the residual
+      MatrixXd residual = g == kGroupBody ? X[k] : MatrixXd();  // the body's RLA stay for the MLP
+      MatrixXd& R = g == kGroupBody ? residual : X[k];
+      subtractComponents(R, W, res.components);
 
       DecompositionReport d;
       d.group = kModelGroupNames[g];
@@ -350,7 +352,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
       d.seconds = res.seconds;
       d.secondsPerIteration = res.secondsPerIteration;
       d.iterations = o.splocIterations;
-      d.relativeResidual = norm > 0 ? X[k].norm() / norm : 0.0;
+      d.relativeResidual = norm > 0 ? R.norm() / norm : 0.0;
       d.meanSupport_m = std::accumulate(res.support_m.begin(), res.support_m.end(), 0.0) /
                         static_cast<double>(res.support_m.size());
       rep.decompositions.push_back(d);
@@ -358,59 +360,68 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
       ModelComponents& mc = m.components[static_cast<std::size_t>(k)][static_cast<std::size_t>(g)];
       mc.mean = VectorXd::Zero(E);
       mc.comp = std::move(res.components);
-      if (g == kGroupBody) {
-        bodyBeta[k] = W;
-        bodyResidual[k] = std::move(X[k]);
-      }
+      if (g == kGroupBody) bodyRla[k] = std::move(X[k]);
     }
   }
 
-  // The MLP correction on the body residuals.
+  // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
+  // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
+  // what the components miss, clipped to the Huber thresholds so that creases no component can
+  // represent do not dominate the loss. The output head is an uncentred PCA basis of the
+  // residuals, and the last bias is shifted so that R(0) = 0: the rest pose stays exact.
   MlpReport& mr = rep.mlp;
   m.mlp.basisMean = VectorXd::Zero(2 * E);
   if (o.mlpHidden > 0) {
     const auto t = Clock::now();
     const int N = data.subsets[0].samples;
-    const Index K = bodyBeta[kKindRl].cols();
+    const Index K = m.numComponents(kKindRl, kGroupBody);
+    const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
     std::vector<int> order(static_cast<std::size_t>(N));
     std::iota(order.begin(), order.end(), 0);
     std::mt19937_64 rng(o.seed);
     std::shuffle(order.begin(), order.end(), rng);
     const int nVal = static_cast<int>(std::lround(o.mlpValidation * N));
     const int nTrain = N - nVal;
-    MatrixXf Xin(2 * K, N), R(2 * E, N);
-    for (int j = 0; j < N; ++j) {
+    // Rest-pose samples (x = 0, residual 0) among the training columns.
+    const int nRest = std::max(1, nTrain / 30);
+    const int cols = nTrain + nRest + nVal;  // training, rest, then validation columns
+    MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
+    parallelFor(N, o.threads, "mlp data", o.progress, [&](int j) {
       const int i = order[static_cast<std::size_t>(j)];
-      Xin.col(j).head(K) = bodyBeta[kKindRl].row(i).transpose().cast<float>();
-      Xin.col(j).tail(K) = bodyBeta[kKindRa].row(i).transpose().cast<float>();
-      R.col(j).head(E) = bodyResidual[kKindRl].row(i).transpose().cast<float>();
-      R.col(j).tail(E) = bodyResidual[kKindRa].row(i).transpose().cast<float>();
-    }
-    for (auto& r : bodyResidual) r.resize(0, 0);
-    Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit)).cwiseMin(static_cast<float>(kMlpInputLimit));
-    const VectorXf mean = R.leftCols(nTrain).rowwise().mean();
-    R.colwise() -= mean;
+      const int col = j < nTrain ? j : j + nRest;
+      ModelParams p = neutralParams(m);
+      const VectorXd rl = bodyRla[kKindRl].row(i).transpose();
+      const VectorXd ra = bodyRla[kKindRa].row(i).transpose();
+      fitRl.fit(rl, p, true);
+      fitRa.fit(ra, p, true);
+      Xin.col(col).head(K) = p.beta[kKindRl][kGroupBody].cast<float>();
+      Xin.col(col).tail(K) = p.beta[kKindRa][kGroupBody].cast<float>();
+      R.col(col).head(E) = (rl - fitRl.blend(p)).cwiseMax(-kHuberRl).cwiseMin(kHuberRl).cast<float>();
+      R.col(col).tail(E) = (ra - fitRa.blend(p)).cwiseMax(-kHuberRa).cwiseMin(kHuberRa).cast<float>();
+    });
+    for (auto& x : bodyRla) x.resize(0, 0);
+    Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
+              .cwiseMin(static_cast<float>(kMlpInputLimit));
+    const int fitCols = nTrain + nRest;
     if (o.progress) o.progress("mlp basis", 0, 1);
-    const MatrixXf basis = residualBasis(R.leftCols(nTrain), o.mlpCoefficients);
+    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients);
     if (o.progress) o.progress("mlp basis", 1, 1);
     const Index P = basis.rows();
-    MatrixXf C(P, N);
+    MatrixXf C(P, cols);
     gemm(false, false, 1.0f, basis, R, 0.0f, C);
     // Validation floors: the residual alone, and what is left after projecting on the basis.
-    const MatrixXf Rv = R.rightCols(nVal);
     double resid = 0, floor = 0;
-    for (Index j = 0; j < nVal; ++j) {
-      const VectorXf r = Rv.col(j) + mean;
-      resid += r.squaredNorm();
-      floor += Rv.col(j).squaredNorm() - C.col(nTrain + j).squaredNorm();
+    for (Index j = fitCols; j < cols; ++j) {
+      resid += R.col(j).squaredNorm();
+      floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
     }
     R.resize(0, 0);
     // Targets scaled to unit RMS for the optimiser; the scale goes back into the last layer.
-    const double rms = std::sqrt(C.leftCols(nTrain).squaredNorm() /
-                                 static_cast<double>(std::max<Index>(1, P * nTrain)));
+    const double rms = std::sqrt(C.leftCols(fitCols).squaredNorm() /
+                                 static_cast<double>(std::max<Index>(1, P * fitCols)));
     const float scale = rms > 0 ? static_cast<float>(rms) : 1.0f;
     const MatrixXf T = C / scale;
-    const MlpFit fit = trainMlp(Xin.leftCols(nTrain), T.leftCols(nTrain), Xin.rightCols(nVal),
+    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), T.leftCols(fitCols), Xin.rightCols(nVal),
                                 T.rightCols(nVal), o);
     ModelMlp& mlp = m.mlp;
     mlp.w1 = fit.net.w1.cast<double>();
@@ -418,7 +429,8 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     mlp.w2 = (scale * fit.net.w2).cast<double>();
     mlp.b2 = (scale * fit.net.b2.col(0)).cast<double>();
     mlp.basis = basis.cast<double>();
-    mlp.basisMean = mean.cast<double>();
+    // R(0) = 0 exactly: remove the coefficients the network gives at x = 0.
+    mlp.b2 = -mlp.w2 * mlp.b1.cwiseMax(0.0);
 
     mr.hidden = o.mlpHidden;
     mr.coefficients = static_cast<int>(P);
@@ -426,7 +438,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     mr.outputs = static_cast<int>(2 * E);
     mr.epochs = fit.epochs;
     mr.bestEpoch = fit.bestEpoch;
-    mr.trainSamples = nTrain;
+    mr.trainSamples = fitCols;
     mr.validationSamples = nVal;
     const double nv_ = std::max(1, nVal);
     mr.validationResidual = resid / nv_;

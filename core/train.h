@@ -43,10 +43,9 @@ struct TrainOptions {
   int splocIterations = 10;
   double sparsity = 0.01;
   int mlpHidden = 1500;       ///< H; 0 trains no MLP
-  /// P, coefficients of the compressed head (a PCA basis of the body residuals); 0: a full head
-  /// (P = 2 #E, identity basis) — ~0.5 GB and memory-bound, for comparison only.
+  /// P, coefficients of the compressed head (an uncentred PCA basis of the body residuals), >= 1.
   int mlpCoefficients = 256;
-  int mlpEpochs = 80;             ///< at most; the best epoch on the validation split is kept
+  int mlpEpochs = 120;            ///< at most; the best epoch on the validation split is kept
   int mlpBatch = 64;
   double mlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
   double mlpWeightDecay = 1e-4;   ///< decoupled (AdamW)

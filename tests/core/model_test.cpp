@@ -449,11 +449,16 @@ TEST(ModelEval, MlpMatchesAHandComputedForwardPass) {
   EXPECT_DOUBLE_EQ(r[2], -0.25 + 2.0 - 0.0);
   EXPECT_DOUBLE_EQ(r[3], 1.0 - 1.0 - 0.75);
   // Both hidden units off: r = mean + basis^T b2.
-  x << -10.0, 0.0;  // pre-activations -9.75, -8
+  x << -10.0, 0.0;  // clamped to -1: pre-activations -0.75, -3.5
   const Eigen::VectorXd r0 = mlpCorrection(mlp, x);
   EXPECT_DOUBLE_EQ(r0[0], 0.125 + 0.5 * 1.0 - 0.5 * 0.5);
   EXPECT_DOUBLE_EQ(r0[1], 0.0 + 0.0 - 0.5 * 4.0);
   EXPECT_THROW(mlpCorrection(mlp, Eigen::VectorXd::Zero(3)), Error);
+  // Inputs beyond the training range are clamped to it.
+  x << 1.0 + 4 * kMlpInputLimit, 0.5;
+  const Eigen::VectorXd far = mlpCorrection(mlp, x);
+  x << kMlpInputLimit, 0.5;
+  EXPECT_EQ(far, mlpCorrection(mlp, x));
 
   // In the model: RL / RA = blend + R, for the body's rl and ra weights as input.
   const PanoManModel m = syntheticModel(testmesh::icosphere(1), {}, 11);
@@ -464,6 +469,7 @@ TEST(ModelEval, MlpMatchesAHandComputedForwardPass) {
   const int nb = m.numComponents(kKindRl, kGroupBody), ne = m.numEdges();
   Eigen::VectorXd in(2 * nb);
   in << p.beta[kKindRl][kGroupBody], p.beta[kKindRa][kGroupBody];
+  in = in.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
   Eigen::VectorXd h = m.mlp.b1;
   for (int i = 0; i < h.size(); ++i) {
     for (int j = 0; j < in.size(); ++j) h[i] += m.mlp.w1(i, j) * in[j];
@@ -482,6 +488,7 @@ TEST(ModelEval, MlpMatchesAHandComputedForwardPass) {
         re += m.mlp.basis(c, kind * ne + e) * cc;
       }
       want[e] += re;
+      if (kind == kKindRl) want[e] = std::max(want[e], kModelMinRl);  // no edge shorter than that
     }
     const Eigen::VectorXd& got = kind == kKindRl ? ev.lastRl() : ev.lastRa();
     EXPECT_LE((got - want).cwiseAbs().maxCoeff(), 1e-12) << kModelKindNames[kind];
@@ -598,6 +605,19 @@ TEST(ModelBench, EvaluateOnTheTemplate) {
         tm.g.poisson_ms, tm.rest_ms);
   }
   EXPECT_EQ(ev.restBuilds(), 1);
+}
+
+TEST(ModelEval, NoEdgeIsAskedToShrinkBeyondTheLimit) {
+  PanoManModel m = syntheticModel(testmesh::icosphere(1), {}, 21);
+  ModelParams p = neutralParams(m);
+  // A blend asking every edge for a negative length.
+  for (auto& g : m.components[kKindRl]) g.mean.setConstant(-3.0);
+  ModelEvaluator ev(m);
+  const Points& V = ev.evaluate(p);
+  EXPECT_TRUE(V.allFinite());
+  EXPECT_GE(ev.lastRl().minCoeff(), kModelMinRl);
+  EXPECT_LT((ev.lastRl().array() - kModelMinRl).abs().maxCoeff(), 0.5);
+  EXPECT_LT((evaluateModel(m, p) - V).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 }  // namespace

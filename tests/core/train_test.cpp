@@ -1,0 +1,243 @@
+// Training on the real template: the dataset reader, the trainer's invariants, the beta fit.
+#include "core/train.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "core/beta_fit.h"
+#include "core/dataset.h"
+#include "core/error.h"
+#include "core/model_eval.h"
+#include "core/npy_file.h"
+#include "core/sploc.h"
+#include "core/synth.h"
+#include "core/template_mesh.h"
+#include "core/template_rig.h"
+#include "tests/support/files.h"
+#include "tests/support/synthetic_model.h"
+#include "tests/support/test_meshes.h"
+
+using namespace panoman;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path scratch() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(PANOMAN_TEST_TMP) / "train" / info->name();
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+/// The --quick dataset of `panoman synth` in `dir`.
+void quickDataset(const TemplateRig& rig, const fs::path& dir) {
+  SynthOptions o;
+  o.outDir = dir.string();
+  o.quick = true;
+  synthesiseDataset(rig, o);
+}
+
+/// Replaces `path` (an .npy of floats) by the same array with element `flat` set to `value`.
+void poke(const fs::path& path, std::size_t flat, float value) {
+  NpyArray a = readNpy(path.string());
+  std::vector<float> v = a.asFloats();
+  v.at(flat) = value;
+  writeNpy(path.string(), NpyArray::fromFloats(v, a.shape));
+}
+
+}  // namespace
+
+TEST(Dataset, RejectsFoldersItCannotTrainOn) {
+  const fs::path dir = scratch();
+  const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
+  const fs::path good = dir / "good";
+  quickDataset(rig, good);
+  const Dataset d = loadDataset(good.string(), rig.topo);
+  EXPECT_EQ(d.numVertices, rig.topo.numVertices());
+  EXPECT_GE(d.identities, 2);
+  for (const auto& s : d.subsets) {
+    EXPECT_GT(s.samples, 0) << s.name;
+    EXPECT_EQ(s.vertices.size(), static_cast<std::size_t>(s.samples) * d.numVertices * 3);
+    EXPECT_EQ(s.theta.size(), static_cast<std::size_t>(s.samples) * s.thetaColumns);
+  }
+
+  auto damaged = [&](const std::string& name) {
+    const fs::path p = dir / name;
+    fs::copy(good, p, fs::copy_options::recursive);
+    return p;
+  };
+  testfiles::expectError([&] { loadDataset((dir / "absent").string(), rig.topo); },
+                         {"absent", "no such dataset folder"});
+  {
+    const fs::path p = damaged("missing");
+    fs::remove(p / "hand" / "identity.npy");
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"hand/identity.npy", "missing"});
+  }
+  {
+    const fs::path p = damaged("nan");
+    poke(p / "face" / "vertices.npy", 17, std::nanf(""));
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"face/vertices.npy", "nan"});
+  }
+  {
+    // A mesh of another topology: the first 100 vertices only.
+    const fs::path p = damaged("topology");
+    NpyArray a = readNpy((p / "body" / "vertices.npy").string());
+    std::vector<float> v = a.asFloats(), cut;
+    for (std::int64_t i = 0; i < a.shape[0]; ++i)
+      for (int k = 0; k < 300; ++k) cut.push_back(v[static_cast<std::size_t>(i * a.shape[1] * 3 + k)]);
+    writeNpy((p / "body" / "vertices.npy").string(), NpyArray::fromFloats(cut, {a.shape[0], 100, 3}));
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"body/vertices.npy", "100 vertices", "13380"});
+  }
+  {
+    const fs::path p = damaged("identity");
+    const auto ids = readNpy((p / "body" / "identity.npy").string()).asInt32();
+    std::vector<std::int32_t> bad = ids;
+    bad[0] = 9999;
+    writeNpy((p / "body" / "identity.npy").string(),
+             NpyArray::fromInt32(bad, {static_cast<std::int64_t>(bad.size())}));
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"body/identity.npy", "9999"});
+  }
+  {
+    // A vertex moved far away: edges stretched beyond what a registered mesh can have.
+    const fs::path p = damaged("stretched");
+    poke(p / "hand" / "vertices.npy", 3 * 500, 50.0f);
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"hand/vertices.npy", "sample 0", "not registered"});
+  }
+  // Too few samples for the components asked.
+  TrainOptions o = quickTrainOptions();
+  o.groups[kGroupFace].components = d.subsets[kGroupFace].samples + 1;
+  testfiles::expectError([&] { checkTrainable(d, o); }, {"face", "too few"});
+}
+
+TEST(Train, QuickModelKeepsTheInvariants) {
+  const fs::path dir = scratch();
+  const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
+  quickDataset(rig, dir / "data");
+  const Dataset data = loadDataset((dir / "data").string(), rig.topo);
+  const TrainOptions options = quickTrainOptions();
+  TrainReport report;
+  const PanoManModel trained =
+      trainModel(data, rig.topo, rig.mesh.V, rig.skeleton, options, &report);
+  const std::string path = (dir / "model.npz").string();
+  saveModel(path, trained);
+  const PanoManModel m = loadModel(path);
+
+  // The file round-trips: saving what was loaded gives the same model again.
+  saveModel((dir / "again.npz").string(), m);
+  const PanoManModel again = loadModel((dir / "again.npz").string());
+  EXPECT_EQ(again.shapeBasis, m.shapeBasis);
+  EXPECT_EQ(again.mlp.w2, m.mlp.w2);
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g)
+      EXPECT_EQ(again.components[k][g].comp.toDense(), m.components[k][g].comp.toDense());
+
+  // Counts as asked, six decompositions reported.
+  ASSERT_EQ(report.decompositions.size(), 6u);
+  for (int g = 0; g < kModelGroups; ++g)
+    for (int k = 0; k < kModelKinds; ++k)
+      EXPECT_EQ(m.numComponents(k, g), options.groups[static_cast<std::size_t>(g)].components);
+  EXPECT_EQ(m.mlp.numHidden(), options.mlpHidden);
+
+  // alpha = 0 with the neutral beta is the template (rest pose: RL = RA = 0, R(0) = 0).
+  EXPECT_FALSE(m.betaNeutral.has_value());
+  const Eigen::VectorXd zeros = Eigen::VectorXd::Zero(m.mlp.numInputs());
+  EXPECT_LT(mlpCorrection(m.mlp, zeros).cwiseAbs().maxCoeff(), 1e-9);
+  const Points neutral = evaluateModel(m, neutralParams(m));
+  EXPECT_LT((neutral - rig.mesh.V).cwiseAbs().maxCoeff(), 1e-6);
+
+  // The cached evaluator is the one-shot path.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  ModelParams p = neutralParams(m);
+  for (auto& kind : p.beta)
+    for (auto& b : kind)
+      for (Eigen::Index i = 0; i < b.size(); ++i) b[i] = u(rng);
+  p.alpha = Eigen::VectorXd::Constant(3, 0.5);
+  ModelEvaluator evaluator(m);
+  EXPECT_LT((evaluator.evaluate(p) - evaluateModel(m, p)).cwiseAbs().maxCoeff(), 1e-9);
+
+  // Components are sparse and local: every non-zero lies within twice the largest support
+  // radius of the component's largest entry (its centre is within one radius of it).
+  const EdgeGeodesicDistance geodesic(rig.topo, rig.mesh.V);
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g) {
+      const auto& C = m.components[k][g].comp;
+      const double radius = options.groups[static_cast<std::size_t>(g)].maxSupport_m;
+      for (int c = 0; c < C.outerSize(); ++c) {
+        Eigen::Index peak = -1;
+        double best = 0;
+        for (Eigen::SparseMatrix<double>::InnerIterator it(C, c); it; ++it)
+          if (std::abs(it.value()) > best) {
+            best = std::abs(it.value());
+            peak = it.row();
+          }
+        if (peak < 0) continue;
+        const Eigen::VectorXd d = geodesic.from(static_cast<int>(peak));
+        int nnz = 0;
+        for (Eigen::SparseMatrix<double>::InnerIterator it(C, c); it; ++it, ++nnz)
+          EXPECT_LE(d[it.row()], 2 * radius + 1e-9) << kModelGroupNames[g] << " component " << c;
+        EXPECT_LT(nnz, m.numEdges() / 2) << kModelGroupNames[g] << " component " << c;
+      }
+    }
+
+  // The shape basis: alpha is recovered from the rest shape it makes.
+  Eigen::VectorXd alpha = Eigen::VectorXd::Zero(kModelShapeComponents);
+  alpha.head(3) << 1.0, -0.5, 0.25;
+  const Eigen::VectorXd back = fitAlpha(m, modelRestShape(m, alpha));
+  EXPECT_LT((modelRestShape(m, back) - modelRestShape(m, alpha)).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(BetaFit, RecoversBlendsAndIgnoresSpikesWhenRobust) {
+  const TriMesh mesh = testmesh::icosphere(2);
+  testmodel::SynthSizes sizes;
+  sizes.betaNeutral = false;
+  sizes.density = 0.3;
+  const PanoManModel m = testmodel::syntheticModel(mesh, sizes, 5);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 1.0);
+  ModelParams p = neutralParams(m);
+  for (auto& kind : p.beta)
+    for (auto& b : kind)
+      for (Eigen::Index i = 0; i < b.size(); ++i) b[i] = n(rng);
+  const BetaFitter fit(m, kKindRa);
+  const Eigen::VectorXd x = fit.blend(p);
+
+  // Exact data: both fits reproduce it.
+  for (bool robust : {false, true}) {
+    ModelParams q = neutralParams(m);
+    fit.fit(x, q, robust);
+    EXPECT_LT((fit.blend(q) - x).norm(), 1e-8 * x.norm()) << robust;
+  }
+  // A few spikes (a crease the components cannot make): the robust fit stays closer.
+  Eigen::VectorXd spiked = x;
+  for (int e : {3, 40, 77}) spiked[e] += 3.0;
+  ModelParams plain = neutralParams(m), robust = neutralParams(m);
+  fit.fit(spiked, plain, false);
+  fit.fit(spiked, robust, true);
+  EXPECT_LT((fit.blend(robust) - x).norm(), (fit.blend(plain) - x).norm());
+  testfiles::expectError([&] { fit.fit(Eigen::VectorXd::Zero(3), plain); }, {"beta fit", "edges"});
+}
+
+TEST(HeldOut, RigidAlignmentRemovesRigidMotionOnly) {
+  const TriMesh mesh = testmesh::icosphere(2);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Points moved = (mesh.V * R.transpose()).rowwise() + Eigen::RowVector3d(0.3, -2, 5);
+  const AlignedError same = rigidAlignedError(moved, mesh.V);
+  EXPECT_LT(same.max, 1e-12);
+  Points bumped = mesh.V;
+  bumped(0, 0) += 0.1;
+  const AlignedError bump = rigidAlignedError(moved, bumped);
+  EXPECT_GT(bump.max, 0.05);
+  std::vector<char> region(static_cast<std::size_t>(mesh.V.rows()), 0);
+  region[5] = 1;
+  EXPECT_LT(rigidAlignedError(moved, bumped, region).regionMean, bump.max);
+}
