@@ -122,8 +122,9 @@ void runBuildModel(const BuildModelArgs& a) {
   }
   const Skeleton skeleton =
       readSkeleton(defaultAssetsDir() + "/skeleton.json", static_cast<int>(templ.V.rows()));
-  const Dataset data = loadDataset(dataDir, topo, a.threads, std::ref(bar));
+  const Dataset data = readDataset(dataDir, topo);
   checkTrainable(data, options);
+  checkDatasetRegistered(data, topo, a.threads, std::ref(bar));
   TrainReport report;
   const PanoManModel model = trainModel(data, topo, templ.V, skeleton, options, &report);
   saveModel(out, model);
@@ -252,7 +253,7 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   ModelParams p = fitBeta(model, r.rl, r.ra);
   ModelEvaluator evaluator(model);
   evaluator.evaluate(p);  // builds the rest shape once, as the editor does on start
-  std::vector<double> total, blend, mlp, g;
+  std::vector<double> total, blend, mlp, g, iterations;
   const double start = p.beta[kKindRa][kGroupBody][0];
   for (int i = 0; i < runs; ++i) {
     p.beta[kKindRa][kGroupBody][0] = start + 0.3 * std::sin(0.2 * i);
@@ -262,6 +263,7 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
     blend.push_back(t.blend_ms);
     mlp.push_back(t.mlp_ms);
     g.push_back(t.g_ms);
+    iterations.push_back(t.g.frame_iterations);
   }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -269,6 +271,7 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   };
   return {{"eval_ms", median(total)},
           {"eval_parts_ms", {{"blend", median(blend)}, {"mlp", median(mlp)}, {"g", median(g)}}},
+          {"eval_frame_iterations", median(iterations)},
           {"eval_model", path},
           {"eval_pose", "template; sampled body pose, hand gesture and an expression, projected; "
                         "beta.body.ra.0 swept like a dragged slider"}};

@@ -106,8 +106,25 @@ Points DatasetSubset::restOf(int i, int numVertices) const {
 
 Points Dataset::identityRest(int i) const { return pointsAt(shapeRest, i, numVertices); }
 
-Dataset loadDataset(const std::string& dir, const Topology& topo, int threads,
-                    const std::function<void(const std::string&, int, int)>& progress) {
+void checkDatasetRegistered(const Dataset& d, const Topology& topo, int threads,
+                            const std::function<void(const std::string&, int, int)>& progress) {
+  const int nv = d.numVertices;
+  for (const DatasetSubset& s : d.subsets) {
+    const std::string vPath = d.dir + "/" + s.name + "/vertices.npy";
+    parallelFor(s.samples, threads, "check " + s.name, progress, [&](int i) {
+      const Points rest = s.restOf(i, nv);
+      checkRegistered(topo, s.sample(i, nv), &rest, vPath, "sample " + std::to_string(i));
+    });
+  }
+}
+
+Dataset loadDataset(const std::string& dir, const Topology& topo, int threads) {
+  Dataset d = readDataset(dir, topo);
+  checkDatasetRegistered(d, topo, threads, {});
+  return d;
+}
+
+Dataset readDataset(const std::string& dir, const Topology& topo) {
   if (!fs::is_directory(dir)) throw Error(dir + ": no such dataset folder");
   Dataset d;
   d.dir = dir;
@@ -130,7 +147,7 @@ Dataset loadDataset(const std::string& dir, const Topology& topo, int threads,
     s.vertices = meshes(vPath, nv, "samples", s.samples);
     s.rest = meshes(rPath, nv, "identities", s.identities);
     const NpyArray ids =
-        readChecked(iPath, DType::Int32, {s.samples}, "(" + std::to_string(s.samples) + ",)");
+        readChecked(iPath, DType::Int32, {s.samples}, shapeText({s.samples}));
     s.identity = ids.asInt32();
     for (int i = 0; i < s.samples; ++i) {
       const int id = s.identity[static_cast<std::size_t>(i)];
@@ -143,14 +160,13 @@ Dataset loadDataset(const std::string& dir, const Topology& topo, int threads,
       checkRegistered(topo, pointsAt(s.rest, i, nv), nullptr, rPath,
                       "identity " + std::to_string(i));
     }
-    parallelFor(s.samples, threads, "read " + s.name, progress, [&](int i) {
-      const Points rest = s.restOf(i, nv);
-      checkRegistered(topo, s.sample(i, nv), &rest, vPath, "sample " + std::to_string(i));
-    });
+
     const std::string tPath = sub + "/theta.npy";
     if (fs::exists(tPath)) {
-      const NpyArray t = readChecked(tPath, DType::Float32, {s.samples, -1},
-                                     "(" + std::to_string(s.samples) + ", columns)");
+      std::string meaning = "(";
+      meaning += std::to_string(s.samples);
+      meaning += ", columns)";
+      const NpyArray t = readChecked(tPath, DType::Float32, {s.samples, -1}, meaning);
       s.thetaColumns = static_cast<int>(t.shape[1]);
       s.theta = t.asFloats();
     }

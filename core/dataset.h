@@ -51,9 +51,18 @@ inline constexpr const char* kDatasetSubsets[3] = {"body", "face", "hand"};
 /// value must be finite and every identity index in range; a sample or rest shape with an edge
 /// of length 0, or a sample whose edges stretch or shrink by more than a factor of 10 against its
 /// rest shape, is not registered to the template. Throws panoman::Error with one line naming the
-/// file and the problem (missing folder or file, wrong shape, NaN, ...). The samples are checked
-/// on `threads` threads, reporting progress(stage, done, total) if given.
-Dataset loadDataset(const std::string& dir, const Topology& topo, int threads = 2,
-                    const std::function<void(const std::string&, int, int)>& progress = {});
+/// file and the problem (missing folder or file, wrong shape, NaN, ...). readDataset followed by
+/// checkDatasetRegistered.
+Dataset loadDataset(const std::string& dir, const Topology& topo, int threads = 2);
+
+/// Everything loadDataset checks but the samples' registration (fast: shapes, dtypes, values,
+/// indices, rest shapes), so that a program can check its options against the counts before the
+/// longer per-sample check.
+Dataset readDataset(const std::string& dir, const Topology& topo);
+
+/// The per-sample part: no sample edge of length 0 or stretched beyond a factor of 10 against its
+/// rest. On `threads` threads, reporting progress(stage, done, total) if given.
+void checkDatasetRegistered(const Dataset& data, const Topology& topo, int threads = 2,
+                            const std::function<void(const std::string&, int, int)>& progress = {});
 
 }  // namespace panoman

@@ -388,6 +388,12 @@ Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha) {
   return rest;
 }
 
+ReconstructorOptions modelReconstructorOptions() {
+  ReconstructorOptions o;
+  o.frameTolerance = 1e-6;
+  return o;
+}
+
 Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
   checkParams(model, params);
   const Topology topo(model.faces, model.numVertices(), "model");
@@ -406,7 +412,7 @@ Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
     if (model.mlp.numHidden() > 0) v[k] += r.segment(k * ne, ne);
   }
   v[kKindRl] = v[kKindRl].cwiseMax(kModelMinRl);
-  Reconstructor recon(topo, rest, {}, "model rest shape");
+  Reconstructor recon(topo, rest, modelReconstructorOptions(), "model rest shape");
   return recon.reconstruct(v[kKindRl], v[kKindRa]);
 }
 

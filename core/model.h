@@ -191,13 +191,20 @@ struct ModelTimings {
   ReconstructTimings g;      ///< the Reconstructor's own parts of this call
 };
 
+/// The options of g for model evaluation: the frame solve stops at a gradient of 1e-6 rather
+/// than g's default 1e-9. Blended components are never exactly realisable, so g iterates; on
+/// projected held-out poses the looser stop changes vertices by under 1 micrometre and saves a
+/// third of the iterations.
+ReconstructorOptions modelReconstructorOptions();
+
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest
 /// replaced with setRest only when alpha changes), and scratch buffers, so that the blend and
 /// the MLP allocate nothing. Gives the same result as evaluateModel (up to rounding).
 class ModelEvaluator {
  public:
   /// `model` must outlive the evaluator and must not change while it is in use.
-  explicit ModelEvaluator(const PanoManModel& model, const ReconstructorOptions& options = {});
+  explicit ModelEvaluator(const PanoManModel& model,
+                          const ReconstructorOptions& options = modelReconstructorOptions());
   /// A temporary model would dangle.
   explicit ModelEvaluator(PanoManModel&&, const ReconstructorOptions& = {}) = delete;
 

@@ -263,5 +263,11 @@ TEST_F(Cli, InfoSummarisesAModelAndRejectsADamagedOne) {
   a.erase("shape_basis");
   writeNpz(raw("bad.npz"), a);
   expectBadInput("info " + path("bad.npz"), "shape_basis");
-  expectBadInput("info", "model");
+  // No MODEL and no built-in model: the message names the command that builds it.
+  const auto none = testproc::run("PANOMAN_MODEL=" + shellQuoted(raw("absent.npz")) + " " +
+                                      shellQuoted(PANOMAN_CLI) + " info",
+                                  *dir / "proc-none");
+  EXPECT_EQ(none.exitCode, 2) << none.err;
+  EXPECT_NE(none.err.find("build-model"), std::string::npos) << none.err;
+  EXPECT_EQ(std::count(none.err.begin(), none.err.end(), '\n'), 1) << none.err;
 }
