@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "app/progress.h"
+#include "core/articulation.h"
 #include "core/atomic_file.h"
 #include "core/dataset.h"
 #include "core/error.h"
@@ -23,6 +24,7 @@
 #include "core/pose_sampler.h"
 #include "core/rla.h"
 #include "core/skeleton.h"
+#include "core/sploc.h"
 #include "core/synth.h"
 #include "core/template_mesh.h"
 #include "core/template_rig.h"
@@ -275,6 +277,35 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
           {"eval_model", path},
           {"eval_pose", "template; sampled body pose, hand gesture and an expression, projected; "
                         "beta.body.ra.0 swept like a dragged slider"}};
+}
+
+}  // namespace panoman::app
+
+namespace panoman::app {
+
+nlohmann::json benchSploc(const std::string& templatePath) {
+  const TriMesh mesh = loadTemplate(templatePath);
+  const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
+  constexpr int kFrames = 100;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> bend(0.0, 2.0), twist(-1.5, 1.5);
+  Eigen::MatrixXd X(kFrames, topo.numEdges());
+  for (int f = 0; f < kFrames; ++f)
+    X.row(f) = computeRla(topo, mesh.V, articulateLimb(mesh.V, templateLeftArm(), bend(rng),
+                                                       twist(rng)))
+                   .ra.transpose();
+  const EdgeGeodesicDistance distance(topo, mesh.V);
+  nlohmann::json perIteration;
+  for (int k : {20, 50}) {
+    SplocOptions o;
+    o.components = k;
+    o.iterations = 5;
+    o.threads = 2;
+    std::string key = "k";
+    key += std::to_string(k);
+    perIteration[key] = computeSplocs(X, distance, o).secondsPerIteration;
+  }
+  return {{"sploc_s_per_iteration", perIteration}, {"sploc_frames", kFrames}};
 }
 
 }  // namespace panoman::app

@@ -51,4 +51,10 @@ void runEval(const EvalArgs& args);
 /// file does not exist.
 nlohmann::json benchEval(const std::string& modelPath, const std::string& templatePath, int runs);
 
+/// The decomposition benchmark: seconds per SPLOC iteration (5 iterations, 2 threads) on RA
+/// vectors of 100 frames of the template (the left arm bent and twisted at random), at K = 20 and
+/// K = 50 — the sizes of DESIGN.md's reference Python figures. {"sploc_s_per_iteration": {"k20",
+/// "k50"}, "sploc_frames"}.
+nlohmann::json benchSploc(const std::string& templatePath);
+
 }  // namespace panoman::app

@@ -247,6 +247,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
       {"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}},
   };
   out.update(app::benchEval(modelPath, templatePath, runs));
+  out.update(app::benchSploc(templatePath));
   if (json) {
     std::cout << out.dump(2) << "\n";
   } else {
