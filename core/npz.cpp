@@ -1007,14 +1007,23 @@ void writeNpz(const std::string& path, const NpzArchive& arrays, bool compress) 
   }
 }
 
-NpzArchive readNpz(const std::string& path) {
-  std::error_code ec;
+namespace {
+
+/// Size of the regular file `path`; throws naming it when it is missing or a folder.
+std::uintmax_t existingFileSize(const std::string& path, const char* kind, std::error_code& ec) {
   const fs::file_status status = fs::status(path, ec);
   if (ec || !fs::exists(status)) {
     throw Error(path + ": cannot open (" + (ec ? ec.message() : "file not found") + ")");
   }
-  if (fs::is_directory(status)) throw Error(path + ": is a folder, not an .npz file");
-  const std::uintmax_t fileSize = fs::file_size(path, ec);
+  if (fs::is_directory(status)) throw Error(path + ": is a folder, not an " + kind + " file");
+  return fs::file_size(path, ec);
+}
+
+}  // namespace
+
+NpzArchive readNpz(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t fileSize = existingFileSize(path, ".npz", ec);
   // 22 bytes is the end-of-central-directory record alone; libzip would open an empty file as
   // an empty archive.
   if (ec || fileSize < 22) throw Error(path + ": truncated or not a zip archive");
@@ -1071,12 +1080,7 @@ NpzArchive readNpz(const std::string& path) {
 
 NpyArray readNpy(const std::string& path) {
   std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (ec || !fs::exists(status)) {
-    throw Error(path + ": cannot open (" + (ec ? ec.message() : "file not found") + ")");
-  }
-  if (fs::is_directory(status)) throw Error(path + ": is a folder, not an .npy file");
-  const std::uintmax_t fileSize = fs::file_size(path, ec);
+  const std::uintmax_t fileSize = existingFileSize(path, ".npy", ec);
   if (ec) throw Error(path + ": cannot read its size (" + ec.message() + ")");
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");

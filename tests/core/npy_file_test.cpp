@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "tests/support/files.h"
 #include "tests/support/process.h"
 
 using namespace panoman;
@@ -57,4 +58,25 @@ TEST(NpyFile, OneShotWriteRoundTripsThroughTheHeader) {
   const std::vector<std::int32_t> v = {4, 5, 6};
   writeNpy(p.string(), NpyArray::fromInt32(v, {3}));
   EXPECT_EQ(fs::file_size(p), npyHeaderFor(DType::Int32, 4, {3}).size() + 12);
+}
+
+TEST(NpyFile, ReadBackAndRejectDamagedFiles) {
+  const fs::path dir = scratch();
+  const fs::path p = dir / "r.npy";
+  const std::vector<float> v = {1.5f, -2.0f, 3.25f, 4.0f, 5.0f, 6.0f};
+  panoman::writeNpy(p.string(), panoman::NpyArray::fromFloats(v, {2, 3}));
+  const panoman::NpyArray a = panoman::readNpy(p.string());
+  EXPECT_EQ(a.shape, (std::vector<std::int64_t>{2, 3}));
+  EXPECT_EQ(a.asFloats(), v);
+
+  const std::string bytes = panoman::testfiles::readFile(p);
+  panoman::testfiles::writeFile(dir / "short.npy", bytes.substr(0, bytes.size() - 4));
+  panoman::testfiles::expectError([&] { panoman::readNpy((dir / "short.npy").string()); },
+                                  {"short.npy", "needs 24 bytes"});
+  panoman::testfiles::writeFile(dir / "text.npy", "not an array at all");
+  panoman::testfiles::expectError([&] { panoman::readNpy((dir / "text.npy").string()); },
+                                  {"text.npy", "bad magic"});
+  panoman::testfiles::expectError([&] { panoman::readNpy(dir.string()); }, {"is a folder"});
+  panoman::testfiles::expectError([&] { panoman::readNpy((dir / "none.npy").string()); },
+                                  {"none.npy", "cannot open"});
 }
