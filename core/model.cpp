@@ -343,6 +343,26 @@ void mlpForward(const ModelMlp& mlp, const Eigen::VectorXd& x, Eigen::VectorXd& 
   out.noalias() += mlp.basis.transpose() * coeff;
 }
 
+/// The evaluation path of the MLP: as mlpForward, but the output head (the P x 2#E basis, which
+/// the file stores as float32 anyway) multiplied in single precision from `head` =
+/// basis.cast<float>(): half the memory traffic of the largest product of an evaluation.
+void mlpForwardFloatHead(const ModelMlp& mlp, const Eigen::MatrixXf& head,
+                         const Eigen::VectorXd& x, Eigen::VectorXd& hidden, Eigen::VectorXd& coeff,
+                         Eigen::VectorXf& coeffF, Eigen::VectorXf& outF, Eigen::VectorXd& out) {
+  if (mlp.numHidden() == 0) {
+    out.setZero();
+    return;
+  }
+  hidden = mlp.b1;
+  hidden.noalias() += mlp.w1 * x.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
+  hidden = hidden.cwiseMax(0.0);
+  coeff = mlp.b2;
+  coeff.noalias() += mlp.w2 * hidden;
+  coeffF = coeff.cast<float>();
+  outF.noalias() = head.transpose() * coeffF;
+  out = mlp.basisMean + outF.cast<double>();
+}
+
 }  // namespace
 
 void saveModel(const std::string& path, const PanoManModel& model) {
@@ -400,7 +420,9 @@ Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
   const Points rest = modelRestShape(model, params.alpha);
   Eigen::VectorXd x(2 * model.numComponents(kKindRl, kGroupBody));
   x << params.beta[kKindRl][kGroupBody], params.beta[kKindRa][kGroupBody];
-  const Eigen::VectorXd r = mlpCorrection(model.mlp, x);
+  Eigen::VectorXd h, c, r(2 * model.numEdges());
+  Eigen::VectorXf cf, rf;
+  mlpForwardFloatHead(model.mlp, model.mlp.basis.cast<float>(), x, h, c, cf, rf, r);
   const Eigen::Index ne = model.numEdges();
   // Same order of operations as ModelEvaluator, so both agree to rounding of g alone.
   Eigen::VectorXd v[kModelKinds];
@@ -425,6 +447,7 @@ ModelEvaluator::ModelEvaluator(const PanoManModel& model, const ReconstructorOpt
   mlpHidden_.resize(model.mlp.numHidden());
   mlpCoeff_.resize(model.mlp.numCoefficients());
   mlpOut_.resize(2 * ne);
+  mlpHead_ = model.mlp.basis.cast<float>();
   alpha_ = Eigen::VectorXd::Zero(kModelShapeComponents);
 }
 
@@ -469,7 +492,8 @@ const Points& ModelEvaluator::evaluate(const ModelParams& params) {
     const Eigen::Index nb = model_.numComponents(kKindRl, kGroupBody), ne = model_.numEdges();
     mlpIn_.head(nb) = params.beta[kKindRl][kGroupBody];
     mlpIn_.tail(nb) = params.beta[kKindRa][kGroupBody];
-    mlpForward(model_.mlp, mlpIn_, mlpHidden_, mlpCoeff_, mlpOut_);
+    mlpForwardFloatHead(model_.mlp, mlpHead_, mlpIn_, mlpHidden_, mlpCoeff_, mlpCoeffF_, mlpOutF_,
+                        mlpOut_);
     rl_ += mlpOut_.head(ne);
     ra_ += mlpOut_.tail(ne);
   }

@@ -166,7 +166,9 @@ struct ModelParams {
 /// alpha = 0 and beta = model.betaNeutral (zero vectors of the right sizes when absent).
 ModelParams neutralParams(const PanoManModel& model);
 
-/// The MLP correction (ModelMlp) for input x = concat(beta_body_rl, beta_body_ra).
+/// The MLP correction (ModelMlp) for input x = concat(beta_body_rl, beta_body_ra), in double
+/// throughout (the reference; evaluation multiplies the output head in float32, as it is stored,
+/// which differs by rounding only).
 ///   returns 2 #E (R_L then R_A); zeros of length basisMean.size() when H = 0.
 /// Throws Error if x.size() != 2 K_body.
 Eigen::VectorXd mlpCorrection(const ModelMlp& mlp, const Eigen::VectorXd& x);
@@ -228,6 +230,8 @@ class ModelEvaluator {
   Eigen::VectorXd alpha_;  ///< alpha of the current rest (padded to 10)
   Points rest_;
   Eigen::VectorXd rl_, ra_, mlpIn_, mlpHidden_, mlpCoeff_, mlpOut_;
+  Eigen::MatrixXf mlpHead_;  ///< the MLP's basis in float32, as stored in the file
+  Eigen::VectorXf mlpCoeffF_, mlpOutF_;
   Points out_;
   ModelTimings timings_;
   int restBuilds_ = 0;

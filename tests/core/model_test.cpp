@@ -491,7 +491,9 @@ TEST(ModelEval, MlpMatchesAHandComputedForwardPass) {
       if (kind == kKindRl) want[e] = std::max(want[e], kModelMinRl);  // no edge shorter than that
     }
     const Eigen::VectorXd& got = kind == kKindRl ? ev.lastRl() : ev.lastRa();
-    EXPECT_LE((got - want).cwiseAbs().maxCoeff(), 1e-12) << kModelKindNames[kind];
+    // The evaluator multiplies the output head in float32.
+    EXPECT_LE((got - want).cwiseAbs().maxCoeff(), 1e-5 * (1 + want.cwiseAbs().maxCoeff()))
+        << kModelKindNames[kind];
   }
 }
 
