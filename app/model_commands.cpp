@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
@@ -102,6 +103,11 @@ void runBuildModel(const BuildModelArgs& a) {
         a.components[static_cast<std::size_t>(g)];
   }
   if (a.mlpCoefficients >= 0) options.mlpCoefficients = a.mlpCoefficients;
+  if (a.mlpEpochs >= 0) options.mlpEpochs = a.mlpEpochs;
+  if (a.mlpHidden >= 0) options.mlpHidden = a.mlpHidden;
+  if (a.mlpClip >= 0) options.mlpClip = a.mlpClip;
+  std::optional<PanoManModel> base;
+  if (!a.mlpFrom.empty()) base = loadModel(a.mlpFrom);  // fail on a bad file before any work
 
   ProgressBar bar;
   options.progress = std::ref(bar);
@@ -125,10 +131,16 @@ void runBuildModel(const BuildModelArgs& a) {
   const Skeleton skeleton =
       readSkeleton(defaultAssetsDir() + "/skeleton.json", static_cast<int>(templ.V.rows()));
   const Dataset data = readDataset(dataDir, topo);
-  checkTrainable(data, options);
+  if (!base) checkTrainable(data, options);
   checkDatasetRegistered(data, topo, a.threads, std::ref(bar));
   TrainReport report;
-  const PanoManModel model = trainModel(data, topo, templ.V, skeleton, options, &report);
+  PanoManModel model;
+  if (base) {
+    model = std::move(*base);
+    retrainCorrection(model, data, topo, options, &report);
+  } else {
+    model = trainModel(data, topo, templ.V, skeleton, options, &report);
+  }
   saveModel(out, model);
   const nlohmann::json j = toJson(report);
   writeFileAtomically(withoutExtension(out) + ".train.json", j.dump(2) + "\n");

@@ -19,6 +19,9 @@ struct BuildModelArgs {
   int threads = 2;
   std::vector<int> components;  ///< body, face, hand counts; empty: the defaults
   int mlpCoefficients = -1;     ///< -1: the default
+  int mlpEpochs = -1, mlpHidden = -1;
+  double mlpClip = -1;
+  std::string mlpFrom;  ///< retrain only the MLP of this model
 };
 void runBuildModel(const BuildModelArgs& args);
 

@@ -345,6 +345,15 @@ int main(int argc, char** argv) {
   build->add_option("--mlp-coefficients", buildArgs.mlpCoefficients,
                     "Size of the MLP's compressed output head (256)")
       ->check(CLI::Range(1, 100000));
+  build->add_option("--mlp-epochs", buildArgs.mlpEpochs, "MLP training epochs (120)")
+      ->check(CLI::Range(0, 100000));
+  build->add_option("--mlp-hidden", buildArgs.mlpHidden, "MLP hidden units (1500; 0: no MLP)")
+      ->check(CLI::Range(0, 100000));
+  build->add_option("--mlp-clip", buildArgs.mlpClip,
+                    "Clip MLP targets at this many Huber thresholds (1; 0: no clipping)")
+      ->check(CLI::Range(0.0, 1000.0));
+  build->add_option("--mlp-from", buildArgs.mlpFrom,
+                    "Keep this model's shape and components, retrain only its MLP");
   build->add_option("--seed", buildArgs.seed, "Random seed")->check(CLI::NonNegativeNumber);
   build->add_option("--threads", buildArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
   build->add_option("--template", templatePath, "Template file (.zae or .dae)");

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
@@ -238,6 +239,105 @@ void subsetRla(const DatasetSubset& s, const Topology& topo, int nv, const Train
   });
 }
 
+/// Trains the MLP correction of `m` (components already in place) on the body subset's RL / RA
+/// (samples by #E each); bodyRla is released on the way.
+void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], const TrainOptions& o,
+                     MlpReport& mr) {
+  // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
+  // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
+  // what the components miss, clipped to the Huber thresholds so that creases no component can
+  // represent do not dominate the loss. The output head is an uncentred PCA basis of the
+  // residuals, and the last bias is shifted so that R(0) = 0: the rest pose stays exact.
+  m.mlp.basisMean = VectorXd::Zero(2 * static_cast<Index>(m.numEdges()));
+  if (o.mlpHidden > 0) {
+    const auto t = Clock::now();
+    const int N = static_cast<int>(bodyRla[kKindRl].rows());
+    const Index E = m.numEdges();
+    const Index K = m.numComponents(kKindRl, kGroupBody);
+    const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
+    const double inf = std::numeric_limits<double>::infinity();
+    const double clipRl = o.mlpClip > 0 ? o.mlpClip * kHuberRl : inf;
+    const double clipRa = o.mlpClip > 0 ? o.mlpClip * kHuberRa : inf;
+    std::vector<int> order(static_cast<std::size_t>(N));
+    std::iota(order.begin(), order.end(), 0);
+    std::mt19937_64 rng(o.seed);
+    std::shuffle(order.begin(), order.end(), rng);
+    const int nVal = static_cast<int>(std::lround(o.mlpValidation * N));
+    const int nTrain = N - nVal;
+    // Rest-pose samples (x = 0, residual 0) among the training columns.
+    const int nRest = std::max(1, nTrain / 30);
+    const int cols = nTrain + nRest + nVal;  // training, rest, then validation columns
+    MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
+    parallelFor(N, o.threads, "mlp data", o.progress, [&](int j) {
+      const int i = order[static_cast<std::size_t>(j)];
+      const int col = j < nTrain ? j : j + nRest;
+      ModelParams p = neutralParams(m);
+      const VectorXd rl = bodyRla[kKindRl].row(i).transpose();
+      const VectorXd ra = bodyRla[kKindRa].row(i).transpose();
+      fitRl.fit(rl, p, true);
+      fitRa.fit(ra, p, true);
+      Xin.col(col).head(K) = p.beta[kKindRl][kGroupBody].cast<float>();
+      Xin.col(col).tail(K) = p.beta[kKindRa][kGroupBody].cast<float>();
+      R.col(col).head(E) = (rl - fitRl.blend(p)).cwiseMax(-clipRl).cwiseMin(clipRl).cast<float>();
+      R.col(col).tail(E) = (ra - fitRa.blend(p)).cwiseMax(-clipRa).cwiseMin(clipRa).cast<float>();
+    });
+    for (auto& x : bodyRla) x.resize(0, 0);
+    Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
+              .cwiseMin(static_cast<float>(kMlpInputLimit));
+    const int fitCols = nTrain + nRest;
+    if (o.progress) o.progress("mlp basis", 0, 1);
+    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients);
+    if (o.progress) o.progress("mlp basis", 1, 1);
+    const Index P = basis.rows();
+    MatrixXf C(P, cols);
+    gemm(false, false, 1.0f, basis, R, 0.0f, C);
+    // Validation floors: the residual alone, and what is left after projecting on the basis.
+    double resid = 0, floor = 0;
+    for (Index j = fitCols; j < cols; ++j) {
+      resid += R.col(j).squaredNorm();
+      floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
+    }
+    R.resize(0, 0);
+    // Targets scaled to unit RMS for the optimiser; the scale goes back into the last layer.
+    const double rms = std::sqrt(C.leftCols(fitCols).squaredNorm() /
+                                 static_cast<double>(std::max<Index>(1, P * fitCols)));
+    const float scale = rms > 0 ? static_cast<float>(rms) : 1.0f;
+    const MatrixXf T = C / scale;
+    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), T.leftCols(fitCols), Xin.rightCols(nVal),
+                                T.rightCols(nVal), o);
+    ModelMlp& mlp = m.mlp;
+    mlp.w1 = fit.net.w1.cast<double>();
+    mlp.b1 = fit.net.b1.col(0).cast<double>();
+    mlp.w2 = (scale * fit.net.w2).cast<double>();
+    mlp.b2 = (scale * fit.net.b2.col(0)).cast<double>();
+    mlp.basis = basis.cast<double>();
+    // R(0) = 0 exactly: remove the coefficients the network gives at x = 0.
+    mlp.b2 = -mlp.w2 * mlp.b1.cwiseMax(0.0);
+
+    mr.hidden = o.mlpHidden;
+    mr.coefficients = static_cast<int>(P);
+    mr.inputs = static_cast<int>(2 * K);
+    mr.outputs = static_cast<int>(2 * E);
+    mr.epochs = fit.epochs;
+    mr.bestEpoch = fit.bestEpoch;
+    mr.trainSamples = fitCols;
+    mr.validationSamples = nVal;
+    const double nv_ = std::max(1, nVal);
+    mr.validationResidual = resid / nv_;
+    mr.validationProjected = std::max(0.0, floor) / nv_;
+    mr.validationWithMlp = mr.validationProjected + fit.bestValidation * scale * scale;
+    mr.seconds = secondsSince(t);
+  } else {
+    const Index E = m.numEdges();
+    m.mlp.w1.resize(0, 2 * m.numComponents(kKindRl, kGroupBody));
+    m.mlp.b1.resize(0);
+    m.mlp.w2.resize(0, 0);
+    m.mlp.b2.resize(0);
+    m.mlp.basis.resize(0, 2 * E);
+  }
+
+}
+
 }  // namespace
 
 TrainOptions quickTrainOptions() {
@@ -364,94 +464,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     }
   }
 
-  // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
-  // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
-  // what the components miss, clipped to the Huber thresholds so that creases no component can
-  // represent do not dominate the loss. The output head is an uncentred PCA basis of the
-  // residuals, and the last bias is shifted so that R(0) = 0: the rest pose stays exact.
-  MlpReport& mr = rep.mlp;
-  m.mlp.basisMean = VectorXd::Zero(2 * E);
-  if (o.mlpHidden > 0) {
-    const auto t = Clock::now();
-    const int N = data.subsets[0].samples;
-    const Index K = m.numComponents(kKindRl, kGroupBody);
-    const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
-    std::vector<int> order(static_cast<std::size_t>(N));
-    std::iota(order.begin(), order.end(), 0);
-    std::mt19937_64 rng(o.seed);
-    std::shuffle(order.begin(), order.end(), rng);
-    const int nVal = static_cast<int>(std::lround(o.mlpValidation * N));
-    const int nTrain = N - nVal;
-    // Rest-pose samples (x = 0, residual 0) among the training columns.
-    const int nRest = std::max(1, nTrain / 30);
-    const int cols = nTrain + nRest + nVal;  // training, rest, then validation columns
-    MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
-    parallelFor(N, o.threads, "mlp data", o.progress, [&](int j) {
-      const int i = order[static_cast<std::size_t>(j)];
-      const int col = j < nTrain ? j : j + nRest;
-      ModelParams p = neutralParams(m);
-      const VectorXd rl = bodyRla[kKindRl].row(i).transpose();
-      const VectorXd ra = bodyRla[kKindRa].row(i).transpose();
-      fitRl.fit(rl, p, true);
-      fitRa.fit(ra, p, true);
-      Xin.col(col).head(K) = p.beta[kKindRl][kGroupBody].cast<float>();
-      Xin.col(col).tail(K) = p.beta[kKindRa][kGroupBody].cast<float>();
-      R.col(col).head(E) = (rl - fitRl.blend(p)).cwiseMax(-kHuberRl).cwiseMin(kHuberRl).cast<float>();
-      R.col(col).tail(E) = (ra - fitRa.blend(p)).cwiseMax(-kHuberRa).cwiseMin(kHuberRa).cast<float>();
-    });
-    for (auto& x : bodyRla) x.resize(0, 0);
-    Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
-              .cwiseMin(static_cast<float>(kMlpInputLimit));
-    const int fitCols = nTrain + nRest;
-    if (o.progress) o.progress("mlp basis", 0, 1);
-    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients);
-    if (o.progress) o.progress("mlp basis", 1, 1);
-    const Index P = basis.rows();
-    MatrixXf C(P, cols);
-    gemm(false, false, 1.0f, basis, R, 0.0f, C);
-    // Validation floors: the residual alone, and what is left after projecting on the basis.
-    double resid = 0, floor = 0;
-    for (Index j = fitCols; j < cols; ++j) {
-      resid += R.col(j).squaredNorm();
-      floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
-    }
-    R.resize(0, 0);
-    // Targets scaled to unit RMS for the optimiser; the scale goes back into the last layer.
-    const double rms = std::sqrt(C.leftCols(fitCols).squaredNorm() /
-                                 static_cast<double>(std::max<Index>(1, P * fitCols)));
-    const float scale = rms > 0 ? static_cast<float>(rms) : 1.0f;
-    const MatrixXf T = C / scale;
-    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), T.leftCols(fitCols), Xin.rightCols(nVal),
-                                T.rightCols(nVal), o);
-    ModelMlp& mlp = m.mlp;
-    mlp.w1 = fit.net.w1.cast<double>();
-    mlp.b1 = fit.net.b1.col(0).cast<double>();
-    mlp.w2 = (scale * fit.net.w2).cast<double>();
-    mlp.b2 = (scale * fit.net.b2.col(0)).cast<double>();
-    mlp.basis = basis.cast<double>();
-    // R(0) = 0 exactly: remove the coefficients the network gives at x = 0.
-    mlp.b2 = -mlp.w2 * mlp.b1.cwiseMax(0.0);
-
-    mr.hidden = o.mlpHidden;
-    mr.coefficients = static_cast<int>(P);
-    mr.inputs = static_cast<int>(2 * K);
-    mr.outputs = static_cast<int>(2 * E);
-    mr.epochs = fit.epochs;
-    mr.bestEpoch = fit.bestEpoch;
-    mr.trainSamples = fitCols;
-    mr.validationSamples = nVal;
-    const double nv_ = std::max(1, nVal);
-    mr.validationResidual = resid / nv_;
-    mr.validationProjected = std::max(0.0, floor) / nv_;
-    mr.validationWithMlp = mr.validationProjected + fit.bestValidation * scale * scale;
-    mr.seconds = secondsSince(t);
-  } else {
-    m.mlp.w1.resize(0, 2 * m.numComponents(kKindRl, kGroupBody));
-    m.mlp.b1.resize(0);
-    m.mlp.w2.resize(0, 0);
-    m.mlp.b2.resize(0);
-    m.mlp.basis.resize(0, 2 * E);
-  }
+  trainCorrection(m, bodyRla, o, rep.mlp);
 
   m.jointNames = skeleton.names;
   m.jointParents = skeleton.parents;
@@ -469,6 +482,25 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);
   return m;
+}
+
+void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& topo,
+                       const TrainOptions& o, TrainReport* report) {
+  const auto start = Clock::now();
+  TrainOptions check = o;
+  for (auto& g : check.groups) g.components = 1;  // the model's components stay
+  checkTrainable(data, check);
+  if (m.numVertices() != topo.numVertices() || m.numEdges() != topo.numEdges())
+    throw Error(data.dir + ": the model's mesh differs from the dataset's topology");
+  TrainReport rep;
+  MatrixXd bodyRla[kModelKinds];
+  subsetRla(data.subsets[kGroupBody], topo, topo.numVertices(), o, bodyRla[kKindRl],
+            bodyRla[kKindRa]);
+  rep.rlaSeconds = secondsSince(start);
+  trainCorrection(m, bodyRla, o, rep.mlp);
+  m.date = isoDateNow();
+  rep.seconds = secondsSince(start);
+  if (report) *report = std::move(rep);
 }
 
 nlohmann::json toJson(const TrainReport& r) {

@@ -50,6 +50,9 @@ struct TrainOptions {
   double mlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
   double mlpWeightDecay = 1e-4;   ///< decoupled (AdamW)
   double mlpValidation = 0.1;     ///< fraction of body samples held out for early stopping
+  /// Residual targets are clipped at mlpClip times the robust fit's Huber thresholds (crease
+  /// edges no component can make would otherwise dominate the loss); 0: no clipping.
+  double mlpClip = 1.0;
   std::uint64_t seed = 1;
   int threads = 2;
   /// Called as work advances: stage, items done, items in the stage.
@@ -92,6 +95,12 @@ struct TrainReport {
 PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points& templateV,
                         const Skeleton& skeleton, const TrainOptions& options,
                         TrainReport* report = nullptr);
+
+/// Replaces the MLP correction of `model` by one trained on `data`'s body subset with `options`
+/// (its shape basis and components stay): for trying correction settings without decomposing
+/// again. Throws Error as trainModel.
+void retrainCorrection(PanoManModel& model, const Dataset& data, const Topology& topo,
+                       const TrainOptions& options, TrainReport* report = nullptr);
 
 /// Throws Error naming data.dir if `options` asks for what `data` cannot give (a group with fewer
 /// samples than components, too few body samples to validate the MLP, bad option values).
