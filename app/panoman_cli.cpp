@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/curve_command.h"
 #include "app/model_commands.h"
 #include "app/progress.h"
 #include "core/articulation.h"
@@ -375,6 +376,9 @@ int main(int argc, char** argv) {
   std::string benchModel;
   bench->add_option("--model", benchModel, "Model for eval_ms; default the built-in model");
 
+  app::ComponentCurveArgs curveArgs;
+  auto* curve = app::addComponentCurveCommand(app, curveArgs);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -400,6 +404,7 @@ int main(int argc, char** argv) {
       app::runEval(evalArgs);
     }
     if (*bench) runBench(templatePath, benchModel, runs, json);
+    if (*curve) app::runComponentCurve(curveArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

@@ -51,18 +51,6 @@ void gemm(bool ta, bool tb, float alpha, const MatrixXf& A, const MatrixXf& B, f
   sgemm_(&a, &b, &m, &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc);
 }
 
-std::vector<int> evenlySpaced(int n, int count) {
-  std::vector<int> rows;
-  if (count <= 0 || count >= n) {
-    rows.resize(static_cast<std::size_t>(n));
-    std::iota(rows.begin(), rows.end(), 0);
-    return rows;
-  }
-  for (int i = 0; i < count; ++i)
-    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
-  return rows;
-}
-
 /// X -= W C^T for sparse C (E by K), touching only C's non-zeros.
 void subtractComponents(MatrixXd& X, const MatrixXd& W, const Eigen::SparseMatrix<double>& C) {
   for (int k = 0; k < C.outerSize(); ++k)
@@ -225,20 +213,46 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const 
   return fit;
 }
 
-/// RL and RA (samples by #E) of every sample of a subset against its identity's rest shape.
-void subsetRla(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
+}  // namespace
+
+std::vector<int> evenlySpaced(int n, int count) {
+  std::vector<int> rows;
+  if (count <= 0 || count >= n) {
+    rows.resize(static_cast<std::size_t>(n));
+    std::iota(rows.begin(), rows.end(), 0);
+    return rows;
+  }
+  for (int i = 0; i < count; ++i)
+    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
+  return rows;
+}
+
+void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
+               int threads, const std::function<void(const std::string&, int, int)>& progress,
                MatrixXd& RL, MatrixXd& RA) {
-  const Index E = topo.numEdges();
-  RL.resize(s.samples, E);
-  RA.resize(s.samples, E);
-  parallelFor(s.samples, o.threads, s.name + " rla", o.progress, [&](int i) {
-    const Rla r = computeRla(topo, s.restOf(i, nv), s.sample(i, nv));
+  const int nv = topo.numVertices();
+  const auto n = static_cast<Index>(rows.size());
+  RL.resize(n, topo.numEdges());
+  RA.resize(n, topo.numEdges());
+  parallelFor(static_cast<int>(n), threads, s.name + " rla", progress, [&](int i) {
+    const int row = rows[static_cast<std::size_t>(i)];
+    const Rla r = computeRla(topo, s.restOf(row, nv), s.sample(row, nv));
     RL.row(i) = r.rl.transpose();
     RA.row(i) = r.ra.transpose();
   });
 }
 
-}  // namespace
+SplocOptions groupSplocOptions(const TrainOptions& o, int group) {
+  const GroupTrainOptions& go = o.groups[static_cast<std::size_t>(group)];
+  SplocOptions so;
+  so.components = go.components;
+  so.iterations = o.splocIterations;
+  so.sparsity = o.sparsity;
+  so.minSupport_m = go.minSupport_m;
+  so.maxSupport_m = go.maxSupport_m;
+  so.threads = o.threads;
+  return so;
+}
 
 TrainOptions quickTrainOptions() {
   TrainOptions o;
@@ -315,7 +329,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     MatrixXd X[kModelKinds];
     {
       const auto t = Clock::now();
-      subsetRla(s, topo, nv, o, X[kKindRl], X[kKindRa]);
+      subsetRla(s, topo, evenlySpaced(s.samples, 0), o.threads, o.progress, X[kKindRl], X[kKindRa]);
       rep.rlaSeconds += secondsSince(t);
     }
     for (int k = 0; k < kModelKinds; ++k) {
@@ -323,13 +337,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
       const std::vector<int> rows = evenlySpaced(s.samples, go.maxFrames);
       MatrixXd Xs(static_cast<Index>(rows.size()), E);
       for (std::size_t r = 0; r < rows.size(); ++r) Xs.row(static_cast<Index>(r)) = X[k].row(rows[r]);
-      SplocOptions so;
-      so.components = go.components;
-      so.iterations = o.splocIterations;
-      so.sparsity = o.sparsity;
-      so.minSupport_m = go.minSupport_m;
-      so.maxSupport_m = go.maxSupport_m;
-      so.threads = o.threads;
+      SplocOptions so = groupSplocOptions(o, g);
       if (o.progress)
         so.progress = [&](int it, double) { o.progress(stage, it + 1, o.splocIterations); };
       if (o.progress) o.progress(stage, 0, o.splocIterations);

@@ -21,6 +21,7 @@
 #include "core/dataset.h"
 #include "core/model.h"
 #include "core/skeleton.h"
+#include "core/sploc.h"
 #include "core/topology.h"
 
 namespace panoman {
@@ -96,6 +97,21 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
 /// Throws Error naming data.dir if `options` asks for what `data` cannot give (a group with fewer
 /// samples than components, too few body samples to validate the MLP, bad option values).
 void checkTrainable(const Dataset& data, const TrainOptions& options);
+
+/// `count` sample indices evenly spaced over [0, n), ascending: row i is floor(i n / count); all
+/// n indices when count <= 0 or count >= n. How a group's decomposition frames are chosen.
+std::vector<int> evenlySpaced(int n, int count);
+
+/// RL and RA (rows.size() by #E) of the samples `rows` (indices in [0, s.samples)) of a subset
+/// against their own identity's rest shape (Eq. 1), on `threads` threads, reporting
+/// progress("<subset> rla", done, rows.size()) if given.
+void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
+               int threads, const std::function<void(const std::string&, int, int)>& progress,
+               Eigen::MatrixXd& RL, Eigen::MatrixXd& RA);
+
+/// The SPLOC settings trainModel uses for `group` (a ModelGroup): that group's support radii
+/// and component count, and the options' iterations, sparsity and threads; no progress callback.
+SplocOptions groupSplocOptions(const TrainOptions& options, int group);
 
 /// Options sized for the --quick dataset (tests): small counts, few iterations, a small MLP.
 TrainOptions quickTrainOptions();

@@ -13,6 +13,15 @@
 
 namespace panoman::testfiles {
 
+/// An empty folder PANOMAN_TEST_TMP/<area>/<name of the running test>, made anew.
+inline std::filesystem::path freshScratch(const std::string& area) {
+  const std::filesystem::path dir = std::filesystem::path(PANOMAN_TEST_TMP) / area /
+                                    ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 /// Writes `bytes` to `path` (binary, replacing it).
 inline void writeFile(const std::filesystem::path& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
