@@ -94,9 +94,10 @@ void runComponentCurve(const ComponentCurveArgs& a) {
                        .progress = std::ref(bar)};
   const TriMesh templ = loadTemplate(a.templatePath);
   const Topology topo(templ.F, static_cast<int>(templ.V.rows()), a.templatePath);
-  // Read without progress lines, so that input the check rejects gives one line on stderr.
-  const Dataset data = loadDataset(a.dataDir, topo, a.threads);
+  // The counts are checked before any progress line, so that bad input gives one line.
+  const Dataset data = readDataset(a.dataDir, topo);
   checkComponentCurve(data, group, a.counts, o);
+  checkDatasetRegistered(data, topo, a.threads, std::ref(bar));
   makeParentFolder(a.out);
   if (!a.png.empty()) makeParentFolder(a.png);
 
