@@ -213,21 +213,8 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const 
   return fit;
 }
 
-}  // namespace
-
-std::vector<int> evenlySpaced(int n, int count) {
-  std::vector<int> rows;
-  if (count <= 0 || count >= n) {
-    rows.resize(static_cast<std::size_t>(n));
-    std::iota(rows.begin(), rows.end(), 0);
-    return rows;
-  }
-  for (int i = 0; i < count; ++i)
-    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
-  return rows;
-}
-
-void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
+/// subsetRla (train.h), which forwards here.
+void rlaOfRows(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
                int threads, const std::function<void(const std::string&, int, int)>& progress,
                MatrixXd& RL, MatrixXd& RA) {
   const int nv = topo.numVertices();
@@ -242,17 +229,7 @@ void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<i
   });
 }
 
-SplocOptions groupSplocOptions(const TrainOptions& o, int group) {
-  const GroupTrainOptions& go = o.groups[static_cast<std::size_t>(group)];
-  SplocOptions so;
-  so.components = go.components;
-  so.iterations = o.splocIterations;
-  so.sparsity = o.sparsity;
-  so.minSupport_m = go.minSupport_m;
-  so.maxSupport_m = go.maxSupport_m;
-  so.threads = o.threads;
-  return so;
-}
+}  // namespace
 
 TrainOptions quickTrainOptions() {
   TrainOptions o;
@@ -329,7 +306,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     MatrixXd X[kModelKinds];
     {
       const auto t = Clock::now();
-      subsetRla(s, topo, evenlySpaced(s.samples, 0), o.threads, o.progress, X[kKindRl], X[kKindRa]);
+      rlaOfRows(s, topo, evenlySpaced(s.samples, 0), o.threads, o.progress, X[kKindRl], X[kKindRa]);
       rep.rlaSeconds += secondsSince(t);
     }
     for (int k = 0; k < kModelKinds; ++k) {
@@ -512,6 +489,36 @@ nlohmann::json toJson(const TrainReport& r) {
           {"rla_seconds", r.rlaSeconds},
           {"shape_seconds", r.shapeSeconds},
           {"seconds", r.seconds}};
+}
+
+std::vector<int> evenlySpaced(int n, int count) {
+  std::vector<int> rows;
+  if (count <= 0 || count >= n) {
+    rows.resize(static_cast<std::size_t>(n));
+    std::iota(rows.begin(), rows.end(), 0);
+    return rows;
+  }
+  for (int i = 0; i < count; ++i)
+    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
+  return rows;
+}
+
+void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
+               int threads, const std::function<void(const std::string&, int, int)>& progress,
+               MatrixXd& RL, MatrixXd& RA) {
+  rlaOfRows(s, topo, rows, threads, progress, RL, RA);
+}
+
+SplocOptions groupSplocOptions(const TrainOptions& o, int group) {
+  const GroupTrainOptions& go = o.groups[static_cast<std::size_t>(group)];
+  SplocOptions so;
+  so.components = go.components;
+  so.iterations = o.splocIterations;
+  so.sparsity = o.sparsity;
+  so.minSupport_m = go.minSupport_m;
+  so.maxSupport_m = go.maxSupport_m;
+  so.threads = o.threads;
+  return so;
 }
 
 }  // namespace panoman
