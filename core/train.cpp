@@ -213,17 +213,14 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const 
   return fit;
 }
 
-/// subsetRla (train.h), which forwards here.
-void rlaOfRows(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
-               int threads, const std::function<void(const std::string&, int, int)>& progress,
+/// RL and RA (samples by #E) of every sample of a subset against its identity's rest shape.
+void subsetRla(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
                MatrixXd& RL, MatrixXd& RA) {
-  const int nv = topo.numVertices();
-  const auto n = static_cast<Index>(rows.size());
-  RL.resize(n, topo.numEdges());
-  RA.resize(n, topo.numEdges());
-  parallelFor(static_cast<int>(n), threads, s.name + " rla", progress, [&](int i) {
-    const int row = rows[static_cast<std::size_t>(i)];
-    const Rla r = computeRla(topo, s.restOf(row, nv), s.sample(row, nv));
+  const Index E = topo.numEdges();
+  RL.resize(s.samples, E);
+  RA.resize(s.samples, E);
+  parallelFor(s.samples, o.threads, s.name + " rla", o.progress, [&](int i) {
+    const Rla r = computeRla(topo, s.restOf(i, nv), s.sample(i, nv));
     RL.row(i) = r.rl.transpose();
     RA.row(i) = r.ra.transpose();
   });
@@ -306,7 +303,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     MatrixXd X[kModelKinds];
     {
       const auto t = Clock::now();
-      rlaOfRows(s, topo, evenlySpaced(s.samples, 0), o.threads, o.progress, X[kKindRl], X[kKindRa]);
+      subsetRla(s, topo, nv, o, X[kKindRl], X[kKindRa]);
       rep.rlaSeconds += secondsSince(t);
     }
     for (int k = 0; k < kModelKinds; ++k) {
@@ -506,7 +503,24 @@ std::vector<int> evenlySpaced(int n, int count) {
 void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
                int threads, const std::function<void(const std::string&, int, int)>& progress,
                MatrixXd& RL, MatrixXd& RA) {
-  rlaOfRows(s, topo, rows, threads, progress, RL, RA);
+  // The chosen samples as a subset of their own: their vertices copied, the rest shapes kept.
+  const std::size_t per = static_cast<std::size_t>(topo.numVertices()) * 3;
+  DatasetSubset chosen;
+  chosen.name = s.name;
+  chosen.samples = static_cast<int>(rows.size());
+  chosen.identities = s.identities;
+  chosen.rest = s.rest;
+  chosen.vertices.reserve(rows.size() * per);
+  for (const int row : rows) {
+    const auto first =
+        s.vertices.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(row) * per);
+    chosen.vertices.insert(chosen.vertices.end(), first, first + static_cast<std::ptrdiff_t>(per));
+    chosen.identity.push_back(s.identity[static_cast<std::size_t>(row)]);
+  }
+  TrainOptions o;
+  o.threads = threads;
+  o.progress = progress;
+  subsetRla(chosen, topo, topo.numVertices(), o, RL, RA);
 }
 
 SplocOptions groupSplocOptions(const TrainOptions& o, int group) {

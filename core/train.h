@@ -104,7 +104,8 @@ std::vector<int> evenlySpaced(int n, int count);
 
 /// RL and RA (rows.size() by #E) of the samples `rows` (indices in [0, s.samples)) of a subset
 /// against their own identity's rest shape (Eq. 1), on `threads` threads, reporting
-/// progress("<subset> rla", done, rows.size()) if given.
+/// progress("<subset> rla", done, rows.size()) if given. The chosen samples' vertices are copied
+/// first (rows.size() #V 3 floats).
 void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
                int threads, const std::function<void(const std::string&, int, int)>& progress,
                Eigen::MatrixXd& RL, Eigen::MatrixXd& RA);
