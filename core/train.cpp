@@ -52,18 +52,6 @@ void gemm(bool ta, bool tb, float alpha, const MatrixXf& A, const MatrixXf& B, f
   sgemm_(&a, &b, &m, &n, &k, &alpha, A.data(), &lda, B.data(), &ldb, &beta, C.data(), &ldc);
 }
 
-std::vector<int> evenlySpaced(int n, int count) {
-  std::vector<int> rows;
-  if (count <= 0 || count >= n) {
-    rows.resize(static_cast<std::size_t>(n));
-    std::iota(rows.begin(), rows.end(), 0);
-    return rows;
-  }
-  for (int i = 0; i < count; ++i)
-    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
-  return rows;
-}
-
 /// X -= W C^T for sparse C (E by K), touching only C's non-zeros.
 void subtractComponents(MatrixXd& X, const MatrixXd& W, const Eigen::SparseMatrix<double>& C) {
   for (int k = 0; k < C.outerSize(); ++k)
@@ -423,13 +411,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
       const std::vector<int> rows = evenlySpaced(s.samples, go.maxFrames);
       MatrixXd Xs(static_cast<Index>(rows.size()), E);
       for (std::size_t r = 0; r < rows.size(); ++r) Xs.row(static_cast<Index>(r)) = X[k].row(rows[r]);
-      SplocOptions so;
-      so.components = go.components;
-      so.iterations = o.splocIterations;
-      so.sparsity = o.sparsity;
-      so.minSupport_m = go.minSupport_m;
-      so.maxSupport_m = go.maxSupport_m;
-      so.threads = o.threads;
+      SplocOptions so = groupSplocOptions(o, g);
       if (o.progress)
         so.progress = [&](int it, double) { o.progress(stage, it + 1, o.splocIterations); };
       if (o.progress) o.progress(stage, 0, o.splocIterations);
@@ -536,6 +518,53 @@ nlohmann::json toJson(const TrainReport& r) {
           {"rla_seconds", r.rlaSeconds},
           {"shape_seconds", r.shapeSeconds},
           {"seconds", r.seconds}};
+}
+
+std::vector<int> evenlySpaced(int n, int count) {
+  std::vector<int> rows;
+  if (count <= 0 || count >= n) {
+    rows.resize(static_cast<std::size_t>(n));
+    std::iota(rows.begin(), rows.end(), 0);
+    return rows;
+  }
+  for (int i = 0; i < count; ++i)
+    rows.push_back(static_cast<int>((static_cast<std::int64_t>(i) * n) / count));
+  return rows;
+}
+
+void subsetRla(const DatasetSubset& s, const Topology& topo, const std::vector<int>& rows,
+               int threads, const std::function<void(const std::string&, int, int)>& progress,
+               MatrixXd& RL, MatrixXd& RA) {
+  // The chosen samples as a subset of their own: their vertices copied, the rest shapes kept.
+  const std::size_t per = static_cast<std::size_t>(topo.numVertices()) * 3;
+  DatasetSubset chosen;
+  chosen.name = s.name;
+  chosen.samples = static_cast<int>(rows.size());
+  chosen.identities = s.identities;
+  chosen.rest = s.rest;
+  chosen.vertices.reserve(rows.size() * per);
+  for (const int row : rows) {
+    const auto first =
+        s.vertices.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(row) * per);
+    chosen.vertices.insert(chosen.vertices.end(), first, first + static_cast<std::ptrdiff_t>(per));
+    chosen.identity.push_back(s.identity[static_cast<std::size_t>(row)]);
+  }
+  TrainOptions o;
+  o.threads = threads;
+  o.progress = progress;
+  subsetRla(chosen, topo, topo.numVertices(), o, RL, RA);
+}
+
+SplocOptions groupSplocOptions(const TrainOptions& o, int group) {
+  const GroupTrainOptions& go = o.groups[static_cast<std::size_t>(group)];
+  SplocOptions so;
+  so.components = go.components;
+  so.iterations = o.splocIterations;
+  so.sparsity = o.sparsity;
+  so.minSupport_m = go.minSupport_m;
+  so.maxSupport_m = go.maxSupport_m;
+  so.threads = o.threads;
+  return so;
 }
 
 }  // namespace panoman
