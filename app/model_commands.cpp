@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
+#include <chrono>
 
 #include "app/progress.h"
 #include "core/articulation.h"
@@ -283,7 +284,31 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
+  // The output head alone: the compressed one the model has against a full H x 2#E layer (the
+  // paper's), both float32 matrix-vector products of the built-in sizes on random values.
+  const int H = model.mlp.numHidden(), P = model.mlp.numCoefficients();
+  const int outputs = 2 * model.numEdges();
+  double fullMs = 0, compressedMs = 0;
+  if (H > 0) {
+    const Eigen::MatrixXf full = Eigen::MatrixXf::Random(outputs, H);
+    const Eigen::MatrixXf head = Eigen::MatrixXf::Random(P, outputs);
+    const Eigen::VectorXf h = Eigen::VectorXf::Random(H), c = Eigen::VectorXf::Random(P);
+    Eigen::VectorXf out(outputs);
+    std::vector<double> tf, tc;
+    for (int i = 0; i < std::max(3, std::min(runs, 15)); ++i) {
+      auto t0 = std::chrono::steady_clock::now();
+      out.noalias() = full * h;
+      auto t1 = std::chrono::steady_clock::now();
+      out.noalias() = head.transpose() * c;
+      auto t2 = std::chrono::steady_clock::now();
+      tf.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      tc.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    }
+    fullMs = median(tf);
+    compressedMs = median(tc);
+  }
   return {{"eval_ms", median(total)},
+          {"mlp_head_ms", {{"compressed", compressedMs}, {"full", fullMs}}},
           {"eval_parts_ms", {{"blend", median(blend)}, {"mlp", median(mlp)}, {"g", median(g)}}},
           {"eval_frame_iterations", median(iterations)},
           {"eval_model", path},
