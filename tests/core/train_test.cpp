@@ -189,6 +189,23 @@ TEST(Train, QuickModelKeepsTheInvariants) {
       }
     }
 
+  // Retraining only the correction keeps shape and components and gives the MLP asked for.
+  PanoManModel retrained = trained;
+  TrainOptions small = options;
+  small.mlpHidden = 16;
+  small.mlpCoefficients = 4;
+  small.mlpClip = 0;
+  retrainCorrection(retrained, data, rig.topo, small);
+  EXPECT_EQ(retrained.mlp.numHidden(), 16);
+  EXPECT_EQ(retrained.mlp.numCoefficients(), 4);
+  EXPECT_EQ(retrained.shapeBasis, trained.shapeBasis);
+  EXPECT_EQ(retrained.components[kKindRa][kGroupBody].comp.toDense(),
+            trained.components[kKindRa][kGroupBody].comp.toDense());
+  EXPECT_LT(mlpCorrection(retrained.mlp, zeros).cwiseAbs().maxCoeff(), 1e-9);
+  small.mlpValidation = 0.0;
+  testfiles::expectError([&] { retrainCorrection(retrained, data, rig.topo, small); },
+                         {"too few to train and validate"});
+
   // The shape basis: alpha is recovered from the rest shape it makes.
   Eigen::VectorXd alpha = Eigen::VectorXd::Zero(kModelShapeComponents);
   alpha.head(3) << 1.0, -0.5, 0.25;
