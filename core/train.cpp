@@ -15,6 +15,7 @@
 #include "core/parallel.h"
 #include "core/rla.h"
 #include "core/shape_pca.h"
+#include "core/skeleton.h"
 #include "core/sploc.h"
 
 // Single-precision matrix product of the system BLAS (OpenBLAS on Debian, multithreaded), for
@@ -215,22 +216,66 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const 
 }
 
 /// RL and RA (samples by #E) of every sample of a subset against its identity's rest shape.
+/// The mesh mirrored through x = 0 with left and right swapped: vertex v takes the reflected
+/// position of its partner map[v], so the triangles stay the same and keep their orientation.
+Points mirrored(const Points& V, const std::vector<int>& map) {
+  Points M(V.rows(), 3);
+  for (Index v = 0; v < V.rows(); ++v) {
+    M.row(v) = V.row(map[static_cast<std::size_t>(v)]);
+    M(v, 0) = -M(v, 0);
+  }
+  return M;
+}
+
+/// RL and RA of a subset's samples against their identity's rest, written into rows
+/// [first, first + samples) of RL and RA (already sized); with a mirror map, of the mirrored
+/// samples against the mirrored rest.
+void subsetRlaInto(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
+                   const std::vector<int>& mirror, Index first, MatrixXd& RL, MatrixXd& RA) {
+  const std::string stage = s.name + (mirror.empty() ? " rla" : " mirrored");
+  parallelFor(s.samples, o.threads, stage, o.progress, [&](int i) {
+    const Rla r = mirror.empty()
+                      ? computeRla(topo, s.restOf(i, nv), s.sample(i, nv))
+                      : computeRla(topo, mirrored(s.restOf(i, nv), mirror),
+                                   mirrored(s.sample(i, nv), mirror));
+    RL.row(first + i) = r.rl.transpose();
+    RA.row(first + i) = r.ra.transpose();
+  });
+}
+
 void subsetRla(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
                MatrixXd& RL, MatrixXd& RA) {
   const Index E = topo.numEdges();
   RL.resize(s.samples, E);
   RA.resize(s.samples, E);
-  parallelFor(s.samples, o.threads, s.name + " rla", o.progress, [&](int i) {
-    const Rla r = computeRla(topo, s.restOf(i, nv), s.sample(i, nv));
-    RL.row(i) = r.rl.transpose();
-    RA.row(i) = r.ra.transpose();
-  });
+  subsetRlaInto(s, topo, nv, o, {}, 0, RL, RA);
+}
+
+/// The body subset's RL / RA for the MLP: the samples, then (when the template is mirror
+/// symmetric and options.mlpMirror is set) the same samples mirrored, a second set of valid poses
+/// for free. Returns the number of original samples.
+int bodyRlaForMlp(const DatasetSubset& s, const Topology& topo, const Points& templateV,
+                  const TrainOptions& o, MatrixXd (&X)[kModelKinds]) {
+  std::vector<int> map;
+  if (o.mlpMirror) {
+    try {
+      map = mirrorMap(templateV);
+    } catch (const Error&) {
+      map.clear();  // not symmetric: no mirrored samples
+    }
+  }
+  const Index rows = static_cast<Index>(s.samples) * (map.empty() ? 1 : 2);
+  for (auto& x : X) x.resize(rows, topo.numEdges());
+  subsetRlaInto(s, topo, topo.numVertices(), o, {}, 0, X[kKindRl], X[kKindRa]);
+  if (!map.empty())
+    subsetRlaInto(s, topo, topo.numVertices(), o, map, s.samples, X[kKindRl], X[kKindRa]);
+  return s.samples;
 }
 
 /// Trains the MLP correction of `m` (components already in place) on the body subset's RL / RA
 /// (samples by #E each); bodyRla is released on the way.
-void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], const TrainOptions& o,
-                     MlpReport& mr) {
+void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int originals,
+                     const TrainOptions& o, MlpReport& mr) {
   // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
   // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
   // what the components miss, clipped to the Huber thresholds so that creases no component can
@@ -239,7 +284,8 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], const Tr
   m.mlp.basisMean = VectorXd::Zero(2 * static_cast<Index>(m.numEdges()));
   if (o.mlpHidden > 0) {
     const auto t = Clock::now();
-    const int N = static_cast<int>(bodyRla[kKindRl].rows());
+    const int N = originals;
+    const bool withMirror = bodyRla[kKindRl].rows() == 2 * static_cast<Index>(N);
     const Index E = m.numEdges();
     const Index K = m.numComponents(kKindRl, kGroupBody);
     const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
@@ -252,13 +298,18 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], const Tr
     std::shuffle(order.begin(), order.end(), rng);
     const int nVal = static_cast<int>(std::lround(o.mlpValidation * N));
     const int nTrain = N - nVal;
-    // Rest-pose samples (x = 0, residual 0) among the training columns.
-    const int nRest = std::max(1, nTrain / 30);
-    const int cols = nTrain + nRest + nVal;  // training, rest, then validation columns
+    // Columns: training samples, their mirror images (never those of validation samples),
+    // rest-pose samples (x = 0, residual 0), then the validation samples.
+    const int nMirror = withMirror ? nTrain : 0;
+    const int nRest = std::max(1, (nTrain + nMirror) / 30);
+    const int cols = nTrain + nMirror + nRest + nVal;
     MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
-    parallelFor(N, o.threads, "mlp data", o.progress, [&](int j) {
-      const int i = order[static_cast<std::size_t>(j)];
-      const int col = j < nTrain ? j : j + nRest;
+    parallelFor(N + nMirror, o.threads, "mlp data", o.progress, [&](int j) {
+      // j < nTrain: training sample j; then validation; then the mirrored training samples.
+      const bool mirror = j >= N;
+      const int k = mirror ? j - N : j;
+      const int i = order[static_cast<std::size_t>(k)] + (mirror ? N : 0);
+      const int col = mirror ? nTrain + k : (k < nTrain ? k : k + nMirror + nRest);
       ModelParams p = neutralParams(m);
       const VectorXd rl = bodyRla[kKindRl].row(i).transpose();
       const VectorXd ra = bodyRla[kKindRa].row(i).transpose();
@@ -272,7 +323,7 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], const Tr
     for (auto& x : bodyRla) x.resize(0, 0);
     Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
               .cwiseMin(static_cast<float>(kMlpInputLimit));
-    const int fitCols = nTrain + nRest;
+    const int fitCols = nTrain + nMirror + nRest;
     if (o.progress) o.progress("mlp basis", 0, 1);
     const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients);
     if (o.progress) o.progress("mlp basis", 1, 1);
@@ -420,8 +471,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
 
       const double norm = X[k].norm();
       const MatrixXd W = splocWeights(res.components, X[k]);
-      MatrixXd residual = g == kGroupBody ? X[k] : MatrixXd();  // the body's RLA stay for the MLP
-      MatrixXd& R = g == kGroupBody ? residual : X[k];
+      MatrixXd& R = X[k];  // becomes the residual
       subtractComponents(R, W, res.components);
 
       DecompositionReport d;
@@ -442,11 +492,17 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
       ModelComponents& mc = m.components[static_cast<std::size_t>(k)][static_cast<std::size_t>(g)];
       mc.mean = VectorXd::Zero(E);
       mc.comp = std::move(res.components);
-      if (g == kGroupBody) bodyRla[k] = std::move(X[k]);
+
     }
   }
 
-  trainCorrection(m, bodyRla, o, rep.mlp);
+  int originals = 0;
+  if (o.mlpHidden > 0) {
+    const auto t = Clock::now();
+    originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, templateV, o, bodyRla);
+    rep.rlaSeconds += secondsSince(t);
+  }
+  trainCorrection(m, bodyRla, originals, o, rep.mlp);
 
   m.jointNames = skeleton.names;
   m.jointParents = skeleton.parents;
@@ -476,10 +532,9 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
     throw Error(data.dir + ": the model's mesh differs from the dataset's topology");
   TrainReport rep;
   MatrixXd bodyRla[kModelKinds];
-  subsetRla(data.subsets[kGroupBody], topo, topo.numVertices(), o, bodyRla[kKindRl],
-            bodyRla[kKindRa]);
+  const int originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, m.shapeMean, o, bodyRla);
   rep.rlaSeconds = secondsSince(start);
-  trainCorrection(m, bodyRla, o, rep.mlp);
+  trainCorrection(m, bodyRla, originals, o, rep.mlp);
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);

@@ -54,6 +54,9 @@ struct TrainOptions {
   /// Residual targets are clipped at mlpClip times the robust fit's Huber thresholds (crease
   /// edges no component can make would otherwise dominate the loss); 0: no clipping.
   double mlpClip = 1.0;
+  /// Also train on the body samples mirrored through x = 0 (left and right swapped), when the
+  /// template is mirror symmetric: twice the poses for the MLP at no synthesis cost.
+  bool mlpMirror = true;
   std::uint64_t seed = 1;
   int threads = 2;
   /// Called as work advances: stage, items done, items in the stage.
