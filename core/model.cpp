@@ -328,17 +328,23 @@ void checkParams(const PanoManModel& m, const ModelParams& p) {
 }
 
 // The MLP forward pass into preallocated buffers (sized by the caller); allocates nothing.
+/// The hidden layer and the head's coefficients of the MLP for input x (clamped).
+void mlpCoefficients(const ModelMlp& mlp, const Eigen::VectorXd& x, Eigen::VectorXd& hidden,
+                     Eigen::VectorXd& coeff) {
+  hidden = mlp.b1;
+  hidden.noalias() += mlp.w1 * x.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
+  hidden = hidden.cwiseMax(0.0);
+  coeff = mlp.b2;
+  coeff.noalias() += mlp.w2 * hidden;
+}
+
 void mlpForward(const ModelMlp& mlp, const Eigen::VectorXd& x, Eigen::VectorXd& hidden,
                 Eigen::VectorXd& coeff, Eigen::VectorXd& out) {
   if (mlp.numHidden() == 0) {
     out.setZero();
     return;
   }
-  hidden = mlp.b1;
-  hidden.noalias() += mlp.w1 * x.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
-  hidden = hidden.cwiseMax(0.0);
-  coeff = mlp.b2;
-  coeff.noalias() += mlp.w2 * hidden;
+  mlpCoefficients(mlp, x, hidden, coeff);
   out = mlp.basisMean;
   out.noalias() += mlp.basis.transpose() * coeff;
 }
@@ -353,11 +359,7 @@ void mlpForwardFloatHead(const ModelMlp& mlp, const Eigen::MatrixXf& head,
     out.setZero();
     return;
   }
-  hidden = mlp.b1;
-  hidden.noalias() += mlp.w1 * x.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
-  hidden = hidden.cwiseMax(0.0);
-  coeff = mlp.b2;
-  coeff.noalias() += mlp.w2 * hidden;
+  mlpCoefficients(mlp, x, hidden, coeff);
   coeffF = coeff.cast<float>();
   outF.noalias() = head.transpose() * coeffF;
   out = mlp.basisMean + outF.cast<double>();
@@ -378,6 +380,16 @@ void saveModel(const std::string& path, const PanoManModel& model) {
 }
 
 PanoManModel loadModel(const std::string& path) { return fromArchive(readNpz(path), path); }
+
+void clearMlp(PanoManModel& m) {
+  const Eigen::Index E = m.numEdges();
+  m.mlp.w1.resize(0, 2 * m.numComponents(kKindRl, kGroupBody));
+  m.mlp.b1.resize(0);
+  m.mlp.w2.resize(0, 0);
+  m.mlp.b2.resize(0);
+  m.mlp.basis.resize(0, 2 * E);
+  m.mlp.basisMean = Eigen::VectorXd::Zero(2 * E);
+}
 
 ModelParams neutralParams(const PanoManModel& model) {
   ModelParams p;
@@ -410,7 +422,7 @@ Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha) {
 
 ReconstructorOptions modelReconstructorOptions() {
   ReconstructorOptions o;
-  o.frameTolerance = 1e-6;
+  o.frameTolerance = 1e-5;
   return o;
 }
 

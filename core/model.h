@@ -163,6 +163,9 @@ struct ModelParams {
   Eigen::VectorXd beta[kModelKinds][kModelGroups];
 };
 
+/// Removes the MLP correction of `model` (H = 0, P = 0, basis_mean 0), leaving R = 0.
+void clearMlp(PanoManModel& model);
+
 /// alpha = 0 and beta = model.betaNeutral (zero vectors of the right sizes when absent).
 ModelParams neutralParams(const PanoManModel& model);
 
@@ -193,10 +196,10 @@ struct ModelTimings {
   ReconstructTimings g;      ///< the Reconstructor's own parts of this call
 };
 
-/// The options of g for model evaluation: the frame solve stops at a gradient of 1e-6 rather
+/// The options of g for model evaluation: the frame solve stops at a gradient of 1e-5 rather
 /// than g's default 1e-9. Blended components are never exactly realisable, so g iterates; on
-/// projected held-out poses the looser stop changes vertices by under 1 micrometre and saves a
-/// third of the iterations.
+/// projected held-out poses the looser stop moves vertices by about 1 micrometre at most and
+/// saves up to half the iterations.
 ReconstructorOptions modelReconstructorOptions();
 
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest

@@ -118,13 +118,7 @@ double minForearmRatio(const Points& rest, const Points& posed, const Triangles&
 
 PanoManModel withoutMlp(const PanoManModel& model) {
   PanoManModel m = model;
-  const Index E = model.numEdges();
-  m.mlp.w1.resize(0, 2 * model.numComponents(kKindRl, kGroupBody));
-  m.mlp.b1.resize(0);
-  m.mlp.w2.resize(0, 0);
-  m.mlp.b2.resize(0);
-  m.mlp.basis.resize(0, 2 * E);
-  m.mlp.basisMean = VectorXd::Zero(2 * E);
+  clearMlp(m);
   return m;
 }
 

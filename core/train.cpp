@@ -367,12 +367,7 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
     mr.validationWithMlp = mr.validationProjected + fit.bestValidation * scale * scale;
     mr.seconds = secondsSince(t);
   } else {
-    const Index E = m.numEdges();
-    m.mlp.w1.resize(0, 2 * m.numComponents(kKindRl, kGroupBody));
-    m.mlp.b1.resize(0);
-    m.mlp.w2.resize(0, 0);
-    m.mlp.b2.resize(0);
-    m.mlp.basis.resize(0, 2 * E);
+    clearMlp(m);
   }
 
 }

@@ -11,6 +11,7 @@
 #include "core/npy_file.h"
 #include "core/reconstruct.h"
 #include "core/template_mesh.h"
+#include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/synthetic_model.h"
 
@@ -20,13 +21,7 @@ using testproc::shellQuoted;
 
 namespace {
 
-fs::path scratch() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path d = fs::path(PANOMAN_TEST_TMP) / "model_cli" / info->name();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch() { return testfiles::freshScratch("model_cli"); }
 
 testproc::Result runCli(const std::string& args, const fs::path& dir,
                          const std::string& env = "") {

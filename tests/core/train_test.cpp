@@ -25,13 +25,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path scratch() {
-  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path d = fs::path(PANOMAN_TEST_TMP) / "train" / info->name();
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path scratch() { return testfiles::freshScratch("train"); }
 
 /// The --quick dataset of `panoman synth` in `dir`.
 void quickDataset(const TemplateRig& rig, const fs::path& dir) {
