@@ -15,7 +15,9 @@
 #include <vector>
 
 #include "app/curve_command.h"
+#include "app/fit_command.h"
 #include "app/model_commands.h"
+#include "app/omp_limit.h"
 #include "app/progress.h"
 #include "core/articulation.h"
 #include "core/error.h"
@@ -249,6 +251,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
   };
   out.update(app::benchEval(modelPath, templatePath, runs));
   out.update(app::benchSploc(templatePath));
+  out.update(app::benchFit(modelPath, templatePath, runs));
   if (json) {
     std::cout << out.dump(2) << "\n";
   } else {
@@ -268,6 +271,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
 }  // namespace
 
 int main(int argc, char** argv) {
+  panoman::app::limitOpenMpThreads(argv);
   CLI::App app{"PanoMan Studio: a sparse localized components model of the whole human"};
   app.require_subcommand(1);
   std::string templatePath = kTemplatePath;
@@ -385,6 +389,10 @@ int main(int argc, char** argv) {
   std::string benchModel;
   bench->add_option("--model", benchModel, "Model for eval_ms; default the built-in model");
 
+  app::FitArgs fitArgs;
+  auto* fit = app::addFitCommand(app, fitArgs);
+  bool evalFit = false;
+  eval->add_flag("--fit", evalFit, "Fit held-out poses from 127 feature points instead");
   app::ComponentCurveArgs curveArgs;
   auto* curve = app::addComponentCurveCommand(app, curveArgs);
 
@@ -410,10 +418,15 @@ int main(int argc, char** argv) {
     if (*pose) app::runPose(poseArgs);
     if (*eval) {
       evalArgs.templatePath = templatePath;
-      app::runEval(evalArgs);
+      if (evalFit)
+        app::runEvalFit(evalArgs.model, templatePath, evalArgs.json, evalArgs.quick, evalArgs.seed,
+                        evalArgs.threads);
+      else
+        app::runEval(evalArgs);
     }
     if (*bench) runBench(templatePath, benchModel, runs, json);
     if (*curve) app::runComponentCurve(curveArgs);
+    if (*fit) app::runFit(fitArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

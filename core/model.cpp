@@ -426,10 +426,8 @@ ReconstructorOptions modelReconstructorOptions() {
   return o;
 }
 
-Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
+Rla modelRla(const PanoManModel& model, const ModelParams& params) {
   checkParams(model, params);
-  const Topology topo(model.faces, model.numVertices(), "model");
-  const Points rest = modelRestShape(model, params.alpha);
   Eigen::VectorXd x(2 * model.numComponents(kKindRl, kGroupBody));
   x << params.beta[kKindRl][kGroupBody], params.beta[kKindRa][kGroupBody];
   Eigen::VectorXd h, c, r(2 * model.numEdges());
@@ -446,8 +444,16 @@ Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
     if (model.mlp.numHidden() > 0) v[k] += r.segment(k * ne, ne);
   }
   v[kKindRl] = v[kKindRl].cwiseMax(kModelMinRl);
+  return {std::move(v[kKindRl]), std::move(v[kKindRa])};
+}
+
+Points evaluateModel(const PanoManModel& model, const ModelParams& params) {
+  checkParams(model, params);
+  const Topology topo(model.faces, model.numVertices(), "model");
+  const Points rest = modelRestShape(model, params.alpha);
+  const Rla v = modelRla(model, params);
   Reconstructor recon(topo, rest, modelReconstructorOptions(), "model rest shape");
-  return recon.reconstruct(v[kKindRl], v[kKindRa]);
+  return recon.reconstruct(v.rl, v.ra);
 }
 
 ModelEvaluator::ModelEvaluator(const PanoManModel& model, const ReconstructorOptions& options)
@@ -461,6 +467,43 @@ ModelEvaluator::ModelEvaluator(const PanoManModel& model, const ReconstructorOpt
   mlpOut_.resize(2 * ne);
   mlpHead_ = model.mlp.basis.cast<float>();
   alpha_ = Eigen::VectorXd::Zero(kModelShapeComponents);
+}
+
+void ModelEvaluator::blendInto(const ModelParams& params) {
+  // Blend of means and components.
+  auto t = Clock::now();
+  for (int k = 0; k < kModelKinds; ++k) {
+    Eigen::VectorXd& v = k == kKindRl ? rl_ : ra_;
+    v = model_.components[k][0].mean;
+    for (int g = 1; g < kModelGroups; ++g) v += model_.components[k][g].mean;
+    for (int g = 0; g < kModelGroups; ++g)
+      v.noalias() += model_.components[k][g].comp * params.beta[k][g];
+  }
+  timings_.blend_ms = msSince(t);
+
+  // MLP correction.
+  t = Clock::now();
+  if (model_.mlp.numHidden() > 0) {
+    const Eigen::Index nb = model_.numComponents(kKindRl, kGroupBody), ne = model_.numEdges();
+    mlpIn_.head(nb) = params.beta[kKindRl][kGroupBody];
+    mlpIn_.tail(nb) = params.beta[kKindRa][kGroupBody];
+    mlpForwardFloatHead(model_.mlp, mlpHead_, mlpIn_, mlpHidden_, mlpCoeff_, mlpCoeffF_, mlpOutF_,
+                        mlpOut_);
+    rl_ += mlpOut_.head(ne);
+    ra_ += mlpOut_.tail(ne);
+  }
+  timings_.mlp_ms = msSince(t);
+
+  rl_ = rl_.cwiseMax(kModelMinRl);
+  if (model_.mlp.numHidden() == 0) mlpOut_.setZero(2 * static_cast<Eigen::Index>(model_.numEdges()));
+}
+
+const Rla& ModelEvaluator::blend(const ModelParams& params) {
+  checkParams(model_, params);
+  blendInto(params);
+  last_.rl = rl_;
+  last_.ra = ra_;
+  return last_;
 }
 
 const Points& ModelEvaluator::evaluate(const ModelParams& params) {
@@ -487,33 +530,10 @@ const Points& ModelEvaluator::evaluate(const ModelParams& params) {
   }
   timings_.rest_ms = msSince(t);
 
-  // Blend of means and components.
-  t = Clock::now();
-  for (int k = 0; k < kModelKinds; ++k) {
-    Eigen::VectorXd& v = k == kKindRl ? rl_ : ra_;
-    v = model_.components[k][0].mean;
-    for (int g = 1; g < kModelGroups; ++g) v += model_.components[k][g].mean;
-    for (int g = 0; g < kModelGroups; ++g)
-      v.noalias() += model_.components[k][g].comp * params.beta[k][g];
-  }
-  timings_.blend_ms = msSince(t);
-
-  // MLP correction.
-  t = Clock::now();
-  if (model_.mlp.numHidden() > 0) {
-    const Eigen::Index nb = model_.numComponents(kKindRl, kGroupBody), ne = model_.numEdges();
-    mlpIn_.head(nb) = params.beta[kKindRl][kGroupBody];
-    mlpIn_.tail(nb) = params.beta[kKindRa][kGroupBody];
-    mlpForwardFloatHead(model_.mlp, mlpHead_, mlpIn_, mlpHidden_, mlpCoeff_, mlpCoeffF_, mlpOutF_,
-                        mlpOut_);
-    rl_ += mlpOut_.head(ne);
-    ra_ += mlpOut_.tail(ne);
-  }
-  timings_.mlp_ms = msSince(t);
+  blendInto(params);
 
   // g.
   t = Clock::now();
-  rl_ = rl_.cwiseMax(kModelMinRl);
   out_ = recon_->reconstruct(rl_, ra_);
   timings_.g = recon_->lastTimings();
   timings_.g_ms = msSince(t);

@@ -180,6 +180,9 @@ Eigen::VectorXd mlpCorrection(const ModelMlp& mlp, const Eigen::VectorXd& x);
 /// more than 10 entries.
 Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha);
 
+/// The RL and RA (#E each) that evaluation hands to g for `params` (Eq. 3-4): the blend of every
+/// group, the MLP correction, RL limited to kModelMinRl. Throws Error as evaluateModel.
+Rla modelRla(const PanoManModel& model, const ModelParams& params);
 /// One-shot evaluation (Eq. 3-5): builds the topology and a Reconstructor, returns #V by 3
 /// positions (m), placed like the rest shape at face 0. Throws Error on wrong parameter sizes or
 /// non-finite parameters. For many calls use ModelEvaluator.
@@ -217,6 +220,12 @@ class ModelEvaluator {
   /// Throws Error as evaluateModel does.
   const Points& evaluate(const ModelParams& params);
 
+  /// RL and RA (#E each) for `params` as evaluate hands them to g (blend, MLP correction, RL
+  /// limited to kModelMinRl), without g; the reference stays valid until the next call. Sets
+  /// lastRl, lastRa and lastCorrection; blend_ms and mlp_ms of lastTimings.
+  const Rla& blend(const ModelParams& params);
+  /// The MLP correction (2 #E: R_L then R_A; zero without an MLP) of the last blend or evaluate.
+  const Eigen::VectorXd& lastCorrection() const { return mlpOut_; }
   const ModelTimings& lastTimings() const { return timings_; }
   /// How many times the rest shape was (re)built, the first evaluation included.
   int restBuilds() const { return restBuilds_; }
@@ -237,7 +246,9 @@ class ModelEvaluator {
   Eigen::VectorXf mlpCoeffF_, mlpOutF_;
   Points out_;
   ModelTimings timings_;
+  Rla last_;
   int restBuilds_ = 0;
+  void blendInto(const ModelParams& params);
 };
 
 /// Counts of a model, what `panoman info` prints.

@@ -30,18 +30,7 @@ namespace {
 using Eigen::Index;
 using Eigen::VectorXd;
 
-/// One held-out sample: the posed mesh and the row of its identity.
-struct Sample {
-  Points V;
-  int identity = 0;
-};
-
-struct HeldOutIdentity {
-  Points rest;
-  SkinningRig skin;
-  std::vector<JointFrame> frames;
-  FaceRig face;
-};
+using Sample = HeldOutSample;
 
 std::mt19937_64 rngFor(std::uint64_t seed, std::uint64_t purpose, std::uint64_t index) {
   std::seed_seq seq{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32),
@@ -116,6 +105,11 @@ double minForearmRatio(const Points& rest, const Points& posed, const Triangles&
 
 }  // namespace
 
+double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
+                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist) {
+  return minForearmRatio(rest, posed, F, elbow, wrist);
+}
+
 PanoManModel withoutMlp(const PanoManModel& model) {
   PanoManModel m = model;
   clearMlp(m);
@@ -151,9 +145,8 @@ AlignedError rigidAlignedError(const Points& A, const Points& B, const std::vect
   return e;
 }
 
-HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
-                              const HeldOutOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
+HeldOutData makeHeldOutData(const PanoManModel& model, const TemplateRig& rig,
+                            const HeldOutOptions& o) {
   if (model.numVertices() != rig.mesh.V.rows() || model.faces.rows() != rig.mesh.F.rows() ||
       model.faces != rig.mesh.F)
     throw Error("eval: the model's mesh is not the template's (" +
@@ -173,7 +166,10 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
   // components only approximate (the full path, shape fit included).
   const IdentityGenerator generator(rig.mesh.V, F, rig.skin.joints, rig.skin.weights);
   const FaceLandmarks landmarks = readFaceLandmarks(assets + "/face_landmarks.json");
-  std::vector<HeldOutIdentity> people(static_cast<std::size_t>(2 * ids));
+  HeldOutData data;
+  std::vector<HeldOutIdentity>& people = data.people;
+  data.modelSpaceIdentities = ids;
+  people.resize(static_cast<std::size_t>(2 * ids));
   parallelFor(2 * ids, o.threads, "identities", o.progress, [&](int i) {
     auto rng = rngFor(o.seed, 101, static_cast<std::uint64_t>(i));
     HeldOutIdentity& h = people[static_cast<std::size_t>(i)];
@@ -215,25 +211,25 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
     return plausible(topo, h.rest,
                      [&](double s) { return skinMesh(h.skin, h.rest, scaledPose(pose, s)); });
   };
-  const auto bodySamples = makeSubset("body", nBody, 102, drawBody);
-  const auto generatorSamples = makeSubset("body (generator)", nBody, 102, drawBody, ids);
-  const auto faceSamples = makeSubset("face", nFace, 103, [&](auto& rng, const auto& h, int) {
+  data.body = makeSubset("body", nBody, 102, drawBody);
+  data.bodyGenerator = makeSubset("body (generator)", nBody, 102, drawBody, ids);
+  data.face = makeSubset("face", nFace, 103, [&](auto& rng, const auto& h, int) {
     const std::vector<double> w = randomExpression(rng, 1.0);
     return applyExpressions(h.face, h.rest, w);
   });
-  const auto handSamples = makeSubset("hand", nHand, 104, [&](auto& rng, const auto& h, int) {
+  data.hand = makeSubset("hand", nHand, 104, [&](auto& rng, const auto& h, int) {
     const SkeletonPose pose = sampleHandPose(h.skin.joints, h.frames, rng);
     return plausible(topo, h.rest,
                      [&](double s) { return skinMesh(h.skin, h.rest, scaledPose(pose, s)); });
   });
-  const auto motionSamples = makeSubset("motion", nMotion, 105, [&](auto&, const auto& h, int i) {
+  data.motion = makeSubset("motion", nMotion, 105, [&](auto&, const auto& h, int i) {
     const int frame = static_cast<int>((static_cast<std::int64_t>(i) * motion.frameCount()) /
                                        std::max(1, nMotion));
     const SkeletonPose pose = retarget.pose(frame);
     return plausible(topo, h.rest,
                      [&](double s) { return skinMesh(h.skin, h.rest, scaledPose(pose, s)); });
   });
-  const auto compositeSamples =
+  data.composite =
       makeSubset("composite", nComposite, 106, [&](auto& rng, const auto& h, int) {
         SkeletonPose pose = sampleBodyPose(h.skin.joints, h.frames, rng);
         const SkeletonPose gesture = sampleHandPose(h.skin.joints, h.frames, rng);
@@ -245,12 +241,23 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
                          [&](double s) { return skinMesh(h.skin, face, scaledPose(pose, s)); });
       });
 
+  data.faceRegion = buildFaceRig(rig.mesh.V, F, landmarks).head;
+  data.handRegion = handRegion(rig.skin);
+  return data;
+}
+
+HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
+                              const HeldOutOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  const HeldOutData data = makeHeldOutData(model, rig, o);
+  const std::vector<HeldOutIdentity>& people = data.people;
+  const Topology& topo = rig.topo;
+  const Triangles& F = rig.mesh.F;
+
   // Model evaluation of every sample, with and without the MLP.
   const PanoManModel plain = withoutMlp(model);
   ModelEvaluator withMlp(model), componentsOnly(plain);
   const BetaFitter fitRl(model, kKindRl), fitRa(model, kKindRa);
-  const FaceRig templateFace = buildFaceRig(rig.mesh.V, F, landmarks);
-  const std::vector<char> handMask = handRegion(rig.skin);
 
   auto evaluate = [&](const std::string& name, const std::vector<Sample>& samples,
                       const std::vector<char>& region) {
@@ -281,12 +288,12 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
     return e;
   };
   HeldOutReport rep;
-  rep.body = evaluate("body", bodySamples, {});
-  rep.bodyGenerator = evaluate("body (generator identities)", generatorSamples, {});
-  rep.face = evaluate("face", faceSamples, templateFace.head);
-  rep.hand = evaluate("hand", handSamples, handMask);
-  rep.motion = evaluate("motion", motionSamples, {});
-  rep.composite = evaluate("composite", compositeSamples, {});
+  rep.body = evaluate("body", data.body, {});
+  rep.bodyGenerator = evaluate("body (generator identities)", data.bodyGenerator, {});
+  rep.face = evaluate("face", data.face, data.faceRegion);
+  rep.hand = evaluate("hand", data.hand, data.handRegion);
+  rep.motion = evaluate("motion", data.motion, {});
+  rep.composite = evaluate("composite", data.composite, {});
 
   // The twist test on the template's left forearm.
   const int el = rig.skeleton.index("elbow_l"), wr = rig.skeleton.index("wrist_l");

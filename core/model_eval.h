@@ -23,6 +23,8 @@
 #include <vector>
 
 #include "core/beta_fit.h"
+#include "core/face_rig.h"
+#include "core/pose_sampler.h"
 #include "core/model.h"
 #include "core/template_rig.h"
 
@@ -65,6 +67,33 @@ struct HeldOutReport {
   double seconds = 0;
 };
 
+/// One held-out sample: the posed mesh and the index of its identity in HeldOutData::people.
+struct HeldOutSample {
+  Points V;
+  int identity = 0;
+};
+
+struct HeldOutIdentity {
+  Points rest;
+  SkinningRig skin;
+  std::vector<JointFrame> frames;
+  FaceRig face;
+};
+
+/// The held-out samples evaluateHeldOut measures, for other evaluations (fitting) to use the
+/// same data: people[0, modelSpaceIdentities) are drawn from the model's shape space, the rest
+/// by the identity generator (bodyGenerator's).
+struct HeldOutData {
+  std::vector<HeldOutIdentity> people;
+  int modelSpaceIdentities = 0;
+  std::vector<HeldOutSample> body, bodyGenerator, face, hand, motion, composite;
+  std::vector<char> faceRegion, handRegion;  ///< template vertices of the face and hand regions
+};
+
+/// Makes the held-out data (deterministic for options.seed). Throws Error as evaluateHeldOut.
+HeldOutData makeHeldOutData(const PanoManModel& model, const TemplateRig& rig,
+                            const HeldOutOptions& options);
+
 /// Evaluates `model` on held-out data made with `rig` (the template's, buildTemplateRig). Throws
 /// Error if the model's topology is not the template's or an input file is missing.
 HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
@@ -74,6 +103,11 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
 /// body_generator_identities_mean_mm, face_mean_mm, hand_mean_mm (region means), heldout_motion_mean_mm, composite_mean_mm,
 /// twist90/150_area_ratio(_lbs), nnz_per_edge, and every subset in full under "subsets".
 nlohmann::json toJson(const HeldOutReport& report);
+
+/// Smallest ratio of posed to rest cross-section area over planes across the forearm from
+/// `elbow` to `wrist` (at 20 %, 30 %, ..., 80 % of its length): the twist test's measure.
+double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
+                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist);
 
 /// The model without its MLP correction (H = 0), for the components-alone figures.
 PanoManModel withoutMlp(const PanoManModel& model);

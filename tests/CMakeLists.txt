@@ -15,4 +15,5 @@ target_compile_definitions(panoman_tests PRIVATE
   PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(panoman_tests panoman)
-gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+  ENVIRONMENT "OMP_THREAD_LIMIT=1")

@@ -1,0 +1,134 @@
+#include "app/fit_command.h"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "app/model_commands.h"
+#include "app/progress.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/face_landmarks.h"
+#include "core/feature_points.h"
+#include "core/fit.h"
+#include "core/fit_eval.h"
+#include "core/mesh_io.h"
+#include "core/template_rig.h"
+
+namespace panoman::app {
+
+namespace fs = std::filesystem;
+
+CLI::App* addFitCommand(CLI::App& app, FitArgs& a) {
+  auto* c = app.add_subcommand(
+      "fit", "Fit the model to vertex, joint and parameter targets (paper §5)");
+  c->add_option("MODEL", a.model, "Model file (.npz); default the built-in model");
+  c->add_option("--targets", a.targets, "Targets JSON {\"constraints\": [...]}")->required();
+  c->add_option("--out", a.out, "Fitted mesh (.obj, .ply or .glb)")->required();
+  c->add_option("--report", a.report, "Write the fit report (JSON) here");
+  c->add_option("--lambda", a.lambda, "Weight of the point constraints (1e4)")
+      ->check(CLI::PositiveNumber);
+  c->add_flag("--json", a.json, "Print the report on stdout");
+  return c;
+}
+
+void runFit(const FitArgs& a) {
+  const std::string path = modelPathOrBuiltin(a.model);
+  const PanoManModel model = loadModel(path);
+  const FitTargets targets = readFitTargets(a.targets, model);
+  checkWritableMesh(a.out, model.shapeMean, model.faces);  // fail before the work
+  if (!a.report.empty() && fs::is_directory(a.report))
+    throw Error(a.report + ": is a folder, not a report file");
+  FitOptions o;
+  o.lambda = a.lambda;
+  ProgressBar bar;
+  if (!a.json) o.progress = std::ref(bar);
+  Fitter fitter(model);
+  const FitReport r = fitter.fit(targets, o);
+  if (!r.V.allFinite()) throw Error("fit: the solver produced a non-finite mesh; nothing written");
+  TriMesh out;
+  out.V = r.V;
+  out.F = model.faces;
+  writeMesh(a.out, out);
+  nlohmann::json j = toJson(r, targets);
+  j["model"] = path;
+  j["targets"] = a.targets;
+  if (!a.report.empty()) writeFileAtomically(a.report, j.dump(2) + "\n");
+  if (a.json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::printf("fitted %zu point and %zu parameter targets: residual mean %.3f mm, max %.3f mm\n",
+              targets.points.size(), targets.params.size(), j["residual_mean_mm"].get<double>(),
+              j["residual_max_mm"].get<double>());
+  for (const FitStage& s : r.stages)
+    std::printf("  %-5s %3d iterations %8.3f s\n", s.name.c_str(), s.iterations, s.seconds);
+  std::printf("total %.3f s; wrote %s\n", r.seconds, a.out.c_str());
+}
+
+void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
+                std::uint64_t seed, int threads) {
+  const std::string path = modelPathOrBuiltin(model);
+  const PanoManModel m = loadModel(path);
+  const TemplateRig rig = buildTemplateRig(templatePath, defaultAssetsDir());
+  HeldOutOptions o;
+  o.quick = quick;
+  o.seed = seed;
+  o.threads = threads;
+  ProgressBar bar;
+  o.progress = std::ref(bar);
+  const FitEvalReport r = evaluateFits(m, rig, o, FitOptions{});
+  nlohmann::json j = toJson(r);
+  j["model"] = path;
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::printf("fits of held-out poses from %d feature points, %s (mm, no alignment)\n",
+              r.featurePoints, path.c_str());
+  std::printf("%-28s %5s %9s %9s %9s %9s %9s %8s\n", "subset", "fits", "feat", "body", "face",
+              "hand", "vertex", "s/fit");
+  for (const FitSubsetErrors* e : {&r.subsets[0], &r.subsets[1], &r.subsets[2], &r.all})
+    std::printf("%-28s %5d %9.3f %9.3f %9.3f %9.3f %9.3f %8.3f\n", e->name.c_str(), e->fits,
+                e->featureMeanMm, e->featureRegionMeanMm[kGroupBody],
+                e->featureRegionMeanMm[kGroupFace], e->featureRegionMeanMm[kGroupHand],
+                e->vertexMeanMm, e->secondsMean);
+  std::printf("forearm twist 150 deg fitted: min section area %.3f (PanoMan), %.3f (LBS)\n",
+              r.twist150AreaRatio, r.twist150AreaRatioLbs);
+}
+
+nlohmann::json benchFit(const std::string& modelPath, const std::string& templatePath, int runs) {
+  const std::string path = modelPath.empty() ? builtinModelPath() : modelPath;
+  if (!fs::exists(path))
+    return {{"fit_s", nullptr},
+            {"fit_note", path + " does not exist; build it with `panoman build-model`"}};
+  const PanoManModel model = loadModel(path);
+  const TemplateRig rig = buildTemplateRig(templatePath, defaultAssetsDir());
+  HeldOutOptions o;
+  o.quick = true;  // a few held-out composite poses are enough for timing
+  const HeldOutData data = makeHeldOutData(model, rig, o);
+  const std::vector<FeaturePoint> features =
+      totalCaptureFeatures(model, readFaceLandmarks(defaultAssetsDir() + "/face_landmarks.json"));
+  Fitter fitter(model);
+  std::vector<double> seconds;
+  nlohmann::json stages;
+  const int n = std::max(1, std::min(runs, 5));
+  for (int i = 0; i < n; ++i) {
+    const Points& truth = data.composite[static_cast<std::size_t>(i) % data.composite.size()].V;
+    const Points tp = featurePositions(model, features, truth);
+    FitTargets t;
+    for (std::size_t k = 0; k < features.size(); ++k)
+      t.points.push_back({features[k].vertex, features[k].joint, tp.row(static_cast<Eigen::Index>(k)).transpose(), 1.0, features[k].name});
+    const FitReport r = fitter.fit(t, FitOptions{});
+    seconds.push_back(r.seconds);
+    for (const FitStage& s : r.stages) stages[s.name] = s.seconds;  // of the last run
+  }
+  std::sort(seconds.begin(), seconds.end());
+  return {{"fit_s", seconds[seconds.size() / 2]}, {"fit_stage_s", stages}, {"fit_runs", n},
+          {"fit_feature_points", features.size()}};
+}
+
+}  // namespace panoman::app

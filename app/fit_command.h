@@ -1,0 +1,39 @@
+#pragma once
+// `panoman fit`: the model fitted to constraints (core/fit.h), and the fitting evaluation and
+// benchmark (`panoman eval --fit`, `fit_s` in `panoman bench`). Bad input throws panoman::Error
+// with a one-line message before anything is written; main() prints it and exits with code 2.
+#include <cstdint>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+
+#include "core/template_mesh.h"
+
+namespace CLI {
+class App;
+}
+
+namespace panoman::app {
+
+struct FitArgs {
+  std::string model;    ///< empty: the built-in model
+  std::string targets;  ///< T.json
+  std::string out;      ///< fitted mesh (.obj, .ply, .glb)
+  std::string report;   ///< R.json, or empty
+  double lambda = 1e4;
+  bool json = false;    ///< print the report on stdout
+};
+
+/// Declares `fit` on `app`, its options filling `args` when parsed.
+CLI::App* addFitCommand(CLI::App& app, FitArgs& args);
+void runFit(const FitArgs& args);
+
+/// `panoman eval --fit`: fits held-out poses from the 127 feature points (core/fit_eval.h).
+void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
+                std::uint64_t seed, int threads);
+
+/// The fitting benchmark: median seconds of fitting `runs` held-out composite poses from their
+/// 127 feature points on the model. {"fit_s", "fit_stage_s": {...}} or {"fit_s": null,
+/// "fit_note"} when the model file does not exist.
+nlohmann::json benchFit(const std::string& modelPath, const std::string& templatePath, int runs);
+
+}  // namespace panoman::app

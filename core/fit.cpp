@@ -1,0 +1,377 @@
+#include "core/fit.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/rla.h"
+#include "core/shell_solver.h"
+#include "core/theta_mlp.h"
+
+namespace panoman {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+/// "body" -> kGroupBody etc.; -1 if unknown.
+template <std::size_t N>
+int nameIndex(const char* const (&names)[N], const std::string& s) {
+  for (std::size_t i = 0; i < N; ++i)
+    if (s == names[i]) return static_cast<int>(i);
+  return -1;
+}
+
+bool parseIndex(const std::string& s, int& out) {
+  if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) return false;
+  out = std::stoi(s);
+  return true;
+}
+
+FitParam parseParam(const std::string& name, const PanoManModel& m, const std::string& where) {
+  FitParam p;
+  p.name = name;
+  std::vector<std::string> parts;
+  std::stringstream ss(name);
+  for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
+  if (parts.size() == 2 && parts[0] == "alpha") {
+    p.alpha = true;
+    if (!parseIndex(parts[1], p.index) || p.index >= kModelShapeComponents)
+      throw Error(where + ": parameter '" + name + "': alpha index must be 0-" +
+                  std::to_string(kModelShapeComponents - 1));
+    return p;
+  }
+  if (parts.size() == 4 && parts[0] == "beta") {
+    p.group = nameIndex(kModelGroupNames, parts[1]);
+    p.kind = nameIndex(kModelKindNames, parts[2]);
+    if (p.group < 0 || p.kind < 0)
+      throw Error(where + ": parameter '" + name + "': expected beta.GROUP.KIND.INDEX with GROUP "
+                  "body, face or hand and KIND rl or ra");
+    const int K = m.numComponents(p.kind, p.group);
+    if (!parseIndex(parts[3], p.index) || p.index >= K)
+      throw Error(where + ": parameter '" + name + "': index out of range [0, " +
+                  std::to_string(K) + ")");
+    return p;
+  }
+  throw Error(where + ": unknown parameter '" + name + "' (expected alpha.I or beta.GROUP.KIND.I)");
+}
+
+double finiteNumber(const nlohmann::json& v, const std::string& where, const std::string& key) {
+  if (!v.is_number()) throw Error(where + ": '" + key + "' must be a number");
+  const double x = v.get<double>();
+  if (!std::isfinite(x)) throw Error(where + ": '" + key + "' is not finite");
+  return x;
+}
+
+}  // namespace
+
+FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& m, const std::string& what) {
+  if (!doc.is_object() || !doc.contains("constraints"))
+    throw Error(what + ": expected an object {\"constraints\": [...]}");
+  const nlohmann::json& list = doc["constraints"];
+  if (!list.is_array()) throw Error(what + ": 'constraints' must be an array");
+  if (list.empty()) throw Error(what + ": the constraint list is empty");
+  FitTargets t;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::string where = what + ": constraints[" + std::to_string(k) + "]";
+    const nlohmann::json& e = list[k];
+    if (!e.is_object()) throw Error(where + ": expected an object");
+    for (const auto& item : e.items()) {
+      const std::string& key = item.key();
+      if (key != "vertex" && key != "joint" && key != "position" && key != "weight" &&
+          key != "param" && key != "value")
+        throw Error(where + ": unknown key '" + key + "'");
+    }
+    double weight = 1.0;
+    if (e.contains("weight")) {
+      weight = finiteNumber(e["weight"], where, "weight");
+      if (weight < 0) throw Error(where + ": 'weight' must not be negative");
+    }
+    const int kinds = static_cast<int>(e.contains("vertex")) + static_cast<int>(e.contains("joint")) +
+                      static_cast<int>(e.contains("param"));
+    if (kinds != 1) throw Error(where + ": give exactly one of 'vertex', 'joint' or 'param'");
+    if (e.contains("param")) {
+      if (!e["param"].is_string()) throw Error(where + ": 'param' must be a string");
+      if (e.contains("position")) throw Error(where + ": a parameter target has a 'value', not a 'position'");
+      if (!e.contains("value")) throw Error(where + ": parameter target without 'value'");
+      FitParam p = parseParam(e["param"].get<std::string>(), m, where);
+      p.value = finiteNumber(e["value"], where, "value");
+      p.weight = weight;
+      t.params.push_back(std::move(p));
+      continue;
+    }
+    if (e.contains("value")) throw Error(where + ": a point target has a 'position', not a 'value'");
+    FitPoint p;
+    p.weight = weight;
+    if (e.contains("vertex")) {
+      const nlohmann::json& v = e["vertex"];
+      if (!v.is_number_integer()) throw Error(where + ": 'vertex' must be an integer");
+      const std::int64_t i = v.get<std::int64_t>();
+      if (i < 0 || i >= m.numVertices())
+        throw Error(where + ": vertex " + std::to_string(i) + " out of range [0, " +
+                    std::to_string(m.numVertices()) + ")");
+      p.vertex = static_cast<int>(i);
+      p.name = "vertex " + std::to_string(i);
+    } else {
+      if (!e["joint"].is_string()) throw Error(where + ": 'joint' must be a string");
+      const std::string name = e["joint"].get<std::string>();
+      const auto it = std::find(m.jointNames.begin(), m.jointNames.end(), name);
+      if (it == m.jointNames.end()) throw Error(where + ": unknown joint '" + name + "'");
+      p.joint = static_cast<int>(it - m.jointNames.begin());
+      p.name = name;
+    }
+    if (!e.contains("position")) throw Error(where + ": point target without 'position'");
+    const nlohmann::json& pos = e["position"];
+    if (!pos.is_array() || pos.size() != 3) throw Error(where + ": 'position' must be [x, y, z]");
+    for (int c = 0; c < 3; ++c) p.position[c] = finiteNumber(pos[static_cast<std::size_t>(c)], where, "position");
+    t.points.push_back(std::move(p));
+  }
+  return t;
+}
+
+FitTargets readFitTargets(const std::string& path, const PanoManModel& m) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open the targets file");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    std::string msg = e.what();
+    std::replace(msg.begin(), msg.end(), '\n', ' ');
+    throw Error(path + ": malformed JSON (" + msg + ")");
+  }
+  return parseFitTargets(doc, m, path);
+}
+
+struct Fitter::Impl {
+  const PanoManModel& model;
+  Topology topo;
+  ShellEnergy energy;
+  ShellSolver solver;
+  ModelEvaluator evaluator;
+  std::vector<std::vector<std::pair<int, double>>> jointRows;  ///< regressor rows
+  /// Per kind and group: M^T W (K x #E) and M^T W M (K x K), W = 1 (RL) or w_e (RA).
+  Eigen::SparseMatrix<double, Eigen::RowMajor> MtW[kModelKinds][kModelGroups];
+  MatrixXd MtWM[kModelKinds][kModelGroups];
+  VectorXd weight[kModelKinds];
+
+  explicit Impl(const PanoManModel& m)
+      : model(m),
+        topo(m.faces, m.numVertices(), "model"),
+        energy(topo, m.shapeMean),
+        solver(energy),
+        evaluator(m) {
+    jointRows.resize(static_cast<std::size_t>(m.numJoints()));
+    for (Index v = 0; v < m.jointRegressor.outerSize(); ++v)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(m.jointRegressor, v); it; ++it)
+        if (it.value() != 0)
+          jointRows[static_cast<std::size_t>(it.row())].emplace_back(static_cast<int>(v), it.value());
+    weight[kKindRl] = VectorXd::Ones(m.numEdges());
+    weight[kKindRa] = energy.bendWeights();  // of the mean shape
+    for (int k = 0; k < kModelKinds; ++k)
+      for (int g = 0; g < kModelGroups; ++g) {
+        const Eigen::SparseMatrix<double>& M = m.components[k][g].comp;
+        MtW[k][g] = M.transpose() * weight[k].asDiagonal();
+        MtWM[k][g] = MatrixXd(MtW[k][g] * M);
+      }
+  }
+
+  std::vector<PointConstraint> constraints(const FitTargets& t) const {
+    std::vector<PointConstraint> c;
+    for (const FitPoint& p : t.points) {
+      PointConstraint pc;
+      pc.coefficients = p.vertex >= 0 ? std::vector<std::pair<int, double>>{{p.vertex, 1.0}}
+                                      : jointRows[static_cast<std::size_t>(p.joint)];
+      pc.target = p.position;
+      pc.weight = p.weight;
+      pc.name = p.name;
+      c.push_back(std::move(pc));
+    }
+    return c;
+  }
+
+  /// The exact minimiser of E_S + E_B + kappa E_params over the beta of `group` (both kinds),
+  /// V and every other weight fixed; the MLP correction is held at the current beta.
+  void betaStep(int group, const Points& V, const Points& rest, const FitTargets& t,
+                const FitOptions& o, ModelParams& p) const {
+    const Rla x = computeRla(topo, rest, V);
+    const VectorXd& r = evaluator.lastCorrection();  // R at the current beta (setTargets)
+    const Index ne = model.numEdges();
+    for (int k = 0; k < kModelKinds; ++k) {
+      VectorXd y = (k == kKindRl ? x.rl : x.ra) - r.segment(k * ne, ne);
+      for (int g = 0; g < kModelGroups; ++g) {
+        y -= model.components[k][g].mean;
+        if (g != group) y -= model.components[k][g].comp * p.beta[k][g];
+      }
+      MatrixXd A = MtWM[k][group];
+      VectorXd b = MtW[k][group] * y;
+      const double ridge = 1e-8 * std::max(1e-300, A.diagonal().mean());
+      A.diagonal().array() += ridge;
+      for (const FitParam& q : t.params) {
+        if (q.alpha || q.kind != k || q.group != group) continue;
+        A(q.index, q.index) += o.paramWeight * q.weight;
+        b[q.index] += o.paramWeight * q.weight * q.value;
+      }
+      p.beta[k][group] = A.ldlt().solve(b);
+    }
+  }
+
+  /// The energy's targets: the model's RL, RA for p (and its correction, for betaStep).
+  void setTargets(const Points& rest, const ModelParams& p, bool restChanged) {
+    const Rla& x = evaluator.blend(p);
+    if (restChanged)
+      energy.setTargets(rest, x.rl, x.ra);
+    else
+      energy.setTargets(x.rl, x.ra);
+  }
+};
+
+Fitter::Fitter(const PanoManModel& model) : impl_(std::make_unique<Impl>(model)) {}
+Fitter::~Fitter() = default;
+
+FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
+  Impl& s = *impl_;
+  const PanoManModel& m = s.model;
+  const auto start = Clock::now();
+  if (t.points.empty() && t.params.empty()) throw Error("fit: no targets");
+  for (const FitPoint& p : t.points)
+    if ((p.vertex >= 0) == (p.joint >= 0) || p.vertex >= m.numVertices() || p.joint >= m.numJoints() ||
+        !p.position.allFinite() || !std::isfinite(p.weight) || p.weight < 0)
+      throw Error("fit: bad point target '" + p.name + "'");
+  FitReport rep;
+
+  // 1. IK.
+  auto t0 = Clock::now();
+  ModelParams p = neutralParams(m);
+  IkResult ik;
+  if (!t.points.empty()) {
+    std::vector<IkTarget> it;
+    for (const FitPoint& q : t.points) it.push_back({q.joint, q.vertex, q.position, q.weight});
+    ik = solveIk(m, it, o.ik);
+    p.alpha = ik.alpha;
+    rep.ikRms_mm = 1e3 * ik.rmsError_m;
+    rep.stages.push_back({"ik", ik.iterations, secondsSince(t0)});
+  }
+  p.alpha.conservativeResize(kModelShapeComponents);
+  for (const FitParam& q : t.params)
+    if (q.alpha) p.alpha[q.index] = q.value;
+
+  // 2. beta(alpha, theta) and g.
+  t0 = Clock::now();
+  if (o.useThetaMlp && !t.points.empty() && hasThetaMlp(m)) {
+    VectorXd theta = VectorXd::Zero(thetaMlpThetaSize(m));
+    theta.head(ik.theta.size()) = ik.theta;
+    const VectorXd alpha = p.alpha;
+    thetaToBeta(m, alpha, theta, p);
+    p.alpha = alpha;
+    rep.thetaMlpUsed = true;
+  }
+  for (const FitParam& q : t.params)
+    if (!q.alpha) p.beta[q.kind][q.group][q.index] = q.value;
+  Points V = s.evaluator.evaluate(p);
+  const std::vector<PointConstraint> cons = s.constraints(t);
+  if (!cons.empty()) {
+    // Rigid placement of the model's mesh on the targets.
+    Eigen::Matrix3Xd src(3, static_cast<Index>(cons.size())), dst(3, static_cast<Index>(cons.size()));
+    for (std::size_t k = 0; k < cons.size(); ++k) {
+      Eigen::Vector3d q = Eigen::Vector3d::Zero();
+      for (const auto& [v, c] : cons[k].coefficients) q += c * V.row(v).transpose();
+      src.col(static_cast<Index>(k)) = q;
+      dst.col(static_cast<Index>(k)) = cons[k].target;
+    }
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    if (cons.size() >= 3) {
+      T = Eigen::umeyama(src, dst, false);
+    } else {
+      T.block<3, 1>(0, 3) = dst.rowwise().mean() - src.rowwise().mean();
+    }
+    if (T.allFinite())
+      V = ((V * T.block<3, 3>(0, 0).transpose()).rowwise() + T.block<3, 1>(0, 3).transpose()).eval();
+  }
+  rep.stages.push_back({"g", 0, secondsSince(t0)});
+
+  // 3. Block coordinate descent: face, body, hand.
+  const Points rest = modelRestShape(m, p.alpha);
+  s.setTargets(rest, p, true);
+  if (!cons.empty()) s.energy.setConstraints(cons, o.lambda);
+  else s.energy.setConstraints({}, o.lambda);
+  ShellSolveOptions step;
+  step.maxIterations = 1;
+  const int groups[3] = {kGroupFace, kGroupBody, kGroupHand};
+  const int iterations[3] = {o.faceIterations, o.bodyIterations, o.handIterations};
+  for (int si = 0; si < 3; ++si) {
+    t0 = Clock::now();
+    const std::string name = kModelGroupNames[groups[si]];
+    FitStage stage{name, 0, 0};
+    for (int it = 0; it < iterations[si]; ++it) {
+      s.solver.solve(V, step);
+      s.betaStep(groups[si], V, rest, t, o, p);
+      s.setTargets(rest, p, false);
+      ++stage.iterations;
+      if (o.progress) o.progress("fit " + name, it + 1, iterations[si]);
+    }
+    if (si == 2) s.solver.solve(V, step);  // the last beta step moved the targets
+    stage.seconds = secondsSince(t0);
+    rep.stages.push_back(stage);
+  }
+
+  rep.energy = s.energy.energy(V);
+  for (const PointConstraint& c : cons) {
+    Eigen::Vector3d q = Eigen::Vector3d::Zero();
+    for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
+    rep.pointResidual_mm.push_back(1e3 * (q - c.target).norm());
+  }
+  for (const FitParam& q : t.params)
+    rep.paramResidual.push_back(std::abs((q.alpha ? p.alpha[q.index] : p.beta[q.kind][q.group][q.index]) - q.value));
+  rep.V = std::move(V);
+  rep.params = std::move(p);
+  rep.seconds = secondsSince(start);
+  return rep;
+}
+
+nlohmann::json toJson(const FitReport& r, const FitTargets& t) {
+  nlohmann::json j;
+  nlohmann::json cons = nlohmann::json::array();
+  double sum = 0, mx = 0;
+  for (std::size_t k = 0; k < t.points.size() && k < r.pointResidual_mm.size(); ++k) {
+    cons.push_back({{"name", t.points[k].name}, {"residual_mm", r.pointResidual_mm[k]}});
+    sum += r.pointResidual_mm[k];
+    mx = std::max(mx, r.pointResidual_mm[k]);
+  }
+  for (std::size_t k = 0; k < t.params.size() && k < r.paramResidual.size(); ++k)
+    cons.push_back({{"name", t.params[k].name}, {"residual", r.paramResidual[k]}});
+  j["constraints"] = cons;
+  j["residual_mean_mm"] = t.points.empty() ? 0.0 : sum / static_cast<double>(t.points.size());
+  j["residual_max_mm"] = mx;
+  nlohmann::json stages = nlohmann::json::array();
+  for (const FitStage& s : r.stages)
+    stages.push_back({{"name", s.name}, {"iterations", s.iterations}, {"seconds", s.seconds}});
+  j["stages"] = stages;
+  j["seconds"] = r.seconds;
+  j["energy"] = {{"stretch", r.energy.stretch}, {"bend", r.energy.bend}, {"constraint", r.energy.constraint}};
+  j["theta_mlp"] = r.thetaMlpUsed;
+  j["ik_rms_mm"] = r.ikRms_mm;
+  j["alpha"] = std::vector<double>(r.params.alpha.data(), r.params.alpha.data() + r.params.alpha.size());
+  nlohmann::json beta;
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g) {
+      const VectorXd& b = r.params.beta[k][g];
+      beta[kModelKindNames[k]][kModelGroupNames[g]] = std::vector<double>(b.data(), b.data() + b.size());
+    }
+  j["beta"] = beta;
+  return j;
+}
+
+}  // namespace panoman

@@ -1,0 +1,118 @@
+#pragma once
+// Fitting the model to sparse constraints (paper §5): vertex positions, joint positions (through
+// the joint regressor) and parameter values; the pipeline of the paper's Table 1:
+//
+//   1. IK       joint rotations theta, root translation and shape alpha from the point targets
+//               (core/ik.h);
+//   2. g        beta = beta(alpha, theta) by the model's second MLP (core/theta_mlp.h) when the
+//               model has one, the mesh V = g(alpha, beta) rigidly placed on the targets;
+//   3. face, body, hand   block coordinate descent (§5.3) on the energy of Eq. 6
+//                  E(V, beta) = E_S + E_B + lambda E_C + kappa sum (param - target)^2
+//               with the vertices and the stage's group of beta (both kinds) free. Each
+//               iteration is one damped Gauss-Newton step on V (core/shell_solver.h; the
+//               stretch and bend targets are the model's blend for the current alpha, beta) and
+//               then the exact minimiser over the stage's beta with V fixed: E_S + E_B are
+//               quadratic in beta (RL, RA are linear in it), a weighted least-squares problem
+//               whose normal matrix is factorised per group once.
+//
+// The MLP correction R(beta_body) of the targets is evaluated at the current beta and held fixed
+// within a beta step (its Jacobian would be a dense 2 #E x 2 K_body block); alpha stays at the IK
+// estimate (or its parameter target), and the bend weights w_e are those of that rest shape.
+#include <functional>
+#include <memory>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+#include "core/ik.h"
+#include "core/model.h"
+#include "core/shell_energy.h"
+
+namespace panoman {
+
+/// A point target: a vertex or a joint of the model at `position`.
+struct FitPoint {
+  int vertex = -1;  ///< or -1
+  int joint = -1;   ///< index into model.jointNames, or -1
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< m
+  double weight = 1.0;
+  std::string name;  ///< "vertex 12" or the joint's name
+};
+
+/// A parameter target: alpha_index, or beta[kind][group][index].
+struct FitParam {
+  bool alpha = false;
+  int kind = 0, group = 0, index = 0;
+  double value = 0;
+  double weight = 1.0;
+  std::string name;  ///< as written: "alpha.3", "beta.body.rl.17"
+};
+
+struct FitTargets {
+  std::vector<FitPoint> points;
+  std::vector<FitParam> params;
+};
+
+/// Parses {"constraints": [...]}: each entry {"vertex": i | "joint": "name", "position": [x, y,
+/// z], "weight": w (optional, 1)} or {"param": "alpha.3" | "beta.body.rl.17", "value": v,
+/// "weight": w (optional)}. Throws Error "<what>: constraints[k]: <problem>" for an unknown joint
+/// or parameter, an index out of range, a non-finite or missing number, an unknown key, an entry
+/// that is neither kind; and for an empty list or a document that is not such an object.
+FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& model,
+                           const std::string& what);
+/// Reads and parses the JSON file `path` (malformed JSON: Error naming the file and the place).
+FitTargets readFitTargets(const std::string& path, const PanoManModel& model);
+
+struct FitOptions {
+  double lambda = 1e4;        ///< weight of the point constraints (1 / m^2)
+  double paramWeight = 1e2;   ///< kappa, weight of the parameter targets
+  int faceIterations = 2;     ///< block coordinate descent iterations per stage
+  int bodyIterations = 4;
+  int handIterations = 2;
+  bool useThetaMlp = true;    ///< initialise beta from theta when the model can
+  IkOptions ik;
+  /// Called as stages advance: stage, iterations done, iterations in the stage.
+  std::function<void(const std::string&, int, int)> progress;
+};
+
+struct FitStage {
+  std::string name;  ///< "ik", "g", "face", "body", "hand"
+  int iterations = 0;
+  double seconds = 0;
+};
+
+struct FitReport {
+  Points V;                   ///< fitted vertices (m), in the targets' frame
+  ModelParams params;         ///< final alpha, beta
+  std::vector<FitStage> stages;
+  std::vector<double> pointResidual_mm;  ///< |point(V) - target| per point target
+  std::vector<double> paramResidual;     ///< |param - target| per parameter target
+  ShellEnergyParts energy;               ///< of Eq. 6 at the end (constraints with lambda)
+  bool thetaMlpUsed = false;
+  double ikRms_mm = 0;  ///< how well IK's skeleton met the point targets
+  double seconds = 0;
+};
+
+/// Fits many target sets on one model, reusing the topology, the normal matrices of the beta
+/// steps and the shell solver's symbolic factorisation across calls.
+class Fitter {
+ public:
+  /// `model` must outlive the fitter.
+  explicit Fitter(const PanoManModel& model);
+  ~Fitter();
+  Fitter(const Fitter&) = delete;
+  Fitter& operator=(const Fitter&) = delete;
+  /// Throws Error on targets the model cannot take (checked as parseFitTargets does).
+  FitReport fit(const FitTargets& targets, const FitOptions& options = {});
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The JSON of `panoman fit --report`: {"constraints": [{"name", "residual_mm"} | {"name",
+/// "residual"}], "residual_mean_mm", "residual_max_mm", "stages": [{"name", "iterations",
+/// "seconds"}], "seconds", "energy": {"stretch", "bend", "constraint"}, "theta_mlp", "ik_rms_mm",
+/// "alpha": [...], "beta": {"rl": {"body": [...], ...}, "ra": {...}}}.
+nlohmann::json toJson(const FitReport& report, const FitTargets& targets);
+
+}  // namespace panoman

@@ -1,0 +1,60 @@
+#pragma once
+// Inverse kinematics on the model's skeleton: the first stage of fitting (paper §5.3 and
+// Table 1, "IK"). From target positions of joints (through the model's joint regressor) and of
+// vertices, it estimates the joint rotations theta, the root translation and the shape alpha.
+//
+// The skeleton's rest joints are the regressor applied to the rest shape B_S(alpha), so they
+// move with alpha. A vertex target rides rigidly with the bone nearest to it on the rest shape
+// (the segment from a joint to its child, or the joint itself for a leaf) — enough to orient a
+// head from face points or a fingertip's last phalanx from its tip.
+//
+// The solve alternates (a) Levenberg-Marquardt on the root translation and every joint's
+// rotation (increments about the posed joint, in world axes), with a weak prior pulling each
+// local rotation towards the rest so joints no target reaches stay put and an under-determined
+// chain (the spine between pelvis and neck) shares the bend evenly, and (b) with the rotations
+// fixed, the posed targets are linear in alpha and the translation, solved in closed form with
+// the prior alpha ~ N(0, I).
+#include <Eigen/Core>
+#include <vector>
+#include "core/model.h"
+#include "core/skinning.h"
+
+namespace panoman {
+
+/// One target: exactly one of joint (index into model.jointNames) or vertex is >= 0.
+struct IkTarget {
+  int joint = -1;
+  int vertex = -1;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< m
+  double weight = 1.0;
+};
+
+struct IkOptions {
+  int rounds = 4;             ///< alternations of rotations and shape
+  int iterations = 25;        ///< Levenberg-Marquardt steps per round
+  double rotationPrior = 1e-4;  ///< weight (m^2 per rad^2) of |theta_j|^2 for every joint
+  double shapePrior = 1e-4;     ///< weight (m^2) of |alpha|^2
+  bool fitShape = true;         ///< false: alpha stays at the given start
+  Eigen::VectorXd alpha;        ///< start (empty: zero)
+};
+
+struct IkResult {
+  Eigen::VectorXd alpha;     ///< 10
+  SkeletonPose pose;         ///< local rotations (rest-relative, world axes) and root translation
+  Eigen::VectorXd theta;     ///< 3 #J axis-angle of pose.local, joint-major (the dataset's layout)
+  Joints joints;             ///< the skeleton of rest shape alpha
+  double rmsError_m = 0;     ///< over the targets, unweighted
+  int iterations = 0;        ///< accepted LM steps over all rounds
+  double seconds = 0;
+};
+
+/// Throws Error when there is no target, an index is out of range or a value is not finite.
+IkResult solveIk(const PanoManModel& model, const std::vector<IkTarget>& targets,
+                 const IkOptions& options = {});
+
+/// Positions of the targets' points for a result (joints posed by forward kinematics, vertices
+/// carried by their bones): what solveIk fits to the targets.
+Points ikPositions(const PanoManModel& model, const IkResult& result,
+                   const std::vector<IkTarget>& targets);
+
+}  // namespace panoman
