@@ -191,6 +191,19 @@ NpzArchive toArchive(const PanoManModel& m) {
   a["mlp_basis"] = floatMatrix(m.mlp.basis);
   a["mlp_basis_mean"] =
       floatArray(m.mlp.basisMean.data(), m.mlp.basisMean.size(), {m.mlp.basisMean.size()});
+  if (!m.thetaMlp.empty()) {
+    const ThetaMlp& t = m.thetaMlp;
+    auto vec = [](const Eigen::VectorXd& v) { return floatArray(v.data(), v.size(), {v.size()}); };
+    a["theta_mlp_expressions"] = NpyArray::scalarInt32(t.expressions);
+    a["theta_mlp_input_offset"] = vec(t.inputOffset);
+    a["theta_mlp_input_scale"] = vec(t.inputScale);
+    a["theta_mlp_w1"] = floatMatrix(t.w1);
+    a["theta_mlp_b1"] = vec(t.b1);
+    a["theta_mlp_w2"] = floatMatrix(t.w2);
+    a["theta_mlp_b2"] = vec(t.b2);
+    a["theta_mlp_w3"] = floatMatrix(t.w3);
+    a["theta_mlp_b3"] = vec(t.b3);
+  }
   a["info_training_data"] = NpyArray::scalarString(m.trainingData);
   a["info_date"] = NpyArray::scalarString(m.date);
   return a;
@@ -305,6 +318,46 @@ PanoManModel fromArchive(const NpzArchive& a, const std::string& file) {
       r.fail("mlp_w2", "has " + std::to_string(p) + " rows with no hidden units; expected 0");
     if (h == 0 && m.mlp.basisMean.cwiseAbs().maxCoeff() != 0)
       r.fail("mlp_basis_mean", "is not zero although the MLP has no hidden units");
+  }
+
+  // Optional theta -> beta MLP: all nine arrays or none.
+  {
+    static const char* const kNames[] = {
+        "theta_mlp_expressions", "theta_mlp_input_offset", "theta_mlp_input_scale",
+        "theta_mlp_w1",          "theta_mlp_b1",           "theta_mlp_w2",
+        "theta_mlp_b2",          "theta_mlp_w3",           "theta_mlp_b3"};
+    bool any = false;
+    for (const char* n : kNames) any = any || r.has(n);
+    if (any) {
+      for (const char* n : kNames)
+        if (!r.has(n))
+          r.fail(n, "is missing although other theta_mlp arrays are present (all nine or none)");
+      ThetaMlp& t = m.thetaMlp;
+      const std::int64_t nj = m.numJoints();
+      if (nj < 1) r.fail("theta_mlp_w1", "needs at least the root joint, the model has none");
+      t.expressions = r.get("theta_mlp_expressions", DType::Int32, {}).asScalarInt32();
+      if (t.expressions < 0)
+        r.fail("theta_mlp_expressions", "is " + std::to_string(t.expressions) + ", negative");
+      const std::int64_t d = kModelShapeComponents + 3 * (nj - 1) + t.expressions;
+      std::int64_t outputs = 0;
+      for (int k = 0; k < kModelKinds; ++k)
+        for (int g = 0; g < kModelGroups; ++g) outputs += m.numComponents(k, g);
+      t.inputOffset = r.vector("theta_mlp_input_offset", d);
+      t.inputScale = r.vector("theta_mlp_input_scale", d);
+      for (std::int64_t i = 0; i < d; ++i)
+        if (!(t.inputScale[i] > 0))
+          r.fail("theta_mlp_input_scale", "element " + std::to_string(i) + " is not positive");
+      const std::int64_t h1 = r.extent("theta_mlp_w1", DType::Float32, {-1, d}, 0);
+      if (h1 < 1) r.fail("theta_mlp_w1", "has no rows (hidden units)");
+      const std::int64_t h2 = r.extent("theta_mlp_w2", DType::Float32, {-1, h1}, 0);
+      if (h2 < 1) r.fail("theta_mlp_w2", "has no rows (hidden units)");
+      t.w1 = r.matrix("theta_mlp_w1", h1, d);
+      t.b1 = r.vector("theta_mlp_b1", h1);
+      t.w2 = r.matrix("theta_mlp_w2", h2, h1);
+      t.b2 = r.vector("theta_mlp_b2", h2);
+      t.w3 = r.matrix("theta_mlp_w3", outputs, h2);
+      t.b3 = r.vector("theta_mlp_b3", outputs);
+    }
   }
 
   m.trainingData = r.string("info_training_data");
@@ -543,6 +596,13 @@ ModelInfo describeModel(const PanoManModel& model, const std::string& path) {
   info.mlpHidden = model.mlp.numHidden();
   info.mlpCoefficients = model.mlp.numCoefficients();
   info.mlpOutputs = static_cast<int>(model.mlp.basisMean.size());
+  if (!model.thetaMlp.empty()) {
+    const ThetaMlp& t = model.thetaMlp;
+    info.thetaMlpInputs = t.numInputs();
+    info.thetaMlpHidden = {static_cast<int>(t.w1.rows()), static_cast<int>(t.w2.rows())};
+    info.thetaMlpOutputs = t.numOutputs();
+    info.thetaMlpExpressions = t.expressions;
+  }
   info.hasBetaNeutral = model.betaNeutral.has_value();
   info.trainingData = model.trainingData;
   info.date = model.date;
@@ -571,6 +631,10 @@ nlohmann::json toJson(const ModelInfo& info) {
               {"hidden", info.mlpHidden},
               {"coefficients", info.mlpCoefficients},
               {"outputs", info.mlpOutputs}};
+  j["theta_mlp"] = {{"inputs", info.thetaMlpInputs},
+                    {"hidden", info.thetaMlpHidden},
+                    {"outputs", info.thetaMlpOutputs},
+                    {"expressions", info.thetaMlpExpressions}};
   j["beta_neutral"] = info.hasBetaNeutral;
   j["training_data"] = info.trainingData;
   j["date"] = info.date;

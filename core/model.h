@@ -9,6 +9,8 @@
 // g is core/reconstruct.h's Reconstructor. The groups g are body, face and hand; each kind
 // (RL, RA) has its own sparse localized components per group. R = (R_L, R_A) is the MLP
 // correction of the body's components (one hidden ReLU layer with a compressed output head).
+// Optionally the model also holds the paper's second MLP, theta -> beta (core/theta_mlp.h), which
+// gives a fit its starting weights from a skeleton pose and expression weights.
 //
 // The neutral pose. The three groups' means add up, so the rest shape is reproduced only when
 //     sum_g (mean_k_g + M_k_g beta_neutral_k_g) + R_k(beta_neutral_body) = 0   for k = rl, ra.
@@ -31,6 +33,7 @@
 
 #include "core/mesh.h"
 #include "core/reconstruct.h"
+#include "core/theta_mlp.h"
 #include "core/topology.h"
 
 namespace panoman {
@@ -105,6 +108,7 @@ struct PanoManModel {
   /// components[kind][group], kind in ModelKind, group in ModelGroup.
   std::array<std::array<ModelComponents, kModelGroups>, kModelKinds> components;
   ModelMlp mlp;                         ///< the correction R
+  ThetaMlp thetaMlp;                    ///< theta -> beta (core/theta_mlp.h); empty: none
   std::vector<std::string> jointNames;  ///< #J joint names (UTF-8), unique, non-empty
   std::vector<int> jointParents;        ///< #J: -1 for joint 0, parents[j] in [0, j) otherwise
   /// #J by #V joint regressor (CSC): joints = regressor * V.
@@ -139,6 +143,12 @@ struct PanoManModel {
 ///   joint_regressor_data/indices/indptr/shape   CSC of the #J x #V regressor, as above
 ///   mlp_w1 (H x 2K_body), mlp_b1 (H), mlp_w2 (P x H), mlp_b2 (P), mlp_basis (P x 2#E),
 ///   mlp_basis_mean (2#E)           float32
+///   theta_mlp_expressions          int32 scalar #X       the theta -> beta MLP (ThetaMlp): all
+///   theta_mlp_input_offset         float32 D             nine arrays when model.thetaMlp is
+///   theta_mlp_input_scale          float32 D, all > 0    not empty, none otherwise; with
+///   theta_mlp_w1, theta_mlp_b1     float32 H1 x D, H1    D = 10 + 3 (#J - 1) + #X and
+///   theta_mlp_w2, theta_mlp_b2     float32 H2 x H1, H2   S = sum of K_g over both kinds and
+///   theta_mlp_w3, theta_mlp_b3     float32 S x H2, S     all groups, rl_body first
 ///   info_training_data, info_date  Unicode scalars
 /// Doubles are rounded to float32. The archive is validated exactly as loadModel does before
 /// anything is written, so a model that could not be loaded back is never written.
@@ -146,11 +156,13 @@ struct PanoManModel {
 void saveModel(const std::string& path, const PanoManModel& model);
 
 /// Reads a model written by saveModel (or by NumPy with the same arrays).
-/// Checks every array: present, dtype, shape consistent with #V (shape_mean), #F, #E, K_g, #J,
-/// H and P, values finite, CSC structure (indptr starts at 0, never decreases, ends at nnz;
-/// indices in range and strictly increasing within a column), faces in range and forming a
-/// closed, connected mesh that uses every vertex, edges equal to Topology(faces).edges(), joint
-/// names unique and non-empty, parents a tree in order, format_version supported.
+/// Checks every array: present (the theta_mlp_* ones all or none), dtype, shape consistent with
+/// #V (shape_mean), #F, #E, K_g, #J, H and P (and the theta MLP's with #J, #X and sum K_g),
+/// values finite, the theta MLP's input scales > 0, CSC structure (indptr starts at 0, never
+/// decreases, ends at nnz; indices in range and strictly increasing within a column), faces in
+/// range and forming a closed, connected mesh that uses every vertex, edges equal to
+/// Topology(faces).edges(), joint names unique and non-empty, parents a tree in order,
+/// format_version supported.
 /// Throws panoman::Error with one line naming `path` and the array, also for a damaged or
 /// truncated file.
 PanoManModel loadModel(const std::string& path);
@@ -252,6 +264,9 @@ struct ModelInfo {
   std::int64_t nonzerosTotal = 0;                         ///< all six matrices
   double nonzerosPerEdge = 0;                             ///< nonzerosTotal / #E
   int mlpInputs = 0, mlpHidden = 0, mlpCoefficients = 0, mlpOutputs = 0;  ///< 2K_body, H, P, 2#E
+  /// The theta MLP: D, {H1, H2} (empty when there is none), sum K_g, #X.
+  int thetaMlpInputs = 0, thetaMlpOutputs = 0, thetaMlpExpressions = 0;
+  std::vector<int> thetaMlpHidden;
   bool hasBetaNeutral = false;
   std::string trainingData, date;
 };
@@ -262,7 +277,9 @@ ModelInfo describeModel(const PanoManModel& model, const std::string& path);
 /// {"path", "format_version", "vertices", "faces", "edges", "joints", "shape_components",
 ///  "components": {"rl": {"body": K, ...}, "ra": {...}}, "nonzeros": {"rl": {...}, "ra": {...}},
 ///  "nonzeros_per_group": {"body": n, ...}, "nonzeros_total", "nonzeros_per_edge",
-///  "mlp": {"inputs", "hidden", "coefficients", "outputs"}, "beta_neutral" (bool),
+///  "mlp": {"inputs", "hidden", "coefficients", "outputs"},
+///  "theta_mlp": {"inputs", "hidden": [H1, H2], "outputs", "expressions"} (zeros and [] when the
+///  model has none), "beta_neutral" (bool),
 ///  "training_data", "date"}
 nlohmann::json toJson(const ModelInfo& info);
 

@@ -78,6 +78,20 @@ TEST(ModelFile, RoundTripIsBitExact) {
   EXPECT_EQ(l.mlp.b2, m.mlp.b2);
   EXPECT_EQ(l.mlp.basis, m.mlp.basis);
   EXPECT_EQ(l.mlp.basisMean, m.mlp.basisMean);
+  ASSERT_TRUE(hasThetaMlp(l));
+  EXPECT_EQ(l.thetaMlp.expressions, m.thetaMlp.expressions);
+  {
+    auto arrays = [](const ThetaMlp& t) {
+      return std::vector<Eigen::MatrixXd>{t.inputOffset, t.inputScale, t.w1, t.b1,
+                                          t.w2,          t.b2,         t.w3, t.b3};
+    };
+    const std::vector<Eigen::MatrixXd> la = arrays(l.thetaMlp), ma = arrays(m.thetaMlp);
+    for (std::size_t i = 0; i < la.size(); ++i) {
+      ASSERT_EQ(la[i].rows(), ma[i].rows()) << i;
+      ASSERT_EQ(la[i].cols(), ma[i].cols()) << i;
+      EXPECT_EQ(la[i], ma[i]) << "theta MLP array " << i;
+    }
+  }
   EXPECT_EQ(l.jointNames, m.jointNames);
   EXPECT_EQ(l.jointParents, m.jointParents);
   expectSparseIdentical(l.jointRegressor, m.jointRegressor);
@@ -101,9 +115,14 @@ TEST(ModelFile, RoundTripIsBitExact) {
   EXPECT_EQ(a.at("rl_face_comp_shape").asInt32(), (std::vector<std::int32_t>{m.numEdges(), 3}));
   EXPECT_EQ(a.at("mlp_basis").dtype, DType::Float32);
   EXPECT_EQ(a.at("info_date").dtype, DType::Unicode);
+  EXPECT_EQ(a.at("theta_mlp_expressions").dtype, DType::Int32);
+  EXPECT_TRUE(a.at("theta_mlp_expressions").shape.empty());
+  EXPECT_EQ(a.at("theta_mlp_w1").shape,
+            (std::vector<std::int64_t>{m.thetaMlp.w1.rows(), 10 + 3 * 2 + 2}));
+  EXPECT_EQ(a.at("theta_mlp_w3").dtype, DType::Float32);
   // format_version, faces, edges, shape x2, 6 x (mean, 4 CSC, beta_neutral), joints 2 + 4,
-  // mlp 6, info 2.
-  EXPECT_EQ(a.size(), 3u + 2 + 6 * 6 + 2 + 4 + 6 + 2);
+  // mlp 6, theta mlp 9, info 2.
+  EXPECT_EQ(a.size(), 3u + 2 + 6 * 6 + 2 + 4 + 6 + 9 + 2);
 }
 
 TEST(ModelFile, WithoutBetaNeutralOrMlp) {
@@ -112,15 +131,34 @@ TEST(ModelFile, WithoutBetaNeutralOrMlp) {
   s.betaNeutral = false;
   s.hidden = 0;
   s.coeffs = 0;
+  s.thetaHidden[0] = 0;
   const PanoManModel m = syntheticModel(testmesh::icosphere(1), s, 2);
   const std::string p = (dir / "m.npz").string();
   saveModel(p, m);
+  EXPECT_EQ(readNpz(p).count("theta_mlp_w1"), 0u);
   const PanoManModel l = loadModel(p);
   EXPECT_FALSE(l.betaNeutral);
   EXPECT_EQ(l.mlp.numHidden(), 0);
+  EXPECT_FALSE(hasThetaMlp(l));
+  EXPECT_EQ(thetaMlpThetaSize(l), 0);
   const ModelParams n = neutralParams(l);
   for (int k = 0; k < kModelKinds; ++k)
     for (int g = 0; g < kModelGroups; ++g) EXPECT_TRUE(n.beta[k][g].isZero(0.0));
+}
+
+TEST(ModelFile, AFileWithoutTheThetaMlpLoads) {
+  // A file written before the theta MLP existed: the same arrays without theta_mlp_*.
+  const fs::path dir = testDir();
+  const std::string p = (dir / "m.npz").string(), old = (dir / "old.npz").string();
+  saveModel(p, syntheticModel(testmesh::icosphere(1), {}, 2));
+  NpzArchive a = readNpz(p);
+  std::erase_if(a, [](const auto& kv) { return kv.first.rfind("theta_mlp_", 0) == 0; });
+  writeNpz(old, a);
+  const PanoManModel l = loadModel(old);
+  EXPECT_FALSE(hasThetaMlp(l));
+  EXPECT_TRUE(l.thetaMlp.empty());
+  EXPECT_GT(l.mlp.numHidden(), 0);
+  EXPECT_EQ(toJson(describeModel(l, old))["theta_mlp"]["hidden"], nlohmann::json::array());
 }
 
 // Writes `a` after `damage` and expects loadModel to fail naming the file and `array`.
@@ -204,6 +242,44 @@ TEST(ModelFile, RejectsDamagedFiles) {
         a["ra_face_comp_shape"] = NpyArray::fromInt32(std::vector{480, 2});
       },
       "ra_face_comp_shape", "K differs between the kinds");
+
+  // The theta MLP: shapes against each other, #J, #X and sum K_g; scales > 0.
+  {
+    const ThetaMlp& t = m.thetaMlp;
+    const std::int64_t h1 = t.w1.rows(), h2 = t.w2.rows(), d = t.numInputs(), o = t.numOutputs();
+    expectRejected(dir, good, reshape("theta_mlp_w1", {d, h1}), "theta_mlp_w1", "w1 transposed");
+    expectRejected(dir, good, reshape("theta_mlp_w2", {h1, h2}), "theta_mlp_w2", "w2 transposed");
+    auto resized = [](const std::string& name, std::vector<std::int64_t> shape) {
+      return [=](NpzArchive& a) {
+        std::int64_t n = 1;
+        for (const std::int64_t e : shape) n *= e;
+        a[name] = NpyArray::fromFloats(std::vector<float>(static_cast<size_t>(n), 0.5f), shape);
+      };
+    };
+    expectRejected(dir, good, resized("theta_mlp_w3", {o + 1, h2}), "theta_mlp_w3",
+                   "w3 rows beyond sum K");
+    expectRejected(dir, good, resized("theta_mlp_b3", {o - 1}), "theta_mlp_b3", "short b3");
+    expectRejected(dir, good, resized("theta_mlp_b1", {h1 + 1}), "theta_mlp_b1", "long b1");
+    expectRejected(dir, good, resized("theta_mlp_input_offset", {d - 3}), "theta_mlp_input_offset",
+                   "offset for another joint count");
+    expectRejected(dir, good, resized("theta_mlp_w1", {0, d}), "theta_mlp_w1", "no hidden units");
+    expectRejected(
+        dir, good,
+        [&](NpzArchive& a) { a["theta_mlp_expressions"] = NpyArray::scalarInt32(t.expressions + 1); },
+        "theta_mlp_input_offset", "#X does not match the inputs");
+    expectRejected(
+        dir, good, [&](NpzArchive& a) { a["theta_mlp_expressions"] = NpyArray::scalarInt32(-1); },
+        "theta_mlp_expressions", "negative #X");
+    for (const float bad : {0.0f, -1.0f})
+      expectRejected(
+          dir, good,
+          [&](NpzArchive& a) {
+            std::vector<float> f = a.at("theta_mlp_input_scale").asFloats();
+            f[1] = bad;
+            a["theta_mlp_input_scale"] = NpyArray::fromFloats(f, a.at("theta_mlp_input_scale").shape);
+          },
+          "theta_mlp_input_scale", "scale not positive");
+  }
   expectRejected(
       dir, good,
       [](NpzArchive& a) {
@@ -540,6 +616,10 @@ TEST(ModelInfo, CountsAndJson) {
   EXPECT_EQ(j["nonzeros_per_group"]["body"], info.nonzeros[0][0] + info.nonzeros[1][0]);
   EXPECT_EQ(j["mlp"]["hidden"], 5);
   EXPECT_EQ(j["beta_neutral"], true);
+  EXPECT_EQ(j["theta_mlp"]["inputs"], 10 + 3 * 2 + 2);
+  EXPECT_EQ(j["theta_mlp"]["hidden"], nlohmann::json::array({4, 5}));
+  EXPECT_EQ(j["theta_mlp"]["outputs"], 2 * (4 + 3 + 2));
+  EXPECT_EQ(j["theta_mlp"]["expressions"], 2);
   EXPECT_EQ(j["training_data"], m.trainingData);
   EXPECT_EQ(j["date"], m.date);
 }

@@ -3,6 +3,7 @@
 // the programs that read models. Every value is float32-exact, so save -> load is lossless.
 
 #include <Eigen/SparseCore>
+#include <cmath>
 #include <random>
 #include <string>
 #include <vector>
@@ -44,6 +45,8 @@ struct SynthSizes {
   double density = 0.1;             // of the components
   int hidden = 5, coeffs = 3;       // H, P
   bool betaNeutral = true;
+  int thetaHidden[2] = {4, 5};  // H1, H2 of the theta MLP; 0: none
+  int expressions = 2;          // #X of the theta MLP
 };
 
 // A small random model on `mesh`: every value float32-exact.
@@ -80,6 +83,20 @@ inline PanoManModel syntheticModel(const TriMesh& mesh, const SynthSizes& s, uns
   m.jointNames = {"pelvis", "épaule_l", "手"};
   m.jointParents = {-1, 0, 1};
   m.jointRegressor = randomSparse(3, nv, 0.05, 0.1, rng);
+  if (s.thetaHidden[0] > 0) {
+    ThetaMlp& t = m.thetaMlp;
+    const int d = kModelShapeComponents + 3 * (3 - 1) + s.expressions;
+    const int outputs = 2 * (s.k[0] + s.k[1] + s.k[2]);
+    t.expressions = s.expressions;
+    t.inputOffset = randomDense(d, 1, 0.1, rng);
+    t.inputScale = randomDense(d, 1, 0.1, rng).unaryExpr([](double x) { return q(std::abs(x) + 0.5); });
+    t.w1 = randomDense(s.thetaHidden[0], d, 0.5, rng);
+    t.b1 = randomDense(s.thetaHidden[0], 1, 0.5, rng);
+    t.w2 = randomDense(s.thetaHidden[1], s.thetaHidden[0], 0.5, rng);
+    t.b2 = randomDense(s.thetaHidden[1], 1, 0.5, rng);
+    t.w3 = randomDense(outputs, s.thetaHidden[1], 0.5, rng);
+    t.b3 = randomDense(outputs, 1, 0.5, rng);
+  }
   m.trainingData = "synthetic test model (seed " + std::to_string(seed) + ")";
   m.date = "2026-12-12T08:30:00Z";
   return m;
