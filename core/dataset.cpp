@@ -104,6 +104,10 @@ Points DatasetSubset::restOf(int i, int numVertices) const {
   return pointsAt(rest, identity[static_cast<std::size_t>(i)], numVertices);
 }
 
+Points DatasetSubset::identityRest(int id, int numVertices) const {
+  return pointsAt(rest, id, numVertices);
+}
+
 Points Dataset::identityRest(int i) const { return pointsAt(shapeRest, i, numVertices); }
 
 void checkDatasetRegistered(const Dataset& d, const Topology& topo, int threads,

@@ -30,6 +30,8 @@ struct DatasetSubset {
   /// Sample i's posed vertices / its identity's rest shape (#V by 3, double).
   Points sample(int i, int numVertices) const;
   Points restOf(int i, int numVertices) const;
+  /// Row `id` of rest (#V by 3, double): identity id's rest shape.
+  Points identityRest(int id, int numVertices) const;
 };
 
 struct Dataset {

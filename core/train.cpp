@@ -12,11 +12,14 @@
 
 #include "core/beta_fit.h"
 #include "core/error.h"
+#include "core/face_rig.h"
+#include "core/model_eval.h"
 #include "core/parallel.h"
 #include "core/rla.h"
 #include "core/shape_pca.h"
 #include "core/skeleton.h"
 #include "core/sploc.h"
+#include "core/theta_mlp.h"
 
 // Single-precision matrix product of the system BLAS (OpenBLAS on Debian, multithreaded), for
 // the MLP training and the residual PCA, whose products dominate the training time.
@@ -107,34 +110,58 @@ struct AdamSlot {
   }
 };
 
-/// One hidden ReLU layer, trained in float with Adam on (inputs, targets) columns.
+/// ReLU layers and a linear output layer, trained in float with Adam on (inputs, targets)
+/// columns: layer l maps its input by w[l] (out by in) and b[l] (out by 1, a one-column matrix);
+/// every layer but the last is followed by a ReLU.
 struct Mlp {
-  MatrixXf w1, b1, w2, b2;  // b as one-column matrices
+  std::vector<MatrixXf> w, b;
 
-  void forward(const MatrixXf& X, MatrixXf& Z1, MatrixXf& A1, MatrixXf& Y) const {
-    Z1.resize(w1.rows(), X.cols());
-    gemm(false, false, 1.0f, w1, X, 0.0f, Z1);
-    Z1.colwise() += b1.col(0);
-    A1 = Z1.cwiseMax(0.0f);
-    Y.resize(w2.rows(), X.cols());
-    gemm(false, false, 1.0f, w2, A1, 0.0f, Y);
-    Y.colwise() += b2.col(0);
+  /// Z[l] and A[l]: pre-activations and activations of hidden layer l; Y: the output.
+  void forward(const MatrixXf& X, std::vector<MatrixXf>& Z, std::vector<MatrixXf>& A,
+               MatrixXf& Y) const {
+    const std::size_t hidden = w.size() - 1;
+    Z.resize(hidden);
+    A.resize(hidden);
+    const MatrixXf* in = &X;
+    for (std::size_t l = 0; l < hidden; ++l) {
+      Z[l].resize(w[l].rows(), X.cols());
+      gemm(false, false, 1.0f, w[l], *in, 0.0f, Z[l]);
+      Z[l].colwise() += b[l].col(0);
+      A[l] = Z[l].cwiseMax(0.0f);
+      in = &A[l];
+    }
+    Y.resize(w[hidden].rows(), X.cols());
+    gemm(false, false, 1.0f, w[hidden], *in, 0.0f, Y);
+    Y.colwise() += b[hidden].col(0);
   }
 };
 
 /// Mean over columns of the squared error of the MLP on (X, T).
 double meanSquaredError(const Mlp& net, const MatrixXf& X, const MatrixXf& T) {
   if (X.cols() == 0) return 0;
-  MatrixXf Z1, A1, Y;
+  std::vector<MatrixXf> Z, A;
+  MatrixXf Y;
   double sum = 0;
   constexpr Index kChunk = 512;
   for (Index c = 0; c < X.cols(); c += kChunk) {
     const Index len = std::min(kChunk, X.cols() - c);
-    net.forward(X.middleCols(c, len), Z1, A1, Y);
+    net.forward(X.middleCols(c, len), Z, A, Y);
     sum += (Y - T.middleCols(c, len)).squaredNorm();
   }
   return sum / static_cast<double>(X.cols());
 }
+
+/// How trainMlp trains.
+struct MlpSettings {
+  std::vector<int> hidden;  ///< widths of the hidden layers
+  int epochs = 0;           ///< at most; the best epoch on the validation columns is kept
+  int batch = 64;
+  double learningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
+  double weightDecay = 1e-4;   ///< decoupled (AdamW), on the weights, not the biases
+  std::uint64_t seed = 1;
+  std::string stage;  ///< progress stage of the epochs
+  std::function<void(const std::string&, int, int)> progress;
+};
 
 struct MlpFit {
   Mlp net;
@@ -142,65 +169,74 @@ struct MlpFit {
   double bestValidation = 0;
 };
 
-/// Trains on (X, T) columns, keeps the epoch with the lowest validation error.
-MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const MatrixXf& Tv,
-                const TrainOptions& o) {
-  std::mt19937_64 rng(o.seed * 7919 + 17);
-  const Index D = X.rows(), P = T.rows(), H = o.mlpHidden, N = X.cols();
+/// Trains on (X, T0) columns, keeps the epoch with the lowest validation error on (Xv, Tv0).
+/// Hidden layers start from He initialisation, the output layer at half its scale. The optimiser
+/// sees the targets scaled to unit RMS over T0; the returned net's last layer undoes that, and
+/// bestValidation (mean over columns of the summed squared error) is in the targets' units.
+MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T0, const MatrixXf& Xv, const MatrixXf& Tv0,
+                const MlpSettings& o) {
+  const double rms =
+      std::sqrt(T0.squaredNorm() / static_cast<double>(std::max<Index>(1, T0.size())));
+  const float scale = rms > 0 ? static_cast<float>(rms) : 1.0f;
+  const MatrixXf T = T0 / scale, Tv = Tv0 / scale;
+  std::mt19937_64 rng(o.seed);
+  const Index N = X.cols();
+  const std::size_t L = o.hidden.size() + 1;
   MlpFit fit;
   Mlp& net = fit.net;
   std::normal_distribution<float> normal(0.0f, 1.0f);
-  net.w1 = MatrixXf(H, D).unaryExpr([&](float) {
-    return normal(rng) * std::sqrt(2.0f / static_cast<float>(D));
-  });
-  net.b1 = MatrixXf::Zero(H, 1);
-  net.w2 = MatrixXf(P, H).unaryExpr([&](float) {
-    return normal(rng) * 0.5f * std::sqrt(1.0f / static_cast<float>(H));
-  });
-  net.b2 = MatrixXf::Zero(P, 1);
-  AdamSlot s1, sb1, s2, sb2;
-  s1.init(H, D);
-  sb1.init(H, 1);
-  s2.init(P, H);
-  sb2.init(P, 1);
+  std::vector<AdamSlot> sw(L), sb(L);
+  for (std::size_t l = 0; l < L; ++l) {
+    const Index in = l == 0 ? X.rows() : o.hidden[l - 1];
+    const Index out = l + 1 < L ? o.hidden[l] : T.rows();
+    const float s = l + 1 < L ? std::sqrt(2.0f / static_cast<float>(in))
+                              : 0.5f * std::sqrt(1.0f / static_cast<float>(in));
+    net.w.push_back(MatrixXf(out, in).unaryExpr([&](float) { return normal(rng) * s; }));
+    net.b.push_back(MatrixXf::Zero(out, 1));
+    sw[l].init(out, in);
+    sb[l].init(out, 1);
+  }
 
   Mlp best = net;
   fit.bestValidation = meanSquaredError(net, Xv, Tv);
   std::vector<Index> order(static_cast<std::size_t>(N));
   std::iota(order.begin(), order.end(), 0);
-  const Index B = std::max(1, o.mlpBatch);
-  MatrixXf Xb, Tb, Z1, A1, Y, dY, dW2(P, H), dA1(H, B), dW1(H, D);
+  const Index B = std::max(1, o.batch);
+  std::vector<MatrixXf> Z, A, dW(L), db(L);
+  MatrixXf Xb, Tb, Y, dZ, dA;
   int t = 0;
-  for (int epoch = 0; epoch < o.mlpEpochs; ++epoch) {
-    const double phase = static_cast<double>(epoch) / std::max(1, o.mlpEpochs);
-    const auto lr = static_cast<float>(o.mlpLearningRate *
+  for (int epoch = 0; epoch < o.epochs; ++epoch) {
+    const double phase = static_cast<double>(epoch) / std::max(1, o.epochs);
+    const auto lr = static_cast<float>(o.learningRate *
                                        (0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * phase))));
     std::shuffle(order.begin(), order.end(), rng);
     for (Index start = 0; start < N; start += B) {
       const Index len = std::min(B, N - start);
-      Xb.resize(D, len);
-      Tb.resize(P, len);
+      Xb.resize(X.rows(), len);
+      Tb.resize(T.rows(), len);
       for (Index j = 0; j < len; ++j) {
         Xb.col(j) = X.col(order[static_cast<std::size_t>(start + j)]);
         Tb.col(j) = T.col(order[static_cast<std::size_t>(start + j)]);
       }
-      net.forward(Xb, Z1, A1, Y);
-      dY = (2.0f / static_cast<float>(len)) * (Y - Tb);
-      dW2.resize(P, H);
-      gemm(false, true, 1.0f, dY, A1, 0.0f, dW2);
-      const MatrixXf db2 = dY.rowwise().sum();
-      dA1.resize(H, len);
-      gemm(true, false, 1.0f, net.w2, dY, 0.0f, dA1);
-      dA1.array() *= (Z1.array() > 0.0f).cast<float>();
-      dW1.resize(H, D);
-      gemm(false, true, 1.0f, dA1, Xb, 0.0f, dW1);
-      const MatrixXf db1 = dA1.rowwise().sum();
+      net.forward(Xb, Z, A, Y);
+      dZ = (2.0f / static_cast<float>(len)) * (Y - Tb);
+      for (std::size_t l = L; l-- > 0;) {
+        const MatrixXf& in = l == 0 ? Xb : A[l - 1];
+        dW[l].resize(net.w[l].rows(), net.w[l].cols());
+        gemm(false, true, 1.0f, dZ, in, 0.0f, dW[l]);
+        db[l] = dZ.rowwise().sum();
+        if (l == 0) break;
+        dA.resize(net.w[l].cols(), len);
+        gemm(true, false, 1.0f, net.w[l], dZ, 0.0f, dA);
+        dA.array() *= (Z[l - 1].array() > 0.0f).cast<float>();
+        dZ.swap(dA);
+      }
       ++t;
-      const auto wd = static_cast<float>(o.mlpWeightDecay);
-      s1.step(net.w1, dW1, lr, wd, t);
-      sb1.step(net.b1, db1, lr, 0.0f, t);
-      s2.step(net.w2, dW2, lr, wd, t);
-      sb2.step(net.b2, db2, lr, 0.0f, t);
+      const auto wd = static_cast<float>(o.weightDecay);
+      for (std::size_t l = 0; l < L; ++l) {
+        sw[l].step(net.w[l], dW[l], lr, wd, t);
+        sb[l].step(net.b[l], db[l], lr, 0.0f, t);
+      }
     }
     fit.epochs = epoch + 1;
     const double v = meanSquaredError(net, Xv, Tv);
@@ -209,9 +245,12 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T, const MatrixXf& Xv, const 
       fit.bestEpoch = epoch + 1;
       best = net;
     }
-    if (o.progress) o.progress("mlp", epoch + 1, o.mlpEpochs);
+    if (o.progress) o.progress(o.stage, epoch + 1, o.epochs);
   }
   net = best;
+  net.w.back() *= scale;
+  net.b.back() *= scale;
+  fit.bestValidation *= static_cast<double>(scale) * scale;
   return fit;
 }
 
@@ -337,18 +376,16 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
       floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
     }
     R.resize(0, 0);
-    // Targets scaled to unit RMS for the optimiser; the scale goes back into the last layer.
-    const double rms = std::sqrt(C.leftCols(fitCols).squaredNorm() /
-                                 static_cast<double>(std::max<Index>(1, P * fitCols)));
-    const float scale = rms > 0 ? static_cast<float>(rms) : 1.0f;
-    const MatrixXf T = C / scale;
-    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), T.leftCols(fitCols), Xin.rightCols(nVal),
-                                T.rightCols(nVal), o);
+    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), C.leftCols(fitCols), Xin.rightCols(nVal),
+                                C.rightCols(nVal),
+                                {.hidden = {o.mlpHidden}, .epochs = o.mlpEpochs,
+                                 .batch = o.mlpBatch, .learningRate = o.mlpLearningRate,
+                                 .weightDecay = o.mlpWeightDecay, .seed = o.seed * 7919 + 17,
+                                 .stage = "mlp", .progress = o.progress});
     ModelMlp& mlp = m.mlp;
-    mlp.w1 = fit.net.w1.cast<double>();
-    mlp.b1 = fit.net.b1.col(0).cast<double>();
-    mlp.w2 = (scale * fit.net.w2).cast<double>();
-    mlp.b2 = (scale * fit.net.b2.col(0)).cast<double>();
+    mlp.w1 = fit.net.w[0].cast<double>();
+    mlp.b1 = fit.net.b[0].col(0).cast<double>();
+    mlp.w2 = fit.net.w[1].cast<double>();
     mlp.basis = basis.cast<double>();
     // R(0) = 0 exactly: remove the coefficients the network gives at x = 0.
     mlp.b2 = -mlp.w2 * mlp.b1.cwiseMax(0.0);
@@ -364,12 +401,248 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
     const double nv_ = std::max(1, nVal);
     mr.validationResidual = resid / nv_;
     mr.validationProjected = std::max(0.0, floor) / nv_;
-    mr.validationWithMlp = mr.validationProjected + fit.bestValidation * scale * scale;
+    mr.validationWithMlp = mr.validationProjected + fit.bestValidation;
     mr.seconds = secondsSince(t);
   } else {
     clearMlp(m);
   }
 
+}
+
+// ---- the theta -> beta MLP ------------------------------------------------------------------
+
+/// Whether `o` asks for a theta MLP (two positive widths; checkTrainable rejects other counts).
+bool thetaMlpAsked(const TrainOptions& o) {
+  return !o.thetaMlpHidden.empty() &&
+         std::all_of(o.thetaMlpHidden.begin(), o.thetaMlpHidden.end(), [](int h) { return h > 0; });
+}
+
+/// Every subset has theta labels.
+bool hasThetaLabels(const Dataset& data) {
+  return std::all_of(data.subsets.begin(), data.subsets.end(),
+                     [](const DatasetSubset& s) { return s.thetaColumns > 0; });
+}
+
+/// Why `data` cannot train the theta MLP of `m` (empty when it can): a subset without theta.npy,
+/// or theta columns that do not fit the model's #J joints (3 #J + #X, the same #X everywhere).
+std::string thetaDataProblem(const PanoManModel& m, const Dataset& data) {
+  const int nj = m.numJoints();
+  for (const DatasetSubset& s : data.subsets) {
+    const std::string file = data.dir + "/" + s.name + "/theta.npy";
+    if (s.thetaColumns == 0) return file + ": missing, the theta MLP needs the theta labels";
+    if (nj < 1 || s.thetaColumns < 3 * nj) {
+      std::string msg = file + ": ";
+      msg += std::to_string(s.thetaColumns);
+      msg += " columns, fewer than 3 x the model's ";
+      msg += std::to_string(nj);
+      msg += " joints";
+      return msg;
+    }
+    if (s.thetaColumns != data.subsets[0].thetaColumns) {
+      std::string msg = file + ": ";
+      msg += std::to_string(s.thetaColumns);
+      msg += " columns, " + data.subsets[0].name + "/theta.npy has ";
+      msg += std::to_string(data.subsets[0].thetaColumns);
+      return msg;
+    }
+  }
+  return {};
+}
+
+/// Left and right swapped for the theta MLP's mirrored samples: the mesh through its vertex map
+/// (mirrorMap), joints by name (a trailing _l <-> _r), expressions by mirrorExpression. Empty
+/// when the template, the joints or the expressions have no mirror image.
+struct ThetaMirror {
+  std::vector<int> vertices, joints, expressions;
+  bool empty() const { return vertices.empty(); }
+
+  /// theta (3 #J + #X) of the mirrored pose: each joint takes its partner's axis-angle reflected
+  /// through x = 0, (wx, wy, wz) -> (wx, -wy, -wz); each expression its partner's weight.
+  VectorXd theta(const VectorXd& t) const {
+    VectorXd out(t.size());
+    const Index nj = static_cast<Index>(joints.size());
+    for (Index j = 0; j < nj; ++j) {
+      const Index p = joints[static_cast<std::size_t>(j)];
+      out.segment<3>(3 * j) << t[3 * p], -t[3 * p + 1], -t[3 * p + 2];
+    }
+    for (Index k = 0; k < static_cast<Index>(expressions.size()); ++k)
+      out[3 * nj + k] = t[3 * nj + expressions[static_cast<std::size_t>(k)]];
+    return out;
+  }
+};
+
+ThetaMirror thetaMirror(const PanoManModel& m) {
+  ThetaMirror mirror;
+  if (m.thetaMlp.expressions != static_cast<int>(expressionNames().size())) return {};
+  for (int k = 0; k < m.thetaMlp.expressions; ++k) mirror.expressions.push_back(mirrorExpression(k));
+  for (const std::string& name : m.jointNames) {
+    std::string partner = name;
+    const std::size_t n = name.size();
+    if (n > 2 && name[n - 2] == '_' && (name[n - 1] == 'l' || name[n - 1] == 'r'))
+      partner[n - 1] = name[n - 1] == 'l' ? 'r' : 'l';
+    const auto it = std::find(m.jointNames.begin(), m.jointNames.end(), partner);
+    if (it == m.jointNames.end()) return {};
+    mirror.joints.push_back(static_cast<int>(it - m.jointNames.begin()));
+  }
+  try {
+    mirror.vertices = mirrorMap(m.shapeMean);
+  } catch (const Error&) {
+    return {};
+  }
+  return mirror;
+}
+
+/// All of p's beta in the theta MLP's output order: rl_body, rl_face, rl_hand, ra_body, ...
+VectorXf concatenatedBeta(const ModelParams& p) {
+  Index n = 0;
+  for (const auto& kind : p.beta)
+    for (const VectorXd& b : kind) n += b.size();
+  VectorXf out(n);
+  Index at = 0;
+  for (const auto& kind : p.beta)
+    for (const VectorXd& b : kind) {
+      out.segment(at, b.size()) = b.cast<float>();
+      at += b.size();
+    }
+  return out;
+}
+
+/// Trains the theta MLP of `m` (components and joints in place, thetaDataProblem(m, data) empty)
+/// on every sample of `data`: input alpha of its identity's rest (least squares on the shape
+/// basis) and its theta row, target the robust beta fit of its RL / RA (as the correction's).
+/// Each subset's validation samples are held out, with their mirror images.
+void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
+                   const TrainOptions& o, ThetaMlpReport& r) {
+  const auto start = Clock::now();
+  const int nv = topo.numVertices();
+  const int nj = m.numJoints();
+  const int thetaCols = data.subsets[0].thetaColumns;
+  m.thetaMlp = ThetaMlp{};
+  m.thetaMlp.expressions = thetaCols - 3 * nj;
+  const ThetaMirror mirror = o.thetaMlpMirror ? thetaMirror(m) : ThetaMirror{};
+
+  // Columns: the training samples of every subset, their mirror images, the validation samples.
+  struct Column {
+    int subset, sample;
+    bool mirrored;
+  };
+  std::vector<Column> train, validation;
+  std::mt19937_64 rng(o.seed * 7919 + 29);
+  for (int g = 0; g < kModelGroups; ++g) {
+    const int n = data.subsets[static_cast<std::size_t>(g)].samples;
+    std::vector<int> order(static_cast<std::size_t>(n));
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng);
+    const int nVal = static_cast<int>(std::lround(o.thetaMlpValidation * n));
+    for (int k = 0; k < n; ++k)
+      (k < nVal ? validation : train).push_back({g, order[static_cast<std::size_t>(k)], false});
+  }
+  const int nTrain = static_cast<int>(train.size());
+  const int nMirror = mirror.empty() ? 0 : nTrain;
+  std::vector<Column> columns = train;
+  for (int k = 0; k < nMirror; ++k) columns.push_back({train[k].subset, train[k].sample, true});
+  columns.insert(columns.end(), validation.begin(), validation.end());
+  const int fitCols = nTrain + nMirror, cols = static_cast<int>(columns.size());
+
+  // alpha of every identity's rest (and of its mirror image).
+  std::array<std::vector<VectorXd>, kModelGroups> alpha, alphaMirrored;
+  for (int g = 0; g < kModelGroups; ++g) {
+    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
+    for (int id = 0; id < s.identities; ++id) {
+      const Points rest = s.identityRest(id, nv);
+      alpha[g].push_back(fitAlpha(m, rest));
+      if (!mirror.empty()) alphaMirrored[g].push_back(fitAlpha(m, mirrored(rest, mirror.vertices)));
+    }
+  }
+
+  // Inputs and targets: RL / RA of each sample against its rest, the robust beta fit.
+  const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
+  const Index D = kModelShapeComponents + thetaCols - 3;
+  Index S = 0;
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g) S += m.numComponents(k, g);
+  MatrixXf X(D, cols), T(S, cols);
+  parallelFor(cols, o.threads, "theta beta fit", o.progress, [&](int c) {
+    const Column& col = columns[static_cast<std::size_t>(c)];
+    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(col.subset)];
+    const int id = s.identity[static_cast<std::size_t>(col.sample)];
+    VectorXd theta = Eigen::Map<const VectorXf>(
+                         s.theta.data() + static_cast<std::size_t>(col.sample) * thetaCols, thetaCols)
+                         .cast<double>();
+    Points rest = s.restOf(col.sample, nv), V = s.sample(col.sample, nv);
+    if (col.mirrored) {
+      rest = mirrored(rest, mirror.vertices);
+      V = mirrored(V, mirror.vertices);
+      theta = mirror.theta(theta);
+    }
+    const Rla rla = computeRla(topo, rest, V);
+    ModelParams p = neutralParams(m);
+    fitRl.fit(rla.rl, p, true);
+    fitRa.fit(rla.ra, p, true);
+    const VectorXd& a = (col.mirrored ? alphaMirrored : alpha)[col.subset][static_cast<std::size_t>(id)];
+    X.col(c) = thetaMlpInput(a, theta).cast<float>();
+    T.col(c) = concatenatedBeta(p);
+  });
+  r.fitSeconds = secondsSince(start);
+
+  // Inputs standardised over the training columns (a scale of at least 0.01, so that an input
+  // the training never moves is not blown up when it does move).
+  ThetaMlp& net = m.thetaMlp;
+  const MatrixXf Xfit = X.leftCols(fitCols);
+  net.inputOffset = Xfit.rowwise().mean().cast<double>();
+  net.inputScale = ((Xfit.colwise() - Xfit.rowwise().mean()).rowwise().squaredNorm() /
+                    static_cast<float>(std::max(1, fitCols)))
+                       .cwiseSqrt()
+                       .cwiseMax(0.01f)
+                       .cast<double>();
+  const VectorXf offset = net.inputOffset.cast<float>(), scale = net.inputScale.cast<float>();
+  const MatrixXf Xn = (X.colwise() - offset).array().colwise() / scale.array();
+  const int nVal = cols - fitCols;
+  const MlpFit fit =
+      trainMlp(Xn.leftCols(fitCols), T.leftCols(fitCols), Xn.rightCols(nVal), T.rightCols(nVal),
+               {.hidden = o.thetaMlpHidden, .epochs = o.thetaMlpEpochs, .batch = o.thetaMlpBatch,
+                .learningRate = o.thetaMlpLearningRate, .weightDecay = o.thetaMlpWeightDecay,
+                .seed = o.seed * 7919 + 31, .stage = "theta mlp", .progress = o.progress});
+  net.w1 = fit.net.w[0].cast<double>();
+  net.b1 = fit.net.b[0].col(0).cast<double>();
+  net.w2 = fit.net.w[1].cast<double>();
+  net.b2 = fit.net.b[1].col(0).cast<double>();
+  net.w3 = fit.net.w[2].cast<double>();
+  net.b3 = fit.net.b[2].col(0).cast<double>();
+
+  // Validation figures of the stored network against the two baselines.
+  const VectorXd mean = T.leftCols(fitCols).rowwise().mean().cast<double>();
+  ThetaMlpFigures all;
+  for (int c = fitCols; c < cols; ++c) {
+    const int g = columns[static_cast<std::size_t>(c)].subset;
+    const VectorXd t = T.col(c).cast<double>();
+    const VectorXd y = net.forward(X.col(c).cast<double>());
+    for (ThetaMlpFigures* f : {&all, &r.validationBySubset[static_cast<std::size_t>(g)]}) {
+      ++f->samples;
+      f->mse += (y - t).squaredNorm();
+      f->mseMean += (mean - t).squaredNorm();
+      f->mseZero += t.squaredNorm();
+    }
+  }
+  for (ThetaMlpFigures* f : {&all, &r.validationBySubset[0], &r.validationBySubset[1],
+                             &r.validationBySubset[2]}) {
+    const double n = static_cast<double>(std::max(1, f->samples)) * static_cast<double>(S);
+    f->mse /= n;
+    f->mseMean /= n;
+    f->mseZero /= n;
+  }
+  r.validation = all;
+  r.trained = true;
+  r.note.clear();
+  r.hidden = o.thetaMlpHidden;
+  r.inputs = static_cast<int>(D);
+  r.outputs = static_cast<int>(S);
+  r.epochs = fit.epochs;
+  r.bestEpoch = fit.bestEpoch;
+  r.trainSamples = nTrain;
+  r.mirroredSamples = nMirror;
+  r.validationSamples = nVal;
+  r.seconds = secondsSince(start);
 }
 
 }  // namespace
@@ -383,6 +656,9 @@ TrainOptions quickTrainOptions() {
   o.mlpCoefficients = 8;
   o.mlpEpochs = 20;
   o.mlpBatch = 8;
+  o.thetaMlpHidden = {32, 48};
+  o.thetaMlpEpochs = 60;
+  o.thetaMlpBatch = 8;
   return o;
 }
 
@@ -409,6 +685,25 @@ void checkTrainable(const Dataset& data, const TrainOptions& o) {
     if (val < 1 || body - val < 2)
       throw Error(data.dir + "/body: " + std::to_string(body) +
                   " samples are too few to train and validate the MLP");
+  }
+  if (std::any_of(o.thetaMlpHidden.begin(), o.thetaMlpHidden.end(), [](int h) { return h < 0; }))
+    throw Error("training: theta MLP widths must not be negative");
+  if (thetaMlpAsked(o)) {
+    if (o.thetaMlpHidden.size() != 2)
+      throw Error("training: the theta MLP has two hidden layers; give two widths (e.g. 400,600)");
+    if (o.thetaMlpEpochs < 0 || o.thetaMlpBatch < 1 || !(o.thetaMlpLearningRate > 0) ||
+        !(o.thetaMlpValidation > 0 && o.thetaMlpValidation < 1))
+      throw Error("training: theta MLP options out of range");
+    if (hasThetaLabels(data)) {
+      int val = 0, all = 0;
+      for (const DatasetSubset& s : data.subsets) {
+        val += static_cast<int>(std::lround(o.thetaMlpValidation * s.samples));
+        all += s.samples;
+      }
+      if (val < 1 || all - val < 2)
+        throw Error(data.dir + ": " + std::to_string(all) +
+                    " samples are too few to train and validate the theta MLP");
+    }
   }
   if (data.identities < 2) throw Error(data.dir + "/shape: the shape PCA needs 2 identities");
 }
@@ -503,6 +798,13 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   m.jointParents = skeleton.parents;
   m.jointRegressor = Eigen::SparseMatrix<double>(skeleton.regressor);
   m.jointRegressor.makeCompressed();
+  if (!thetaMlpAsked(o)) {
+    rep.thetaMlp.note = "not asked for (no hidden widths)";
+  } else if (const std::string problem = thetaDataProblem(m, data); !problem.empty()) {
+    rep.thetaMlp.note = "not trained: " + problem;
+  } else {
+    trainThetaMlp(m, data, topo, o, rep.thetaMlp);
+  }
   {
     std::string counts;
     for (int g = 0; g < kModelGroups; ++g)
@@ -535,6 +837,31 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
   if (report) *report = std::move(rep);
 }
 
+void checkThetaMlpTrainable(const PanoManModel& m, const Dataset& data, const Topology& topo,
+                            const TrainOptions& o) {
+  if (!thetaMlpAsked(o))
+    throw Error("training: no theta MLP asked for (give two hidden widths, e.g. 400,600)");
+  TrainOptions check = o;
+  for (auto& g : check.groups) g.components = 1;  // the model's components stay
+  check.mlpHidden = 0;                            // and its correction
+  checkTrainable(data, check);
+  if (m.numVertices() != topo.numVertices() || m.numEdges() != topo.numEdges() ||
+      data.numVertices != m.numVertices())
+    throw Error(data.dir + ": the model's mesh differs from the dataset's topology");
+  if (const std::string problem = thetaDataProblem(m, data); !problem.empty()) throw Error(problem);
+}
+
+void retrainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
+                     const TrainOptions& o, TrainReport* report) {
+  const auto start = Clock::now();
+  checkThetaMlpTrainable(m, data, topo, o);
+  TrainReport rep;
+  trainThetaMlp(m, data, topo, o, rep.thetaMlp);
+  m.date = isoDateNow();
+  rep.seconds = secondsSince(start);
+  if (report) *report = std::move(rep);
+}
+
 nlohmann::json toJson(const TrainReport& r) {
   nlohmann::json d = nlohmann::json::array();
   for (const auto& x : r.decompositions)
@@ -550,6 +877,27 @@ nlohmann::json toJson(const TrainReport& r) {
                  {"relative_residual", x.relativeResidual},
                  {"mean_support_m", x.meanSupport_m}});
   const MlpReport& m = r.mlp;
+  const ThetaMlpReport& t = r.thetaMlp;
+  auto figures = [](const ThetaMlpFigures& f) -> nlohmann::json {
+    return {{"samples", f.samples}, {"mse", f.mse}, {"mse_mean", f.mseMean}, {"mse_zero", f.mseZero}};
+  };
+  nlohmann::json bySubset;
+  for (int g = 0; g < kModelGroups; ++g)
+    bySubset[kModelGroupNames[g]] = figures(t.validationBySubset[static_cast<std::size_t>(g)]);
+  const nlohmann::json thetaJson = {{"trained", t.trained},
+                                    {"note", t.note},
+                                    {"hidden", t.hidden},
+                                    {"inputs", t.inputs},
+                                    {"outputs", t.outputs},
+                                    {"epochs", t.epochs},
+                                    {"best_epoch", t.bestEpoch},
+                                    {"train_samples", t.trainSamples},
+                                    {"mirrored_samples", t.mirroredSamples},
+                                    {"validation_samples", t.validationSamples},
+                                    {"validation", figures(t.validation)},
+                                    {"validation_by_subset", bySubset},
+                                    {"fit_seconds", t.fitSeconds},
+                                    {"seconds", t.seconds}};
   return {{"shape_explained_variance", r.shapeExplainedVariance},
           {"decompositions", d},
           {"mlp",
@@ -565,6 +913,7 @@ nlohmann::json toJson(const TrainReport& r) {
             {"validation_projected", m.validationProjected},
             {"validation_with_mlp", m.validationWithMlp},
             {"seconds", m.seconds}}},
+          {"theta_mlp", thetaJson},
           {"rla_seconds", r.rlaSeconds},
           {"shape_seconds", r.shapeSeconds},
           {"seconds", r.seconds}};

@@ -5,7 +5,9 @@
 //      identity's rest shape (Eq. 1), and sparse localized components of them (core/sploc.h)
 //      with adaptive supports measured by geodesics on the template;
 //   3. the MLP correction R(beta_body) -> (R_L, R_A) on the body subset's residuals, with its
-//      output compressed to a PCA basis of those residuals (ModelMlp).
+//      output compressed to a PCA basis of those residuals (ModelMlp);
+//   4. the theta -> beta MLP (core/theta_mlp.h, paper Fig. 9) on every sample's theta label
+//      (theta.npy) and the robust fit of its beta, when the dataset has the labels.
 //
 // The components decompose the data itself, not its deviation from a mean: the rest pose has
 // RL = RA = 0, so storing zero means makes beta = 0 the rest pose exactly (no beta_neutral), and a
@@ -57,6 +59,17 @@ struct TrainOptions {
   /// Also train on the body samples mirrored through x = 0 (left and right swapped), when the
   /// template is mirror symmetric: twice the poses for the MLP at no synthesis cost.
   bool mlpMirror = true;
+  /// The theta -> beta MLP (ThetaMlp): the widths of its two hidden ReLU layers (the paper's 400
+  /// and 600); empty or holding a 0: no theta MLP.
+  std::vector<int> thetaMlpHidden = {400, 600};
+  int thetaMlpEpochs = 60;            ///< at most; the best epoch on the validation split is kept
+  int thetaMlpBatch = 64;
+  double thetaMlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
+  double thetaMlpWeightDecay = 1e-4;   ///< decoupled (AdamW)
+  double thetaMlpValidation = 0.1;     ///< fraction of each subset held out for early stopping
+  /// Also train on the training samples mirrored through x = 0 (joints, expressions and mesh
+  /// left and right swapped), when the template is mirror symmetric.
+  bool thetaMlpMirror = false;
   std::uint64_t seed = 1;
   int threads = 2;
   /// Called as work advances: stage, items done, items in the stage.
@@ -85,10 +98,34 @@ struct MlpReport {
   double seconds = 0;
 };
 
+/// Validation figures of the theta MLP on one subset (or all): mean squared error of beta per
+/// entry (over the samples and the sum K_g entries), of the MLP and of two baselines.
+struct ThetaMlpFigures {
+  int samples = 0;
+  double mse = 0;      ///< the MLP's prediction
+  double mseMean = 0;  ///< predicting the training samples' mean beta
+  double mseZero = 0;  ///< predicting beta = 0 (the rest pose)
+};
+
+struct ThetaMlpReport {
+  bool trained = false;
+  std::string note;  ///< why no theta MLP was trained; empty when one was
+  std::vector<int> hidden;
+  int inputs = 0, outputs = 0;
+  int epochs = 0, bestEpoch = 0;
+  /// Training columns: the training samples, plus their mirror images (mirroredSamples of them).
+  int trainSamples = 0, mirroredSamples = 0, validationSamples = 0;
+  ThetaMlpFigures validation;                              ///< all validation samples
+  std::array<ThetaMlpFigures, kModelGroups> validationBySubset;  ///< body, face, hand
+  double fitSeconds = 0;  ///< RL / RA and the robust beta fit of every sample
+  double seconds = 0;     ///< in all
+};
+
 struct TrainReport {
   std::vector<double> shapeExplainedVariance;
   std::vector<DecompositionReport> decompositions;  ///< 6, group-major, rl then ra
   MlpReport mlp;
+  ThetaMlpReport thetaMlp;
   double rlaSeconds = 0, shapeSeconds = 0, seconds = 0;
 };
 
@@ -105,6 +142,18 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
 /// again. Throws Error as trainModel.
 void retrainCorrection(PanoManModel& model, const Dataset& data, const Topology& topo,
                        const TrainOptions& options, TrainReport* report = nullptr);
+
+/// Replaces the theta -> beta MLP of `model` by one trained on every subset of `data` with
+/// `options` (everything else stays): the robust beta fit of each sample against the model's
+/// components is the target, alpha of its identity's rest and its theta label the input. Throws
+/// Error naming the dataset if its mesh is not the model's, a subset has no theta.npy, the theta
+/// columns do not fit the model's joints, or options.thetaMlpHidden asks for no MLP.
+void retrainThetaMlp(PanoManModel& model, const Dataset& data, const Topology& topo,
+                     const TrainOptions& options, TrainReport* report = nullptr);
+
+/// The checks of retrainThetaMlp, without training (fast: counts and shapes only).
+void checkThetaMlpTrainable(const PanoManModel& model, const Dataset& data, const Topology& topo,
+                            const TrainOptions& options);
 
 /// Throws Error naming data.dir if `options` asks for what `data` cannot give (a group with fewer
 /// samples than components, too few body samples to validate the MLP, bad option values).
@@ -129,7 +178,9 @@ SplocOptions groupSplocOptions(const TrainOptions& options, int group);
 /// Options sized for the --quick dataset (tests): small counts, few iterations, a small MLP.
 TrainOptions quickTrainOptions();
 
-/// JSON of a report (for build-model's summary and meta files).
+/// JSON of a report (for build-model's summary and meta files); "theta_mlp" holds
+/// ThetaMlpReport, with "validation" and "validation_by_subset" {"samples", "mse", "mse_mean",
+/// "mse_zero"} (ThetaMlpFigures).
 nlohmann::json toJson(const TrainReport& report);
 
 }  // namespace panoman
