@@ -107,8 +107,16 @@ void runBuildModel(const BuildModelArgs& a) {
   if (a.mlpEpochs >= 0) options.mlpEpochs = a.mlpEpochs;
   if (a.mlpHidden >= 0) options.mlpHidden = a.mlpHidden;
   if (a.mlpClip >= 0) options.mlpClip = a.mlpClip;
+  if (!a.thetaMlpHidden.empty()) options.thetaMlpHidden = a.thetaMlpHidden;
+  if (a.thetaMlpEpochs >= 0) options.thetaMlpEpochs = a.thetaMlpEpochs;
+  if (a.thetaMlpMirror >= 0) options.thetaMlpMirror = a.thetaMlpMirror != 0;
+  if (!a.mlpFrom.empty() && !a.thetaMlpFrom.empty())
+    throw Error("--mlp-from and --theta-mlp-from: give one of them (retrain one MLP at a time)");
+  const std::string& from = a.mlpFrom.empty() ? a.thetaMlpFrom : a.mlpFrom;
+  if (!a.thetaMlpFrom.empty() && a.dataDir.empty())
+    throw Error("--theta-mlp-from: give the dataset to train on with --data DIR");
   std::optional<PanoManModel> base;
-  if (!a.mlpFrom.empty()) base = loadModel(a.mlpFrom);  // fail on a bad file before any work
+  if (!from.empty()) base = loadModel(from);  // fail on a bad file before any work
 
   ProgressBar bar;
   options.progress = std::ref(bar);
@@ -133,12 +141,16 @@ void runBuildModel(const BuildModelArgs& a) {
       readSkeleton(defaultAssetsDir() + "/skeleton.json", static_cast<int>(templ.V.rows()));
   const Dataset data = readDataset(dataDir, topo);
   if (!base) checkTrainable(data, options);
+  if (!a.thetaMlpFrom.empty()) checkThetaMlpTrainable(*base, data, topo, options);
   checkDatasetRegistered(data, topo, a.threads, std::ref(bar));
   TrainReport report;
   PanoManModel model;
   if (base) {
     model = std::move(*base);
-    retrainCorrection(model, data, topo, options, &report);
+    if (!a.thetaMlpFrom.empty())
+      retrainThetaMlp(model, data, topo, options, &report);
+    else
+      retrainCorrection(model, data, topo, options, &report);
   } else {
     model = trainModel(data, topo, templ.V, skeleton, options, &report);
   }
@@ -161,6 +173,15 @@ void runBuildModel(const BuildModelArgs& a) {
         "with the MLP %.4g (head floor %.4g) in %.1f s\n",
         m.inputs, m.hidden, m.coefficients, m.outputs, m.bestEpoch, m.epochs,
         m.validationResidual, m.validationWithMlp, m.validationProjected, m.seconds);
+  const ThetaMlpReport& t = report.thetaMlp;
+  if (t.trained)
+    std::printf(
+        "theta mlp: %d -> %d -> %d -> %d; best epoch %d of %d; validation MSE of beta %.4g "
+        "(predicting the mean %.4g, zero %.4g) in %.1f s (beta fits %.1f s)\n",
+        t.inputs, t.hidden[0], t.hidden[1], t.outputs, t.bestEpoch, t.epochs, t.validation.mse,
+        t.validation.mseMean, t.validation.mseZero, t.seconds, t.fitSeconds);
+  else if (!t.note.empty())
+    std::printf("theta mlp: %s\n", t.note.c_str());
 }
 
 void runPose(const PoseArgs& a) {

@@ -14,6 +14,7 @@
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/synthetic_model.h"
+#include "tests/support/test_meshes.h"
 
 using namespace panoman;
 namespace fs = std::filesystem;
@@ -55,6 +56,8 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_EQ(j.at("path"), model);
   EXPECT_EQ(j.at("vertices"), 13380);
   EXPECT_GT(j.at("mlp").at("hidden").get<int>(), 0);
+  EXPECT_EQ(j.at("theta_mlp").at("hidden").size(), 2u);
+  EXPECT_EQ(j.at("theta_mlp").at("inputs"), 10 + 3 * 54 + 43);
 
   // pose: the neutral pose is the template; a beta and an alpha change it; .glb works too.
   const TriMesh templ = loadTemplate();
@@ -98,6 +101,23 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   const auto bj = nlohmann::json::parse(b.out);
   EXPECT_GT(bj.at("eval_ms").get<double>(), 0.0);
   for (const char* part : {"blend", "mlp", "g"}) EXPECT_TRUE(bj.at("eval_parts_ms").contains(part));
+
+  // --theta-mlp-from retrains only the theta MLP, on a dataset of the same template.
+  const std::string data = (dir / "data").string(), re = (dir / "re.npz").string();
+  ASSERT_EQ(runCli("synth --quick --out " + shellQuoted(data), dir).exitCode, 0);
+  const auto retrained = runCli("build-model --quick --theta-mlp-from " + shellQuoted(model) +
+                                    " --data " + shellQuoted(data) +
+                                    " --theta-mlp-hidden 8,12 --out " + shellQuoted(re),
+                                dir);
+  ASSERT_EQ(retrained.exitCode, 0) << retrained.err;
+  EXPECT_NE(retrained.out.find("theta mlp: 215 -> 8 -> 12"), std::string::npos) << retrained.out;
+  const auto reInfo = nlohmann::json::parse(runCli("info --json " + shellQuoted(re), dir).out);
+  EXPECT_EQ(reInfo.at("theta_mlp").at("hidden"), nlohmann::json::array({8, 12}));
+  EXPECT_EQ(reInfo.at("mlp"), j.at("mlp"));
+  EXPECT_EQ(reInfo.at("nonzeros"), j.at("nonzeros"));
+  const auto report = nlohmann::json::parse(testfiles::readFile(dir / "re.train.json"));
+  EXPECT_TRUE(report.at("theta_mlp").at("trained").get<bool>());
+  EXPECT_GT(report.at("theta_mlp").at("validation").at("mse_zero").get<double>(), 0.0);
 
   // Without MODEL the commands use the built-in model ($PANOMAN_MODEL here).
   const auto builtin =
@@ -178,5 +198,39 @@ TEST(ModelCli, BadInputIsRejectedWithOneLine) {
                            dir),
                    {"body/vertices.npy", "nan"});
   }
+  EXPECT_FALSE(fs::exists(built));
+
+  // build-model --theta-mlp-from: no dataset, two models, a model of another mesh, no theta
+  // labels, no theta MLP asked for, a missing model.
+  const std::string from = "build-model --theta-mlp-from " + shellQuoted(model);
+  const std::string to = " --out " + shellQuoted(built);
+  expectBadInput(runCli(from + to, dir), {"--theta-mlp-from", "--data"});
+  expectBadInput(runCli(from + " --mlp-from " + shellQuoted(model) + " --data " +
+                            shellQuoted(data) + to,
+                        dir),
+                 {"--mlp-from", "--theta-mlp-from"});
+  {
+    const std::string sphere = (dir / "sphere.npz").string();
+    saveModel(sphere, testmodel::syntheticModel(testmesh::icosphere(1), {}, 4));
+    expectBadInput(runCli("build-model --theta-mlp-from " + shellQuoted(sphere) + " --data " +
+                              shellQuoted(data) + to,
+                          dir),
+                   {"mesh differs"});
+  }
+  {
+    const fs::path bare = dir / "bare";
+    fs::copy(data, bare, fs::copy_options::recursive);
+    fs::remove(bare / "hand" / "theta.npy");
+    expectBadInput(runCli(from + " --data " + shellQuoted(bare.string()) + to, dir),
+                   {"hand/theta.npy", "missing"});
+  }
+  expectBadInput(
+      runCli(from + " --data " + shellQuoted(data) + " --theta-mlp-hidden 0" + to, dir),
+      {"no theta MLP"});
+  expectBadInput(runCli("build-model --theta-mlp-from " +
+                            shellQuoted((dir / "none.npz").string()) + " --data " +
+                            shellQuoted(data) + to,
+                        dir),
+                 {"none.npz"});
   EXPECT_FALSE(fs::exists(built));
 }
