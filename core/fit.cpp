@@ -7,8 +7,10 @@
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <cstdio>
 #include <sstream>
 
+#include "core/arap.h"
 #include "core/error.h"
 #include "core/rla.h"
 #include "core/shell_solver.h"
@@ -160,8 +162,10 @@ struct Fitter::Impl {
   Topology topo;
   ShellEnergy energy;
   ShellSolver solver;
+  ArapDeformer arap;
   ModelEvaluator evaluator;
   std::vector<std::vector<std::pair<int, double>>> jointRows;  ///< regressor rows
+  std::vector<char> finger;  ///< joints below a wrist (the hand gestures' joints)
   /// Per kind and group: M^T W (K x #E) and M^T W M (K x K), W = 1 (RL) or w_e (RA).
   Eigen::SparseMatrix<double, Eigen::RowMajor> MtW[kModelKinds][kModelGroups];
   MatrixXd MtWM[kModelKinds][kModelGroups];
@@ -172,12 +176,21 @@ struct Fitter::Impl {
         topo(m.faces, m.numVertices(), "model"),
         energy(topo, m.shapeMean),
         solver(energy),
+        arap(topo, m.shapeMean),
         evaluator(m) {
     jointRows.resize(static_cast<std::size_t>(m.numJoints()));
     for (Index v = 0; v < m.jointRegressor.outerSize(); ++v)
       for (Eigen::SparseMatrix<double>::InnerIterator it(m.jointRegressor, v); it; ++it)
         if (it.value() != 0)
           jointRows[static_cast<std::size_t>(it.row())].emplace_back(static_cast<int>(v), it.value());
+    finger.assign(static_cast<std::size_t>(m.numJoints()), 0);
+    std::vector<char> hand(finger.size(), 0);
+    for (int j = 0; j < m.numJoints(); ++j) {
+      const int par = m.jointParents[static_cast<std::size_t>(j)];
+      hand[static_cast<std::size_t>(j)] = m.jointNames[static_cast<std::size_t>(j)].rfind("wrist", 0) == 0 ||
+                                          (par >= 0 && hand[static_cast<std::size_t>(par)]);
+      finger[static_cast<std::size_t>(j)] = par >= 0 && hand[static_cast<std::size_t>(par)];
+    }
     weight[kKindRl] = VectorXd::Ones(m.numEdges());
     weight[kKindRa] = energy.bendWeights();  // of the mean shape
     for (int k = 0; k < kModelKinds; ++k)
@@ -271,11 +284,29 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   // 2. beta(alpha, theta) and g.
   t0 = Clock::now();
   if (o.useThetaMlp && !t.points.empty() && hasThetaMlp(m)) {
+    // The training data move one part at a time (body poses with the hands at rest, gestures
+    // with the body at rest, expressions alone), so each group's beta comes from the MLP shown
+    // only its own part of theta: the body's joints for the body, the finger joints (below the
+    // wrists) for the hands; the face starts at the neutral expression and is fitted from the
+    // points.
     VectorXd theta = VectorXd::Zero(thetaMlpThetaSize(m));
     theta.head(ik.theta.size()) = ik.theta;
+    VectorXd bodyTheta = theta, handTheta = VectorXd::Zero(theta.size()), none = handTheta;
+    for (int j = 0; j < m.numJoints(); ++j)
+      if (s.finger[static_cast<std::size_t>(j)]) {
+        handTheta.segment<3>(3 * j) = theta.segment<3>(3 * j);
+        bodyTheta.segment<3>(3 * j).setZero();
+      }
     const VectorXd alpha = p.alpha;
-    thetaToBeta(m, alpha, theta, p);
-    p.alpha = alpha;
+    ModelParams body, hand, face;
+    thetaToBeta(m, alpha, bodyTheta, body);
+    thetaToBeta(m, alpha, handTheta, hand);
+    thetaToBeta(m, alpha, none, face);
+    for (int k = 0; k < kModelKinds; ++k) {
+      p.beta[k][kGroupBody] = body.beta[k][kGroupBody];
+      p.beta[k][kGroupHand] = hand.beta[k][kGroupHand];
+      p.beta[k][kGroupFace] = face.beta[k][kGroupFace];
+    }
     rep.thetaMlpUsed = true;
   }
   for (const FitParam& q : t.params)
@@ -301,14 +332,36 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
       V = ((V * T.block<3, 3>(0, 0).transpose()).rowwise() + T.block<3, 1>(0, 3).transpose()).eval();
   }
   rep.stages.push_back({"g", 0, secondsSince(t0)});
+  if (o.trace && !cons.empty()) {
+    double sum = 0;
+    for (const PointConstraint& c : cons) {
+      Eigen::Vector3d q = -c.target;
+      for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
+      sum += q.norm();
+    }
+    o.trace("start: point targets missed by " + std::to_string(1e3 * sum / static_cast<double>(cons.size())) +
+            " mm on average; IK rms " + std::to_string(rep.ikRms_mm) + " mm");
+  }
 
-  // 3. Block coordinate descent: face, body, hand.
+  // 3. Block coordinate descent: face, body, hand. Each iteration deforms the guidance mesh
+  // G = g(alpha, beta) as rigidly as possible onto the point targets (large rotations in few
+  // steps), then takes the stage's beta that best explains the deformed mesh (the exact
+  // minimiser of E_S + E_B over it, V fixed) and re-evaluates G; the last stage ends with
+  // damped Gauss-Newton steps on the shell energy itself (Eq. 6).
   const Points rest = modelRestShape(m, p.alpha);
   s.setTargets(rest, p, true);
-  if (!cons.empty()) s.energy.setConstraints(cons, o.lambda);
-  else s.energy.setConstraints({}, o.lambda);
-  ShellSolveOptions step;
-  step.maxIterations = 1;
+  s.energy.setConstraints(cons, o.lambda);
+  if (!cons.empty()) s.arap.setConstraints(cons, o.lambda);
+  Points G = V;
+  auto meanMiss = [&] {
+    double sum = 0;
+    for (const PointConstraint& c : cons) {
+      Eigen::Vector3d q = -c.target;
+      for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
+      sum += q.norm();
+    }
+    return cons.empty() ? 0.0 : 1e3 * sum / static_cast<double>(cons.size());
+  };
   const int groups[3] = {kGroupFace, kGroupBody, kGroupHand};
   const int iterations[3] = {o.faceIterations, o.bodyIterations, o.handIterations};
   for (int si = 0; si < 3; ++si) {
@@ -316,13 +369,39 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
     const std::string name = kModelGroupNames[groups[si]];
     FitStage stage{name, 0, 0};
     for (int it = 0; it < iterations[si]; ++it) {
-      s.solver.solve(V, step);
+      const auto ta = Clock::now();
+      if (!cons.empty()) s.arap.solve(G, V, o.arapIterations);
+      const double arapMs = 1e3 * secondsSince(ta);
+      const double miss = meanMiss();
+      const auto tb = Clock::now();
       s.betaStep(groups[si], V, rest, t, o, p);
       s.setTargets(rest, p, false);
+      G = s.evaluator.evaluate(p);
+      if (o.trace) {
+        char line[300];
+        std::snprintf(line, sizeof line, "%s %d: targets missed by %.2f mm after ARAP (%.0f ms); "
+                      "beta, targets and g %.0f ms", name.c_str(), it, miss, arapMs,
+                      1e3 * secondsSince(tb));
+        o.trace(line);
+      }
       ++stage.iterations;
       if (o.progress) o.progress("fit " + name, it + 1, iterations[si]);
     }
-    if (si == 2) s.solver.solve(V, step);  // the last beta step moved the targets
+    if (si == 2) {
+      // Last: onto the targets from the final guidance, then the shell energy itself.
+      if (!cons.empty()) s.arap.solve(G, V, o.arapIterations);
+      ShellSolveOptions step;
+      step.maxIterations = o.shellIterations;
+      const ShellSolveReport sr = s.solver.solve(V, step);
+      if (o.trace) {
+        char line[300];
+        std::snprintf(line, sizeof line, "shell: E %.4g -> %.4g (S %.3g B %.3g C %.3g), %d steps, "
+                      "%.0f ms; targets missed by %.2f mm", sr.initial.total(), sr.final.total(),
+                      sr.final.stretch, sr.final.bend, sr.final.constraint, sr.iterations,
+                      1e3 * sr.seconds, meanMiss());
+        o.trace(line);
+      }
+    }
     stage.seconds = secondsSince(t0);
     rep.stages.push_back(stage);
   }

@@ -68,10 +68,14 @@ struct FitOptions {
   int faceIterations = 2;     ///< block coordinate descent iterations per stage
   int bodyIterations = 4;
   int handIterations = 2;
+  int arapIterations = 8;     ///< local/global steps per iteration
+  int shellIterations = 1;    ///< Gauss-Newton steps on Eq. 6 at the end
   bool useThetaMlp = true;    ///< initialise beta from theta when the model can
   IkOptions ik;
   /// Called as stages advance: stage, iterations done, iterations in the stage.
   std::function<void(const std::string&, int, int)> progress;
+  /// Called with one line per iteration (energies, errors, timings) when set: for diagnosis.
+  std::function<void(const std::string&)> trace;
 };
 
 struct FitStage {
