@@ -12,6 +12,7 @@
 
 #include "core/arap.h"
 #include "core/error.h"
+#include "core/mesh_measure.h"
 #include "core/rla.h"
 #include "core/shell_solver.h"
 #include "core/theta_mlp.h"
@@ -149,7 +150,7 @@ FitTargets readFitTargets(const std::string& path, const PanoManModel& m) {
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
     std::string msg = e.what();
     std::replace(msg.begin(), msg.end(), '\n', ' ');
     throw Error(path + ": malformed JSON (" + msg + ")");
@@ -230,15 +231,42 @@ struct Fitter::Impl {
       }
       MatrixXd A = MtWM[k][group];
       VectorXd b = MtW[k][group] * y;
-      const double ridge = 1e-8 * std::max(1e-300, A.diagonal().mean());
+      // A small pull towards the current weights keeps badly determined components (no target
+      // near their support) where they are.
+      const double ridge = kFitBetaRidge * std::max(1e-300, A.diagonal().mean());
       A.diagonal().array() += ridge;
+      b += ridge * p.beta[k][group];
       for (const FitParam& q : t.params) {
         if (q.alpha || q.kind != k || q.group != group) continue;
         A(q.index, q.index) += o.paramWeight * q.weight;
         b[q.index] += o.paramWeight * q.weight * q.value;
       }
-      p.beta[k][group] = A.ldlt().solve(b);
+      p.beta[k][group] = A.ldlt().solve(b).cwiseMax(-kFitBetaLimit).cwiseMin(kFitBetaLimit);
     }
+  }
+
+  /// ARAP of V towards G onto the targets. A step that would fold the mesh (a target far out of
+  /// reach pulls a spike that the local steps cannot unfold) is retried with the targets moved
+  /// only halfway from where the mesh has them, up to three times; if every try folds, V stays.
+  /// Returns the fraction of the way to the targets that was taken (1, 0.5, 0.25, 0.125 or 0).
+  double arapTowards(const Points& G, Points& V, const Points& rest,
+                     const std::vector<PointConstraint>& cons, int iterations) {
+    if (cons.empty()) return 1.0;
+    double s = 1.0;
+    for (int attempt = 0; attempt < 4; ++attempt, s *= 0.5) {
+      Points trial = V;
+      for (std::size_t k = 0; k < cons.size(); ++k) {
+        Eigen::Vector3d q = Eigen::Vector3d::Zero();
+        for (const auto& [v, w] : cons[k].coefficients) q += w * V.row(v).transpose();
+        arap.setConstraintTarget(static_cast<int>(k), q + s * (cons[k].target - q));
+      }
+      arap.solve(G, trial, iterations);
+      if (trial.allFinite() && invertedTriangleFraction(topo, rest, trial) <= kFitMaxFolds) {
+        V = std::move(trial);
+        return s;
+      }
+    }
+    return 0.0;
   }
 
   /// The energy's targets: the model's RL, RA for p (and its correction, for betaStep).
@@ -370,18 +398,25 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
     FitStage stage{name, 0, 0};
     for (int it = 0; it < iterations[si]; ++it) {
       const auto ta = Clock::now();
-      if (!cons.empty()) s.arap.solve(G, V, o.arapIterations);
+      const double reached = s.arapTowards(G, V, rest, cons, o.arapIterations);
       const double arapMs = 1e3 * secondsSince(ta);
       const double miss = meanMiss();
       const auto tb = Clock::now();
+      const ModelParams before = p;
       s.betaStep(groups[si], V, rest, t, o, p);
+      const Points& next = s.evaluator.evaluate(p);
+      if (next.allFinite() && invertedTriangleFraction(s.topo, rest, next) <= kFitMaxFolds) {
+        G = next;
+      } else {
+        p = before;  // the guidance would fold: keep the last good weights
+        if (o.trace) o.trace(name + ": the new weights fold the guidance mesh; kept the last good ones");
+      }
       s.setTargets(rest, p, false);
-      G = s.evaluator.evaluate(p);
       if (o.trace) {
         char line[300];
-        std::snprintf(line, sizeof line, "%s %d: targets missed by %.2f mm after ARAP (%.0f ms); "
-                      "beta, targets and g %.0f ms", name.c_str(), it, miss, arapMs,
-                      1e3 * secondsSince(tb));
+        std::snprintf(line, sizeof line, "%s %d: targets missed by %.2f mm after ARAP (%.0f ms, "
+                      "%.3g of the way); beta, targets and g %.0f ms", name.c_str(), it, miss,
+                      arapMs, reached, 1e3 * secondsSince(tb));
         o.trace(line);
       }
       ++stage.iterations;
@@ -389,10 +424,15 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
     }
     if (si == 2) {
       // Last: onto the targets from the final guidance, then the shell energy itself.
-      if (!cons.empty()) s.arap.solve(G, V, o.arapIterations);
+      s.arapTowards(G, V, rest, cons, o.arapIterations);
       ShellSolveOptions step;
       step.maxIterations = o.shellIterations;
+      const Points beforeShell = V;
       const ShellSolveReport sr = s.solver.solve(V, step);
+      if (!V.allFinite() || invertedTriangleFraction(s.topo, rest, V) > kFitMaxFolds) {
+        V = beforeShell;  // a step that folds the mesh is not taken
+        if (o.trace) o.trace("shell: the step would fold the mesh; kept the mesh before it");
+      }
       if (o.trace) {
         char line[300];
         std::snprintf(line, sizeof line, "shell: E %.4g -> %.4g (S %.3g B %.3g C %.3g), %d steps, "

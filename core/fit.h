@@ -29,6 +29,16 @@
 
 namespace panoman {
 
+/// Limits of the fit's beta steps: every weight stays within +-kFitBetaLimit (the trainer
+/// scales the components so the training poses span [-1, 1]), each step is pulled towards the
+/// current weights by kFitBetaRidge times the mean diagonal of its normal matrix, and weights
+/// whose guidance mesh g(alpha, beta) would fold more than kFitMaxFolds of its triangles
+/// (core/mesh_measure.h invertedTriangleFraction against the rest shape) are refused, keeping
+/// the last good ones: targets no body can reach stretch the mesh, they do not crumple it.
+inline constexpr double kFitBetaLimit = 2.0;
+inline constexpr double kFitBetaRidge = 1e-4;
+inline constexpr double kFitMaxFolds = 1e-3;
+
 /// A point target: a vertex or a joint of the model at `position`.
 struct FitPoint {
   int vertex = -1;  ///< or -1
@@ -65,10 +75,10 @@ FitTargets readFitTargets(const std::string& path, const PanoManModel& model);
 struct FitOptions {
   double lambda = 1e4;        ///< weight of the point constraints (1 / m^2)
   double paramWeight = 1e2;   ///< kappa, weight of the parameter targets
-  int faceIterations = 2;     ///< block coordinate descent iterations per stage
-  int bodyIterations = 4;
-  int handIterations = 2;
-  int arapIterations = 8;     ///< local/global steps per iteration
+  int faceIterations = 1;     ///< block coordinate descent iterations per stage
+  int bodyIterations = 2;
+  int handIterations = 1;
+  int arapIterations = 20;    ///< local/global steps per iteration
   int shellIterations = 1;    ///< Gauss-Newton steps on Eq. 6 at the end
   bool useThetaMlp = true;    ///< initialise beta from theta when the model can
   IkOptions ik;

@@ -252,7 +252,7 @@ void shapeStep(const Problem& P, State& s, const IkOptions& o) {
   b.head<K>() += o.shapePrior * s.alpha;
   A.diagonal().array() += 1e-12;
   const Eigen::Matrix<double, K + 3, 1> dx = -A.ldlt().solve(b);
-  s.alpha += dx.head<K>();
+  s.alpha = (s.alpha + dx.head<K>()).cwiseMax(-kIkAlphaLimit).cwiseMin(kIkAlphaLimit);
   s.pose.rootTranslation += dx.tail<3>();
   setShape(P.model, s);
 }

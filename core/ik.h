@@ -21,6 +21,10 @@
 
 namespace panoman {
 
+/// alpha stays within +-kIkAlphaLimit standard deviations (the training population spans 2.5):
+/// targets no body can reach must not be met by an impossible shape.
+inline constexpr double kIkAlphaLimit = 3.0;
+
 /// One target: exactly one of joint (index into model.jointNames) or vertex is >= 0.
 struct IkTarget {
   int joint = -1;
