@@ -101,6 +101,70 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   const auto bj = nlohmann::json::parse(b.out);
   EXPECT_GT(bj.at("eval_ms").get<double>(), 0.0);
   for (const char* part : {"blend", "mlp", "g"}) EXPECT_TRUE(bj.at("eval_parts_ms").contains(part));
+  EXPECT_GT(bj.at("fit_s").get<double>(), 0.0);
+
+  // fit: joints and a vertex of the neutral pose moved a little, and a parameter target.
+  {
+    const PanoManModel m = loadModel(model);
+    const Points J = m.jointRegressor * m.shapeMean;
+    nlohmann::json c = nlohmann::json::array();
+    for (const char* name : {"pelvis", "neck", "head", "wrist_l", "wrist_r", "ankle_l", "ankle_r"}) {
+      const int k = static_cast<int>(std::find(m.jointNames.begin(), m.jointNames.end(), name) -
+                                     m.jointNames.begin());
+      const double dy = std::string(name) == "wrist_l" ? 0.05 : 0.0;
+      c.push_back({{"joint", name}, {"position", {J(k, 0), J(k, 1) + dy, J(k, 2)}}});
+    }
+    c.push_back({{"vertex", 100}, {"position", {m.shapeMean(100, 0), m.shapeMean(100, 1), m.shapeMean(100, 2)}},
+                 {"weight", 0.5}});
+    c.push_back({{"param", "beta.face.ra.0"}, {"value", 0.3}});
+    testfiles::writeFile(dir / "targets.json", nlohmann::json{{"constraints", c}}.dump());
+    const fs::path fitted = dir / "fitted.glb", report = dir / "fit.json";
+    const auto f = runCli("fit " + shellQuoted(model) + " --targets " +
+                              shellQuoted((dir / "targets.json").string()) + " --out " +
+                              shellQuoted(fitted.string()) + " --report " + shellQuoted(report.string()),
+                          dir);
+    ASSERT_EQ(f.exitCode, 0) << f.err;
+    const TriMesh fm = readMesh(fitted.string());
+    EXPECT_EQ(fm.V.rows(), templ.V.rows());
+    EXPECT_TRUE(fm.V.allFinite());
+    const auto r = nlohmann::json::parse(testfiles::readFile(report));
+    ASSERT_EQ(r.at("constraints").size(), c.size());
+    EXPECT_LT(r.at("residual_mean_mm").get<double>(), 5.0);
+    std::vector<std::string> stages;
+    for (const auto& st : r.at("stages")) stages.push_back(st.at("name"));
+    EXPECT_EQ(stages, (std::vector<std::string>{"ik", "g", "face", "body", "hand"}));
+    EXPECT_EQ(r.at("beta").at("ra").at("face").size(), static_cast<std::size_t>(m.numComponents(kKindRa, kGroupFace)));
+
+    // Bad targets: one line naming the entry, exit 2, nothing written.
+    const fs::path out = dir / "never.obj";
+    auto badTargets = [&](const std::string& body, const std::vector<std::string>& parts) {
+      testfiles::writeFile(dir / "bad.json", body);
+      expectBadInput(runCli("fit " + shellQuoted(model) + " --targets " +
+                                shellQuoted((dir / "bad.json").string()) + " --out " + shellQuoted(out.string()),
+                            dir),
+                     parts);
+      EXPECT_FALSE(fs::exists(out)) << body;
+    };
+    badTargets(R"({"constraints": [{"joint": "tail", "position": [0, 0, 0]}]})",
+               {"bad.json", "constraints[0]", "unknown joint 'tail'"});
+    badTargets(R"({"constraints": [{"vertex": 1, "position": [0, 0, 0]}, {"vertex": 13380, "position": [0, 0, 0]}]})",
+               {"constraints[1]", "out of range"});
+    badTargets(R"({"constraints": [{"vertex": 1, "position": [0, 1e999, 0]}]})", {"bad.json", "1e999"});
+    badTargets(R"({"constraints": []})", {"bad.json", "empty"});
+    badTargets(R"({"constraints": [{"vertex": 1, "position": [0, 0, 0]})", {"bad.json", "malformed JSON"});
+  }
+
+  // eval --fit: fits held-out poses from the 127 feature points.
+  const auto ef = runCli("eval --fit --quick --json " + shellQuoted(model), dir);
+  ASSERT_EQ(ef.exitCode, 0) << ef.err;
+  const auto fj = nlohmann::json::parse(ef.out);
+  EXPECT_EQ(fj.at("fit_feature_points"), 127);
+  for (const char* key : {"fit_feature_mean_mm", "fit_vertex_mean_mm", "fit_seconds_mean",
+                          "fit_twist150_area_ratio", "fit_twist150_area_ratio_lbs"}) {
+    ASSERT_TRUE(fj.contains(key)) << key;
+    EXPECT_TRUE(std::isfinite(fj.at(key).get<double>())) << key;
+    EXPECT_GT(fj.at(key).get<double>(), 0.0) << key;
+  }
 
   // --theta-mlp-from retrains only the theta MLP, on a dataset of the same template.
   const std::string data = (dir / "data").string(), re = (dir / "re.npz").string();
