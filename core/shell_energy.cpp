@@ -334,3 +334,38 @@ ShellEnergyParts ShellEnergy::normalEquations(const Points& V, Eigen::SparseMatr
 }
 
 }  // namespace panoman
+
+namespace panoman {
+
+ShellEnergyParts ShellEnergy::gradient(const Points& V, VectorXd& g, VectorXd* angleErrors) const {
+  if (V.rows() != topo_.numVertices()) throw Error("shell energy: wrong vertex count");
+  const int ne = topo_.numEdges();
+  const auto& E = topo_.edges();
+  const auto& O = topo_.edgeOpposite();
+  g.setZero(3 * static_cast<Index>(topo_.numVertices()));
+  if (angleErrors) angleErrors->resize(ne);
+  ShellEnergyParts parts;
+  for (int e = 0; e < ne; ++e) {
+    const int v[4] = {E(e, 0), E(e, 1), O(e, 0), O(e, 1)};
+    const EdgeLocal x = edgeLocal(V, v[0], v[1], v[2], v[3]);
+    const double il = 1.0 / restLength_[e];
+    const double rs = (x.length - targetLength_[e]) * il;
+    parts.stretch += rs * rs;
+    for (int i = 0; i < 2; ++i) g.segment<3>(3 * v[i]) += rs * il * x.gl[i];
+    const double rb = wrapAngle(x.angle - targetAngle_[e]);
+    if (angleErrors) (*angleErrors)[e] = rb;
+    const double w = bendWeight_[e];
+    parts.bend += w * rb * rb;
+    for (int i = 0; i < 4; ++i) g.segment<3>(3 * v[i]) += w * rb * x.ga[i];
+  }
+  for (const PointConstraint& c : constraints_) {
+    const double s = lambda_ * c.weight;
+    Vec3 p = -c.target;
+    for (const auto& [vi, coef] : c.coefficients) p += coef * point(V, vi);
+    parts.constraint += s * p.squaredNorm();
+    for (const auto& [vi, coef] : c.coefficients) g.segment<3>(3 * vi) += s * coef * p;
+  }
+  return parts;
+}
+
+}  // namespace panoman

@@ -75,6 +75,11 @@ class ShellEnergy {
   /// pattern of pattern()) and g = J^T r (3 #V). Also returns the energy parts at V.
   ShellEnergyParts normalEquations(const Points& V, Eigen::SparseMatrix<double>& H,
                                    Eigen::VectorXd& g) const;
+  /// Energy parts at V and g = J^T r (3 #V, half the gradient of E, as normalEquations gives it)
+  /// without forming J or J^T J: for first-order and quasi-Newton solvers (core/drag_session.h).
+  /// `angleErrors`, when given, receives wrap(a_e(V) - a*_e) per edge (#E, rad).
+  ShellEnergyParts gradient(const Points& V, Eigen::VectorXd& g,
+                            Eigen::VectorXd* angleErrors = nullptr) const;
   /// The pattern of H (values zero).
   const Eigen::SparseMatrix<double>& pattern() const { return pattern_; }
   int patternVersion() const { return patternVersion_; }

@@ -85,6 +85,29 @@ TEST(ShellEnergy, NormalEquationsAreJtJAndJtr) {
   EXPECT_GT(energy.patternVersion(), version);
 }
 
+TEST(ShellEnergy, MatrixFreeGradientIsJtr) {
+  Fixture f;
+  ShellEnergy energy(f.topo, f.mesh.V);
+  const Rla x = computeRla(f.topo, f.mesh.V, f.pose);
+  energy.setTargets(x.rl, x.ra);
+  energy.setConstraints({{{{3, 0.25}, {40, 0.75}}, Eigen::Vector3d(0.3, 0.1, 0), 1.0, "j"},
+                         {{{7, 1.0}}, Eigen::Vector3d(1, 0, 0), 2.0, "v7"}},
+                        3.0);
+  const Points V = testmesh::smoothNoise(f.pose, 0.03, 5);
+  Eigen::VectorXd g, angleErrors;
+  const ShellEnergyParts parts = energy.gradient(V, g, &angleErrors);
+  const Eigen::VectorXd r = energy.residuals(V);
+  const Eigen::VectorXd jtr = energy.jacobian(V).transpose() * r;
+  EXPECT_LT((g - jtr).norm(), 1e-12 * std::max(1.0, jtr.norm()));
+  const ShellEnergyParts direct = energy.energy(V);
+  EXPECT_NEAR(parts.stretch, direct.stretch, 1e-12 * direct.total());
+  EXPECT_NEAR(parts.bend, direct.bend, 1e-12 * direct.total());
+  EXPECT_NEAR(parts.constraint, direct.constraint, 1e-12 * direct.total());
+  const Eigen::VectorXd a = computeDihedralAngles(f.topo, V);
+  for (int e = 0; e < f.topo.numEdges(); ++e)
+    EXPECT_NEAR(angleErrors[e], wrapAngle(a[e] - energy.targetAngles()[e]), 1e-12) << "edge " << e;
+}
+
 TEST(ShellSolver, RecoversThePoseFromAStartFarAway) {
   Fixture f;
   ShellEnergy energy(f.topo, f.mesh.V);
