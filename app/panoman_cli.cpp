@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "app/bench_drag.h"
 #include "app/curve_command.h"
 #include "app/model_commands.h"
 #include "app/progress.h"
@@ -249,6 +250,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
   };
   out.update(app::benchEval(modelPath, templatePath, runs));
   out.update(app::benchSploc(templatePath));
+  out.update(app::benchDrag(modelPath));
   if (json) {
     std::cout << out.dump(2) << "\n";
   } else {
@@ -262,6 +264,14 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
     else
       std::printf("model evaluation (alpha, beta -> vertices): %.2f ms median, parts %s\n",
                   out["eval_ms"].get<double>(), out["eval_parts_ms"].dump().c_str());
+    if (out["drag_step_ms"].is_null())
+      std::printf("drag session: %s\n", out["drag_note"].get<std::string>().c_str());
+    else
+      std::printf("drag session: %.2f ms median update (budget %.0f ms), energy after 10 still "
+                  "updates / converged %.4f; CGAL ARAP %s ms per iteration\n",
+                  out["drag_step_ms"].get<double>(), out["drag_budget_ms"].get<double>(),
+                  out["drag_energy_ratio_10"].get<double>(),
+                  out["arap_cgal_iteration_ms"].dump().c_str());
   }
 }
 

@@ -8,7 +8,7 @@ packages=(
   cmake g++ make pkg-config
   libeigen3-dev libsuitesparse-dev libopenblas0-pthread
   libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
-  libstb-dev libtinygltf-dev assimp-testmodels
+  libstb-dev libtinygltf-dev assimp-testmodels libcgal-dev
 )
 if [[ "${1:-}" == "--tests" ]]; then
   packages+=(libgtest-dev python3-numpy)
