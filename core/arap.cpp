@@ -2,7 +2,6 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 
@@ -16,17 +15,20 @@ using Eigen::Index;
 using Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 
-/// The rotation nearest to S (the polar factor with det +1).
-Matrix3d nearestRotation(const Matrix3d& S) {
-  const Eigen::JacobiSVD<Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Matrix3d U = svd.matrixU();
-  const Matrix3d V = svd.matrixV();
-  Matrix3d R = V * U.transpose();
-  if (R.determinant() < 0) {
-    U.col(2) = -U.col(2);
-    R = V * U.transpose();
+/// The rotation part of A (the R maximising tr(R^T A)), improving the warm start q in place by
+/// the iteration of Müller, Bender, Chentanez & Macklin 2016 ("A robust method to extract the
+/// rotational part of deformations"): q stays a unit quaternion throughout, converges from any
+/// start and, warm-started from the last ARAP iteration's rotation, in one or two steps.
+void rotationPart(const Matrix3d& A, Eigen::Quaterniond& q) {
+  for (int it = 0; it < 20; ++it) {
+    const Matrix3d R = q.toRotationMatrix();
+    const Vec3 num = R.col(0).cross(A.col(0)) + R.col(1).cross(A.col(1)) + R.col(2).cross(A.col(2));
+    const double den = std::abs(R.col(0).dot(A.col(0)) + R.col(1).dot(A.col(1)) + R.col(2).dot(A.col(2)));
+    const Vec3 omega = num / (den + 1e-12);
+    const double w = omega.norm();
+    if (!(w > 1e-9)) break;
+    q = (Eigen::Quaterniond(Eigen::AngleAxisd(w, omega / w)) * q).normalized();
   }
-  return R;
 }
 
 }  // namespace
@@ -43,6 +45,7 @@ struct ArapDeformer::Impl {
   bool factored = false;
   int factorizations = 0;
   std::vector<Matrix3d> R;
+  std::vector<Eigen::Quaterniond> q;  ///< R as quaternions: the warm start of the next local step
 
   Impl(const Topology& t, const Points& ref, int th) : topo(t), threads(std::max(1, th)) {
     const auto& E = t.edges();
@@ -73,6 +76,7 @@ struct ArapDeformer::Impl {
     L.resize(nv, nv);
     L.setFromTriplets(trip.begin(), trip.end());
     R.assign(static_cast<std::size_t>(nv), Matrix3d::Identity());
+    q.assign(static_cast<std::size_t>(nv), Eigen::Quaterniond::Identity());
   }
 
   void factor() {
@@ -100,6 +104,9 @@ ArapDeformer::~ArapDeformer() = default;
 ArapDeformer::ArapDeformer(ArapDeformer&&) noexcept = default;
 ArapDeformer& ArapDeformer::operator=(ArapDeformer&&) noexcept = default;
 int ArapDeformer::factorizations() const { return impl_->factorizations; }
+void ArapDeformer::resetRotations() {
+  std::fill(impl_->q.begin(), impl_->q.end(), Eigen::Quaterniond::Identity());
+}
 
 void ArapDeformer::setConstraints(const std::vector<PointConstraint>& constraints, double lambda) {
   Impl& s = *impl_;
@@ -145,12 +152,14 @@ double ArapDeformer::solve(const Points& G, Points& V, int iterations) {
       const int lo = static_cast<int>(static_cast<std::int64_t>(nv) * c / chunks);
       const int hi = static_cast<int>(static_cast<std::int64_t>(nv) * (c + 1) / chunks);
       for (int i = lo; i < hi; ++i) {
-        Matrix3d S = Matrix3d::Zero();
+        // A = sum_j w_ij (v_i - v_j)(g_i - g_j)^T; R_i maximises tr(R^T A).
+        Matrix3d A = Matrix3d::Zero();
         for (int e : s.incident[static_cast<std::size_t>(i)]) {
           const int j = E(e, 0) == i ? E(e, 1) : E(e, 0);
-          S += s.w[e] * (G.row(i) - G.row(j)).transpose() * (V.row(i) - V.row(j));
+          A += s.w[e] * (V.row(i) - V.row(j)).transpose() * (G.row(i) - G.row(j));
         }
-        s.R[static_cast<std::size_t>(i)] = nearestRotation(S);
+        rotationPart(A, s.q[static_cast<std::size_t>(i)]);
+        s.R[static_cast<std::size_t>(i)] = s.q[static_cast<std::size_t>(i)].toRotationMatrix();
       }
     });
   };

@@ -37,6 +37,9 @@ class ArapDeformer {
   /// meeting the constraints. V is updated in place; returns the energy after the last step.
   double solve(const Points& guidance, Points& V, int iterations);
   int factorizations() const;
+  /// Forgets the rotations kept from the last solve (the local step's warm start), so that the
+  /// next solve depends only on its arguments.
+  void resetRotations();
 
  private:
   struct Impl;

@@ -380,6 +380,7 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   s.setTargets(rest, p, true);
   s.energy.setConstraints(cons, o.lambda);
   if (!cons.empty()) s.arap.setConstraints(cons, o.lambda);
+  s.arap.resetRotations();  // every fit starts afresh: the same targets give the same mesh
   Points G = V;
   auto meanMiss = [&] {
     double sum = 0;
