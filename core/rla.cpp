@@ -44,14 +44,20 @@ Eigen::VectorXd computeDihedralAngles(const Topology& topo, const Points& V) {
   return a;
 }
 
-Rla computeRla(const Topology& topo, const Points& rest, const Points& pose) {
-  const Eigen::VectorXd l0 = computeEdgeLengths(topo, rest);
-  const Eigen::VectorXd a0 = computeDihedralAngles(topo, rest);
+RlaRest computeRlaRest(const Topology& topo, const Points& rest) {
+  return {computeEdgeLengths(topo, rest), computeDihedralAngles(topo, rest)};
+}
+
+Rla computeRla(const Topology& topo, const RlaRest& rest, const Points& pose) {
   Rla x;
-  x.rl = computeEdgeLengths(topo, pose).cwiseQuotient(l0).array() - 1.0;
-  x.ra = computeDihedralAngles(topo, pose) - a0;
+  x.rl = computeEdgeLengths(topo, pose).cwiseQuotient(rest.lengths).array() - 1.0;
+  x.ra = computeDihedralAngles(topo, pose) - rest.angles;
   for (Eigen::Index e = 0; e < x.ra.size(); ++e) x.ra[e] = wrapAngle(x.ra[e]);
   return x;
+}
+
+Rla computeRla(const Topology& topo, const Points& rest, const Points& pose) {
+  return computeRla(topo, computeRlaRest(topo, rest), pose);
 }
 
 Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> edgeLengthGradients(const Topology& topo,

@@ -34,6 +34,16 @@ struct Rla {
 /// rest, pose  #V by 3 positions on the same topology. Precondition: no rest edge has length 0.
 Rla computeRla(const Topology& topo, const Points& rest, const Points& pose);
 
+/// What computeRla needs of the rest shape, for many poses of one rest.
+struct RlaRest {
+  Eigen::VectorXd lengths;  ///< #E, computeEdgeLengths of the rest (m)
+  Eigen::VectorXd angles;   ///< #E, computeDihedralAngles of the rest (rad)
+};
+RlaRest computeRlaRest(const Topology& topo, const Points& rest);
+
+/// computeRla(topo, rest, pose) with the rest's part computed once (the same values).
+Rla computeRla(const Topology& topo, const RlaRest& rest, const Points& pose);
+
 /// Gradient of each edge's length with respect to its two end points.
 ///   returns #E by 6: columns 0-2 are d l / d x(edges(e,0)), columns 3-5 d l / d x(edges(e,1)).
 Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> edgeLengthGradients(const Topology& topo,
