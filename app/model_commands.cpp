@@ -174,14 +174,20 @@ void runBuildModel(const BuildModelArgs& a) {
         m.inputs, m.hidden, m.coefficients, m.outputs, m.bestEpoch, m.epochs,
         m.validationResidual, m.validationWithMlp, m.validationProjected, m.seconds);
   const ThetaMlpReport& t = report.thetaMlp;
-  if (t.trained)
+  const ThetaMlpVertexFigures& tv = t.validationBodyVertices;
+  if (t.trained) {
     std::printf(
         "theta mlp: %d -> %d -> %d -> %d; best epoch %d of %d; validation MSE of beta %.4g "
         "(predicting the mean %.4g, zero %.4g) in %.1f s (beta fits %.1f s)\n",
         t.inputs, t.hidden[0], t.hidden[1], t.outputs, t.bestEpoch, t.epochs, t.validation.mse,
         t.validation.mseMean, t.validation.mseZero, t.seconds, t.fitSeconds);
-  else if (!t.note.empty())
+    std::printf(
+        "theta mlp on %d validation body samples: %.2f mm from the fitted beta's vertices (max "
+        "%.1f mm; the mean beta %.2f mm)\n",
+        tv.samples, tv.meanMm, tv.maxMm, tv.meanMmMeanBeta);
+  } else if (!t.note.empty()) {
     std::printf("theta mlp: %s\n", t.note.c_str());
+  }
 }
 
 void runPose(const PoseArgs& a) {

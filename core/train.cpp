@@ -6,9 +6,11 @@
 #include <cmath>
 #include <ctime>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
+#include <tuple>
 
 #include "core/beta_fit.h"
 #include "core/error.h"
@@ -544,44 +546,47 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
   columns.insert(columns.end(), validation.begin(), validation.end());
   const int fitCols = nTrain + nMirror, cols = static_cast<int>(columns.size());
 
-  // alpha of every identity's rest (and of its mirror image).
-  std::array<std::vector<VectorXd>, kModelGroups> alpha, alphaMirrored;
-  for (int g = 0; g < kModelGroups; ++g) {
-    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
-    for (int id = 0; id < s.identities; ++id) {
-      const Points rest = s.identityRest(id, nv);
-      alpha[g].push_back(fitAlpha(m, rest));
-      if (!mirror.empty()) alphaMirrored[g].push_back(fitAlpha(m, mirrored(rest, mirror.vertices)));
-    }
+  // Inputs and targets, one rest shape (identity, mirrored or not) at a time so that it is
+  // measured once: alpha of the rest (least squares on the shape basis), and of each of its
+  // samples the theta row and the robust beta fit of its RL / RA against the rest.
+  std::map<std::tuple<int, int, bool>, std::vector<int>> byRest;
+  for (int c = 0; c < cols; ++c) {
+    const Column& col = columns[static_cast<std::size_t>(c)];
+    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(col.subset)];
+    byRest[{col.subset, s.identity[static_cast<std::size_t>(col.sample)], col.mirrored}].push_back(
+        c);
   }
-
-  // Inputs and targets: RL / RA of each sample against its rest, the robust beta fit.
+  const std::vector<std::pair<const std::tuple<int, int, bool>, std::vector<int>>> rests(
+      byRest.begin(), byRest.end());
   const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
   const Index D = kModelShapeComponents + thetaCols - 3;
   Index S = 0;
   for (int k = 0; k < kModelKinds; ++k)
     for (int g = 0; g < kModelGroups; ++g) S += m.numComponents(k, g);
   MatrixXf X(D, cols), T(S, cols);
-  parallelFor(cols, o.threads, "theta beta fit", o.progress, [&](int c) {
-    const Column& col = columns[static_cast<std::size_t>(c)];
-    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(col.subset)];
-    const int id = s.identity[static_cast<std::size_t>(col.sample)];
-    VectorXd theta = Eigen::Map<const VectorXf>(
-                         s.theta.data() + static_cast<std::size_t>(col.sample) * thetaCols, thetaCols)
-                         .cast<double>();
-    Points rest = s.restOf(col.sample, nv), V = s.sample(col.sample, nv);
-    if (col.mirrored) {
-      rest = mirrored(rest, mirror.vertices);
-      V = mirrored(V, mirror.vertices);
-      theta = mirror.theta(theta);
+  parallelFor(static_cast<int>(rests.size()), o.threads, "theta beta fit", o.progress, [&](int k) {
+    const auto& [key, list] = rests[static_cast<std::size_t>(k)];
+    const auto& [g, id, flip] = key;
+    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
+    Points rest = s.identityRest(id, nv);
+    if (flip) rest = mirrored(rest, mirror.vertices);
+    const VectorXd alpha = fitAlpha(m, rest);
+    const RlaRest restRla = computeRlaRest(topo, rest);
+    for (const int c : list) {
+      const int i = columns[static_cast<std::size_t>(c)].sample;
+      VectorXd theta =
+          Eigen::Map<const VectorXf>(s.theta.data() + static_cast<std::size_t>(i) * thetaCols,
+                                     thetaCols)
+              .cast<double>();
+      const Points V = flip ? mirrored(s.sample(i, nv), mirror.vertices) : s.sample(i, nv);
+      if (flip) theta = mirror.theta(theta);
+      const Rla rla = computeRla(topo, restRla, V);
+      ModelParams p = neutralParams(m);
+      fitRl.fit(rla.rl, p, true);
+      fitRa.fit(rla.ra, p, true);
+      X.col(c) = thetaMlpInput(alpha, theta).cast<float>();
+      T.col(c) = concatenatedBeta(p);
     }
-    const Rla rla = computeRla(topo, rest, V);
-    ModelParams p = neutralParams(m);
-    fitRl.fit(rla.rl, p, true);
-    fitRa.fit(rla.ra, p, true);
-    const VectorXd& a = (col.mirrored ? alphaMirrored : alpha)[col.subset][static_cast<std::size_t>(id)];
-    X.col(c) = thetaMlpInput(a, theta).cast<float>();
-    T.col(c) = concatenatedBeta(p);
   });
   r.fitSeconds = secondsSince(start);
 
@@ -632,6 +637,39 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
     f->mseZero /= n;
   }
   r.validation = all;
+
+  // In vertex distances: the model at the MLP's beta against the model at the fitted beta (the
+  // same alpha), on the first validation body samples; and at the mean beta for comparison.
+  {
+    ModelEvaluator evaluator(m);
+    auto params = [&](const VectorXd& alpha, const VectorXd& beta) {
+      ModelParams p;
+      p.alpha = alpha;
+      Index at = 0;
+      for (int k = 0; k < kModelKinds; ++k)
+        for (int g = 0; g < kModelGroups; ++g) {
+          p.beta[k][g] = beta.segment(at, m.numComponents(k, g));
+          at += m.numComponents(k, g);
+        }
+      return p;
+    };
+    ThetaMlpVertexFigures& v = r.validationBodyVertices;
+    for (int c = fitCols; c < cols && v.samples < kThetaMlpVertexSamples; ++c) {
+      const Column& col = columns[static_cast<std::size_t>(c)];
+      if (col.subset != kGroupBody) continue;
+      const VectorXd alpha = X.col(c).head(kModelShapeComponents).cast<double>();
+      const Points fitted = evaluator.evaluate(params(alpha, T.col(c).cast<double>()));
+      const Points predicted = evaluator.evaluate(params(alpha, net.forward(X.col(c).cast<double>())));
+      const Points average = evaluator.evaluate(params(alpha, mean));
+      const AlignedError e = rigidAlignedError(predicted, fitted);
+      ++v.samples;
+      v.meanMm += 1e3 * e.mean;
+      v.maxMm = std::max(v.maxMm, 1e3 * e.max);
+      v.meanMmMeanBeta += 1e3 * rigidAlignedError(average, fitted).mean;
+    }
+    v.meanMm /= std::max(1, v.samples);
+    v.meanMmMeanBeta /= std::max(1, v.samples);
+  }
   r.trained = true;
   r.note.clear();
   r.hidden = o.thetaMlpHidden;
@@ -878,6 +916,11 @@ nlohmann::json toJson(const TrainReport& r) {
                  {"mean_support_m", x.meanSupport_m}});
   const MlpReport& m = r.mlp;
   const ThetaMlpReport& t = r.thetaMlp;
+  const ThetaMlpVertexFigures& tv = t.validationBodyVertices;
+  const nlohmann::json vertices = {{"samples", tv.samples},
+                                   {"mean_mm", tv.meanMm},
+                                   {"max_mm", tv.maxMm},
+                                   {"mean_mm_mean_beta", tv.meanMmMeanBeta}};
   auto figures = [](const ThetaMlpFigures& f) -> nlohmann::json {
     return {{"samples", f.samples}, {"mse", f.mse}, {"mse_mean", f.mseMean}, {"mse_zero", f.mseZero}};
   };
@@ -896,6 +939,7 @@ nlohmann::json toJson(const TrainReport& r) {
                                     {"validation_samples", t.validationSamples},
                                     {"validation", figures(t.validation)},
                                     {"validation_by_subset", bySubset},
+                                    {"validation_body_vertices", vertices},
                                     {"fit_seconds", t.fitSeconds},
                                     {"seconds", t.seconds}};
   return {{"shape_explained_variance", r.shapeExplainedVariance},

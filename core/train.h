@@ -65,10 +65,12 @@ struct TrainOptions {
   int thetaMlpEpochs = 60;            ///< at most; the best epoch on the validation split is kept
   int thetaMlpBatch = 64;
   double thetaMlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
-  double thetaMlpWeightDecay = 1e-4;   ///< decoupled (AdamW)
+  double thetaMlpWeightDecay = 0.1;    ///< decoupled (AdamW); 1e-4 gave 4 % more validation MSE
   double thetaMlpValidation = 0.1;     ///< fraction of each subset held out for early stopping
   /// Also train on the training samples mirrored through x = 0 (joints, expressions and mesh
-  /// left and right swapped), when the template is mirror symmetric.
+  /// left and right swapped), when the template is mirror symmetric and theta has the face rig's
+  /// expressions (in expressionNames() order). It lowers the validation MSE by about 14 % on the
+  /// built-in data but doubles the beta fits, over the time budget: off by default.
   bool thetaMlpMirror = false;
   std::uint64_t seed = 1;
   int threads = 2;
@@ -107,6 +109,18 @@ struct ThetaMlpFigures {
   double mseZero = 0;  ///< predicting beta = 0 (the rest pose)
 };
 
+/// Validation body samples the theta MLP's report measures in vertex distances.
+inline constexpr int kThetaMlpVertexSamples = 20;
+
+/// Mean vertex distance (mm, after rigid alignment) between the model evaluated at the theta
+/// MLP's beta and at the sample's fitted beta (same alpha, MLP correction included), over the
+/// first kThetaMlpVertexSamples validation body samples; the largest distance; and the mean
+/// distance when the training samples' mean beta is predicted instead.
+struct ThetaMlpVertexFigures {
+  int samples = 0;
+  double meanMm = 0, maxMm = 0, meanMmMeanBeta = 0;
+};
+
 struct ThetaMlpReport {
   bool trained = false;
   std::string note;  ///< why no theta MLP was trained; empty when one was
@@ -117,6 +131,7 @@ struct ThetaMlpReport {
   int trainSamples = 0, mirroredSamples = 0, validationSamples = 0;
   ThetaMlpFigures validation;                              ///< all validation samples
   std::array<ThetaMlpFigures, kModelGroups> validationBySubset;  ///< body, face, hand
+  ThetaMlpVertexFigures validationBodyVertices;
   double fitSeconds = 0;  ///< RL / RA and the robust beta fit of every sample
   double seconds = 0;     ///< in all
 };
@@ -180,7 +195,8 @@ TrainOptions quickTrainOptions();
 
 /// JSON of a report (for build-model's summary and meta files); "theta_mlp" holds
 /// ThetaMlpReport, with "validation" and "validation_by_subset" {"samples", "mse", "mse_mean",
-/// "mse_zero"} (ThetaMlpFigures).
+/// "mse_zero"} (ThetaMlpFigures) and "validation_body_vertices" {"samples", "mean_mm", "max_mm",
+/// "mean_mm_mean_beta"} (ThetaMlpVertexFigures).
 nlohmann::json toJson(const TrainReport& report);
 
 }  // namespace panoman

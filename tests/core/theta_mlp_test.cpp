@@ -163,6 +163,10 @@ TEST(ThetaMlp, TrainedOnTheQuickDatasetBeatsTheBaselines) {
             data.subsets[0].samples + data.subsets[1].samples + data.subsets[2].samples);
   EXPECT_TRUE(std::isfinite(r.validation.mse));
   EXPECT_GT(r.validation.mseZero, 0.0);
+  EXPECT_EQ(r.validationBodyVertices.samples,
+            std::min(kThetaMlpVertexSamples, r.validationBySubset[kGroupBody].samples));
+  EXPECT_TRUE(std::isfinite(r.validationBodyVertices.meanMm));
+  EXPECT_GE(r.validationBodyVertices.maxMm, r.validationBodyVertices.meanMm);
   const nlohmann::json j = toJson(report);
   EXPECT_EQ(j["theta_mlp"]["hidden"], nlohmann::json(options.thetaMlpHidden));
   EXPECT_TRUE(j["theta_mlp"]["validation"].contains("mse_mean"));
