@@ -22,8 +22,8 @@ struct BuildModelArgs {
   int mlpEpochs = -1, mlpHidden = -1;
   double mlpClip = -1;
   std::string mlpFrom;  ///< retrain only the MLP of this model
-  std::string thetaMlpFrom;  ///< retrain only the theta -> beta MLP of this model
-  int thetaMlpEpochs = -1;   ///< -1: the default
+  std::string thetaMlpFrom;         ///< retrain only the theta -> beta MLP of this model
+  int thetaMlpEpochs = -1;          ///< -1: the default
   std::vector<int> thetaMlpHidden;  ///< two widths; empty: the default; a 0: no theta MLP
   int thetaMlpMirror = -1;          ///< 0 / 1: train without / with mirrored samples; -1: default
 };

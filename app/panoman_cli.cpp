@@ -357,13 +357,15 @@ int main(int argc, char** argv) {
                     "Keep this model's shape and components, retrain only its MLP");
   build->add_option("--theta-mlp-from", buildArgs.thetaMlpFrom,
                     "Keep everything of this model, retrain only its theta -> beta MLP on --data");
-  build->add_option("--theta-mlp-hidden", buildArgs.thetaMlpHidden,
-                    "Widths of the theta MLP's two hidden layers (400,600; 0: no theta MLP)")
+  build
+      ->add_option("--theta-mlp-hidden", buildArgs.thetaMlpHidden,
+                   "Widths of the theta MLP's two hidden layers (400,600; 0: no theta MLP)")
       ->delimiter(',');
   build->add_option("--theta-mlp-epochs", buildArgs.thetaMlpEpochs, "Theta MLP training epochs")
       ->check(CLI::Range(0, 100000));
-  build->add_option("--theta-mlp-mirror", buildArgs.thetaMlpMirror,
-                    "1: also train the theta MLP on mirrored samples, 0: not")
+  build
+      ->add_option("--theta-mlp-mirror", buildArgs.thetaMlpMirror,
+                   "1: also train the theta MLP on mirrored samples, 0: not")
       ->check(CLI::Range(0, 1));
   build->add_option("--seed", buildArgs.seed, "Random seed")->check(CLI::NonNegativeNumber);
   build->add_option("--threads", buildArgs.threads, "Worker threads")->check(CLI::Range(1, 64));

@@ -209,8 +209,8 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T0, const MatrixXf& Xv, const
   int t = 0;
   for (int epoch = 0; epoch < o.epochs; ++epoch) {
     const double phase = static_cast<double>(epoch) / std::max(1, o.epochs);
-    const auto lr = static_cast<float>(o.learningRate *
-                                       (0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * phase))));
+    const auto lr =
+        static_cast<float>(o.learningRate * (0.05 + 0.95 * 0.5 * (1 + std::cos(M_PI * phase))));
     std::shuffle(order.begin(), order.end(), rng);
     for (Index start = 0; start < N; start += B) {
       const Index len = std::min(B, N - start);
@@ -378,12 +378,16 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
       floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
     }
     R.resize(0, 0);
-    const MlpFit fit = trainMlp(Xin.leftCols(fitCols), C.leftCols(fitCols), Xin.rightCols(nVal),
-                                C.rightCols(nVal),
-                                {.hidden = {o.mlpHidden}, .epochs = o.mlpEpochs,
-                                 .batch = o.mlpBatch, .learningRate = o.mlpLearningRate,
-                                 .weightDecay = o.mlpWeightDecay, .seed = o.seed * 7919 + 17,
-                                 .stage = "mlp", .progress = o.progress});
+    const MlpFit fit =
+        trainMlp(Xin.leftCols(fitCols), C.leftCols(fitCols), Xin.rightCols(nVal), C.rightCols(nVal),
+                 {.hidden = {o.mlpHidden},
+                  .epochs = o.mlpEpochs,
+                  .batch = o.mlpBatch,
+                  .learningRate = o.mlpLearningRate,
+                  .weightDecay = o.mlpWeightDecay,
+                  .seed = o.seed * 7919 + 17,
+                  .stage = "mlp",
+                  .progress = o.progress});
     ModelMlp& mlp = m.mlp;
     mlp.w1 = fit.net.w[0].cast<double>();
     mlp.b1 = fit.net.b[0].col(0).cast<double>();
@@ -476,7 +480,8 @@ struct ThetaMirror {
 ThetaMirror thetaMirror(const PanoManModel& m) {
   ThetaMirror mirror;
   if (m.thetaMlp.expressions != static_cast<int>(expressionNames().size())) return {};
-  for (int k = 0; k < m.thetaMlp.expressions; ++k) mirror.expressions.push_back(mirrorExpression(k));
+  for (int k = 0; k < m.thetaMlp.expressions; ++k)
+    mirror.expressions.push_back(mirrorExpression(k));
   for (const std::string& name : m.jointNames) {
     std::string partner = name;
     const std::size_t n = name.size();
@@ -574,10 +579,9 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
     const RlaRest restRla = computeRlaRest(topo, rest);
     for (const int c : list) {
       const int i = columns[static_cast<std::size_t>(c)].sample;
-      VectorXd theta =
-          Eigen::Map<const VectorXf>(s.theta.data() + static_cast<std::size_t>(i) * thetaCols,
-                                     thetaCols)
-              .cast<double>();
+      VectorXd theta = Eigen::Map<const VectorXf>(
+                           s.theta.data() + static_cast<std::size_t>(i) * thetaCols, thetaCols)
+                           .cast<double>();
       const Points V = flip ? mirrored(s.sample(i, nv), mirror.vertices) : s.sample(i, nv);
       if (flip) theta = mirror.theta(theta);
       const Rla rla = computeRla(topo, restRla, V);
@@ -605,9 +609,14 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
   const int nVal = cols - fitCols;
   const MlpFit fit =
       trainMlp(Xn.leftCols(fitCols), T.leftCols(fitCols), Xn.rightCols(nVal), T.rightCols(nVal),
-               {.hidden = o.thetaMlpHidden, .epochs = o.thetaMlpEpochs, .batch = o.thetaMlpBatch,
-                .learningRate = o.thetaMlpLearningRate, .weightDecay = o.thetaMlpWeightDecay,
-                .seed = o.seed * 7919 + 31, .stage = "theta mlp", .progress = o.progress});
+               {.hidden = o.thetaMlpHidden,
+                .epochs = o.thetaMlpEpochs,
+                .batch = o.thetaMlpBatch,
+                .learningRate = o.thetaMlpLearningRate,
+                .weightDecay = o.thetaMlpWeightDecay,
+                .seed = o.seed * 7919 + 31,
+                .stage = "theta mlp",
+                .progress = o.progress});
   net.w1 = fit.net.w[0].cast<double>();
   net.b1 = fit.net.b[0].col(0).cast<double>();
   net.w2 = fit.net.w[1].cast<double>();
@@ -629,8 +638,8 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
       f->mseZero += t.squaredNorm();
     }
   }
-  for (ThetaMlpFigures* f : {&all, &r.validationBySubset[0], &r.validationBySubset[1],
-                             &r.validationBySubset[2]}) {
+  for (ThetaMlpFigures* f :
+       {&all, &r.validationBySubset[0], &r.validationBySubset[1], &r.validationBySubset[2]}) {
     const double n = static_cast<double>(std::max(1, f->samples)) * static_cast<double>(S);
     f->mse /= n;
     f->mseMean /= n;
@@ -659,7 +668,8 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
       if (col.subset != kGroupBody) continue;
       const VectorXd alpha = X.col(c).head(kModelShapeComponents).cast<double>();
       const Points fitted = evaluator.evaluate(params(alpha, T.col(c).cast<double>()));
-      const Points predicted = evaluator.evaluate(params(alpha, net.forward(X.col(c).cast<double>())));
+      const Points predicted =
+          evaluator.evaluate(params(alpha, net.forward(X.col(c).cast<double>())));
       const Points average = evaluator.evaluate(params(alpha, mean));
       const AlignedError e = rigidAlignedError(predicted, fitted);
       ++v.samples;
@@ -922,7 +932,8 @@ nlohmann::json toJson(const TrainReport& r) {
                                    {"max_mm", tv.maxMm},
                                    {"mean_mm_mean_beta", tv.meanMmMeanBeta}};
   auto figures = [](const ThetaMlpFigures& f) -> nlohmann::json {
-    return {{"samples", f.samples}, {"mse", f.mse}, {"mse_mean", f.mseMean}, {"mse_zero", f.mseZero}};
+    return {
+        {"samples", f.samples}, {"mse", f.mse}, {"mse_mean", f.mseMean}, {"mse_zero", f.mseZero}};
   };
   nlohmann::json bySubset;
   for (int g = 0; g < kModelGroups; ++g)

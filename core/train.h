@@ -62,7 +62,7 @@ struct TrainOptions {
   /// The theta -> beta MLP (ThetaMlp): the widths of its two hidden ReLU layers (the paper's 400
   /// and 600); empty or holding a 0: no theta MLP.
   std::vector<int> thetaMlpHidden = {400, 600};
-  int thetaMlpEpochs = 60;            ///< at most; the best epoch on the validation split is kept
+  int thetaMlpEpochs = 60;  ///< at most; the best epoch on the validation split is kept
   int thetaMlpBatch = 64;
   double thetaMlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
   double thetaMlpWeightDecay = 0.1;    ///< decoupled (AdamW); 1e-4 gave 4 % more validation MSE
@@ -129,7 +129,7 @@ struct ThetaMlpReport {
   int epochs = 0, bestEpoch = 0;
   /// Training columns: the training samples, plus their mirror images (mirroredSamples of them).
   int trainSamples = 0, mirroredSamples = 0, validationSamples = 0;
-  ThetaMlpFigures validation;                              ///< all validation samples
+  ThetaMlpFigures validation;                                    ///< all validation samples
   std::array<ThetaMlpFigures, kModelGroups> validationBySubset;  ///< body, face, hand
   ThetaMlpVertexFigures validationBodyVertices;
   double fitSeconds = 0;  ///< RL / RA and the robust beta fit of every sample

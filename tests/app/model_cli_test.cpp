@@ -105,10 +105,10 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   // --theta-mlp-from retrains only the theta MLP, on a dataset of the same template.
   const std::string data = (dir / "data").string(), re = (dir / "re.npz").string();
   ASSERT_EQ(runCli("synth --quick --out " + shellQuoted(data), dir).exitCode, 0);
-  const auto retrained = runCli("build-model --quick --theta-mlp-from " + shellQuoted(model) +
-                                    " --data " + shellQuoted(data) +
-                                    " --theta-mlp-hidden 8,12 --out " + shellQuoted(re),
-                                dir);
+  const auto retrained =
+      runCli("build-model --quick --theta-mlp-from " + shellQuoted(model) + " --data " +
+                 shellQuoted(data) + " --theta-mlp-hidden 8,12 --out " + shellQuoted(re),
+             dir);
   ASSERT_EQ(retrained.exitCode, 0) << retrained.err;
   EXPECT_NE(retrained.out.find("theta mlp: 215 -> 8 -> 12"), std::string::npos) << retrained.out;
   const auto reInfo = nlohmann::json::parse(runCli("info --json " + shellQuoted(re), dir).out);
@@ -205,10 +205,9 @@ TEST(ModelCli, BadInputIsRejectedWithOneLine) {
   const std::string from = "build-model --theta-mlp-from " + shellQuoted(model);
   const std::string to = " --out " + shellQuoted(built);
   expectBadInput(runCli(from + to, dir), {"--theta-mlp-from", "--data"});
-  expectBadInput(runCli(from + " --mlp-from " + shellQuoted(model) + " --data " +
-                            shellQuoted(data) + to,
-                        dir),
-                 {"--mlp-from", "--theta-mlp-from"});
+  expectBadInput(
+      runCli(from + " --mlp-from " + shellQuoted(model) + " --data " + shellQuoted(data) + to, dir),
+      {"--mlp-from", "--theta-mlp-from"});
   {
     const std::string sphere = (dir / "sphere.npz").string();
     saveModel(sphere, testmodel::syntheticModel(testmesh::icosphere(1), {}, 4));
@@ -224,12 +223,10 @@ TEST(ModelCli, BadInputIsRejectedWithOneLine) {
     expectBadInput(runCli(from + " --data " + shellQuoted(bare.string()) + to, dir),
                    {"hand/theta.npy", "missing"});
   }
-  expectBadInput(
-      runCli(from + " --data " + shellQuoted(data) + " --theta-mlp-hidden 0" + to, dir),
-      {"no theta MLP"});
-  expectBadInput(runCli("build-model --theta-mlp-from " +
-                            shellQuoted((dir / "none.npz").string()) + " --data " +
-                            shellQuoted(data) + to,
+  expectBadInput(runCli(from + " --data " + shellQuoted(data) + " --theta-mlp-hidden 0" + to, dir),
+                 {"no theta MLP"});
+  expectBadInput(runCli("build-model --theta-mlp-from " + shellQuoted((dir / "none.npz").string()) +
+                            " --data " + shellQuoted(data) + to,
                         dir),
                  {"none.npz"});
   EXPECT_FALSE(fs::exists(built));

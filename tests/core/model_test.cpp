@@ -265,7 +265,9 @@ TEST(ModelFile, RejectsDamagedFiles) {
     expectRejected(dir, good, resized("theta_mlp_w1", {0, d}), "theta_mlp_w1", "no hidden units");
     expectRejected(
         dir, good,
-        [&](NpzArchive& a) { a["theta_mlp_expressions"] = NpyArray::scalarInt32(t.expressions + 1); },
+        [&](NpzArchive& a) {
+          a["theta_mlp_expressions"] = NpyArray::scalarInt32(t.expressions + 1);
+        },
         "theta_mlp_input_offset", "#X does not match the inputs");
     expectRejected(
         dir, good, [&](NpzArchive& a) { a["theta_mlp_expressions"] = NpyArray::scalarInt32(-1); },
@@ -276,7 +278,8 @@ TEST(ModelFile, RejectsDamagedFiles) {
           [&](NpzArchive& a) {
             std::vector<float> f = a.at("theta_mlp_input_scale").asFloats();
             f[1] = bad;
-            a["theta_mlp_input_scale"] = NpyArray::fromFloats(f, a.at("theta_mlp_input_scale").shape);
+            a["theta_mlp_input_scale"] =
+                NpyArray::fromFloats(f, a.at("theta_mlp_input_scale").shape);
           },
           "theta_mlp_input_scale", "scale not positive");
   }

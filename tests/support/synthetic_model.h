@@ -89,7 +89,8 @@ inline PanoManModel syntheticModel(const TriMesh& mesh, const SynthSizes& s, uns
     const int outputs = 2 * (s.k[0] + s.k[1] + s.k[2]);
     t.expressions = s.expressions;
     t.inputOffset = randomDense(d, 1, 0.1, rng);
-    t.inputScale = randomDense(d, 1, 0.1, rng).unaryExpr([](double x) { return q(std::abs(x) + 0.5); });
+    t.inputScale =
+        randomDense(d, 1, 0.1, rng).unaryExpr([](double x) { return q(std::abs(x) + 0.5); });
     t.w1 = randomDense(s.thetaHidden[0], d, 0.5, rng);
     t.b1 = randomDense(s.thetaHidden[0], 1, 0.5, rng);
     t.w2 = randomDense(s.thetaHidden[1], s.thetaHidden[0], 0.5, rng);
