@@ -380,14 +380,8 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
     R.resize(0, 0);
     const MlpFit fit =
         trainMlp(Xin.leftCols(fitCols), C.leftCols(fitCols), Xin.rightCols(nVal), C.rightCols(nVal),
-                 {.hidden = {o.mlpHidden},
-                  .epochs = o.mlpEpochs,
-                  .batch = o.mlpBatch,
-                  .learningRate = o.mlpLearningRate,
-                  .weightDecay = o.mlpWeightDecay,
-                  .seed = o.seed * 7919 + 17,
-                  .stage = "mlp",
-                  .progress = o.progress});
+                 MlpSettings{{o.mlpHidden}, o.mlpEpochs, o.mlpBatch, o.mlpLearningRate,
+                             o.mlpWeightDecay, o.seed * 7919 + 17, "mlp", o.progress});
     ModelMlp& mlp = m.mlp;
     mlp.w1 = fit.net.w[0].cast<double>();
     mlp.b1 = fit.net.b[0].col(0).cast<double>();
@@ -609,14 +603,9 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
   const int nVal = cols - fitCols;
   const MlpFit fit =
       trainMlp(Xn.leftCols(fitCols), T.leftCols(fitCols), Xn.rightCols(nVal), T.rightCols(nVal),
-               {.hidden = o.thetaMlpHidden,
-                .epochs = o.thetaMlpEpochs,
-                .batch = o.thetaMlpBatch,
-                .learningRate = o.thetaMlpLearningRate,
-                .weightDecay = o.thetaMlpWeightDecay,
-                .seed = o.seed * 7919 + 31,
-                .stage = "theta mlp",
-                .progress = o.progress});
+               MlpSettings{o.thetaMlpHidden, o.thetaMlpEpochs, o.thetaMlpBatch,
+                           o.thetaMlpLearningRate, o.thetaMlpWeightDecay, o.seed * 7919 + 31,
+                           "theta mlp", o.progress});
   net.w1 = fit.net.w[0].cast<double>();
   net.b1 = fit.net.b[0].col(0).cast<double>();
   net.w2 = fit.net.w[1].cast<double>();
