@@ -87,6 +87,7 @@ nlohmann::json benchDrag(const std::string& modelPath) {
 
   session.refine();
   const double refineMs = session.lastStats().ms;
+  const int refineIterations = session.lastStats().iterations;
   const double refined = session.energy().total();
   double pinError = 0;
   for (int p : pins) pinError = std::max(pinError, (after10.row(p) - guidance.row(p)).norm());
@@ -105,6 +106,7 @@ nlohmann::json benchDrag(const std::string& modelPath) {
       {"drag_handle_error_mm", 1e3 * (after10.row(hand).transpose() - drag.back()).norm()},
       {"drag_pin_max_error_mm", 1e3 * pinError},
       {"drag_refine_ms", refineMs},
+      {"drag_refine_iterations", refineIterations},
       {"drag_refine_energy_ratio", refined / reference},
       {"drag_pins", pins.size()},
       {"drag_model", path},

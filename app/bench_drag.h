@@ -21,7 +21,8 @@ namespace panoman::app {
 ///   drag_energy_10, drag_converged_energy, drag_converged_iterations, drag_converged_ms
 ///   drag_handle_error_mm    the hand's distance to its target after the 10 still updates
 ///   drag_pin_max_error_mm   the largest distance of a pin from where it was pinned
-///   drag_refine_ms, drag_refine_energy_ratio   refine() after the still updates
+///   drag_refine_ms, drag_refine_iterations, drag_refine_energy_ratio   refine() after the still
+///                           updates (its first call also makes ShellSolver's symbolic analysis)
 ///   arap_cgal_preprocess_ms, arap_cgal_iteration_ms (median of one iteration per frame on the
 ///   same path), arap_cgal_shell_energy_ratio (the shell energy of ARAP's mesh after the path
 ///   and 10 still iterations / the converged one)

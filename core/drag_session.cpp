@@ -115,8 +115,9 @@ struct DragSession::Impl {
   std::vector<double> rho;
   int first = 0, count = 0;
   bool converged = false;
-  // Measured costs (ms) of one evaluation and of one direction (two-loop and solve with M).
-  double evalMs = 0, directionMs = 0;
+  // Expected costs (ms) of one evaluation and of one direction (two-loop and solve with M): the
+  // larger of a running average and the last one, so that a slower machine is noticed at once.
+  double evalMs = 0, directionMs = 0, evalAverage = 0, directionAverage = 0;
   std::optional<ShellSolver> solver;
   // Scratch.
   Eigen::MatrixXd rhs, sol;
@@ -132,7 +133,11 @@ struct DragSession::Impl {
     parts = energy.gradient(V, g, &angleError);
     noteEval(msSince(t));
   }
-  void noteEval(double ms) { evalMs = evalMs > 0 ? 0.7 * evalMs + 0.3 * ms : ms; }
+  static void note(double ms, double& average, double& expected) {
+    average = average > 0 ? 0.7 * average + 0.3 * ms : ms;
+    expected = std::max(average, ms);
+  }
+  void noteEval(double ms) { note(ms, evalAverage, evalMs); }
 
   void buildShellMatrix(const Points& r) {
     rest = r;
@@ -198,26 +203,30 @@ struct DragSession::Impl {
       z += (alpha[static_cast<std::size_t>(i)] - beta) * S[static_cast<std::size_t>(j)];
     }
     const double ms = msSince(t);
-    directionMs = directionMs > 0 ? 0.7 * directionMs + 0.3 * ms : ms;
+    note(ms, directionAverage, directionMs);
   }
 
-  void pushPair(VectorXd s, VectorXd y) {
-    const double sy = s.dot(y);
-    if (!(sy > 1e-12 * s.norm() * y.norm())) return;  // no positive curvature: skip
+  /// Adds the pair s = trial - V, y = gTrial - g, written straight into the ring's next slot
+  /// (no allocation); a pair without positive curvature is skipped.
+  void pushPair() {
     const int m = options.history;
     if (static_cast<int>(S.size()) < m) {
       S.resize(static_cast<std::size_t>(m));
       Y.resize(static_cast<std::size_t>(m));
       rho.resize(static_cast<std::size_t>(m));
     }
-    const int j = count < m ? (first + count) % m : first;
-    if (count < m)
-      ++count;
-    else
+    if (count == m) {  // the slot of the oldest pair is overwritten
       first = (first + 1) % m;
-    S[static_cast<std::size_t>(j)] = std::move(s);
-    Y[static_cast<std::size_t>(j)] = std::move(y);
-    rho[static_cast<std::size_t>(j)] = 1.0 / sy;
+      --count;
+    }
+    const auto j = static_cast<std::size_t>((first + count) % m);
+    S[j] = Eigen::Map<const VectorXd>(trial.data(), trial.size()) -
+           Eigen::Map<const VectorXd>(V.data(), V.size());
+    Y[j] = gTrial - g;
+    const double sy = S[j].dot(Y[j]);
+    if (!(sy > 1e-12 * S[j].norm() * Y[j].norm())) return;
+    rho[j] = 1.0 / sy;
+    ++count;
   }
 
   /// Whether the trial (its angle errors in angleTrial) folds a hinge not folded now or makes a
@@ -255,9 +264,7 @@ struct DragSession::Impl {
       // Armijo on E: E(x + a z) <= E(x) + 1e-4 a dE.z, dE = 2 g.
       if (!std::isfinite(next.total()) || next.total() > f + 2e-4 * a * slope || foldsSomething())
         continue;
-      VectorXd s = Eigen::Map<const VectorXd>(trial.data(), trial.size()) -
-                   Eigen::Map<const VectorXd>(V.data(), V.size());
-      pushPair(std::move(s), gTrial - g);
+      pushPair();
       V.swap(trial);
       g.swap(gTrial);
       angleError.swap(angleTrial);
@@ -390,7 +397,14 @@ const Points& DragSession::update(double budget_ms) {
   s.stats = {};
   while (!s.converged) {
     const Impl::Step step = s.iterate(start, budget_ms);
-    if (step == Impl::Step::kNoTime) break;
+    if (step == Impl::Step::kNoTime) {
+      // Nothing fitted: the estimates may be stale (one slow evaluation on a busy machine), and
+      // only a step would renew them, so let them decay — a later call then tries again.
+      if (s.stats.evaluations == 0)
+        for (double* x : {&s.evalMs, &s.evalAverage, &s.directionMs, &s.directionAverage})
+          *x *= 0.7;
+      break;
+    }
     if (step == Impl::Step::kNoDescent) s.converged = true;
   }
   s.stats.converged = s.converged;
@@ -402,6 +416,7 @@ const Points& DragSession::update(double budget_ms) {
 ShellSolveOptions DragSession::refineOptions() {
   ShellSolveOptions o;
   o.maxIterations = 5;
+  o.budget_ms = 1000;
   o.damping = 1e-8;
   o.relativeTolerance = 1e-7;
   return o;

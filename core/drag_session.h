@@ -20,17 +20,22 @@
 // matrix-free gradient (ShellEnergy::gradient), one solve with M's factor (CHOLMOD simplicial,
 // three right-hand sides) and a line search on E.
 //
-// Measured on the template (13380 vertices; 20 pins, the left hand dragged 20 cm in 30 frames of
-// 3 iterations, then 10 still updates; machine under load, see the report in
-// app/model_commands.cpp benchDrag for the figures on the built-in model):
-//   energy after the drag / after 10 still updates, converged 0.778 (ShellSolver, small damping):
-//     L-BFGS (16 pairs), 3 iterations per update, ~5 ms each        0.86 / 0.782
-//     Gauss-Newton, CG preconditioned by M ⊗ I_3, 8 iterations      1.08 / 0.890 (2x the time)
-//     Gauss-Newton, CG preconditioned by M ⊗ I_3, 4 iterations      1.67 / 1.41
-//     Gauss-Newton, 3 CG iterations preconditioned by J^T J of the start (CHOLMOD supernodal,
-//       8 ms per solve, 3 x 13380 unknowns; turned limbs age it)                 E ~ 100 after the
-//       drag
-// Exact Gauss-Newton steps track the drag as well as L-BFGS does, but cost ~100 ms each.
+// Why this scheme, measured on the template (13380 vertices, its own shape as guidance, lambda
+// 1e4, 20 pins, the left hand dragged 20 cm in 30 frames, then 10 still updates; the minimum is
+// E = 0.778; machine load 3-4, i.e. two other jobs on the 2 cores, so times are relative):
+//                                                  ms/update  E after drag  after 10 still
+//   L-BFGS on M (16 pairs), 3 iterations per update   26          0.857         0.782
+//   Gauss-Newton, CG preconditioned by M ⊗ I_3, 8 it  28          1.08          0.890
+//   Gauss-Newton, CG preconditioned by M ⊗ I_3, 4 it  18          1.67          1.41
+//   Gauss-Newton, 3 CG iterations preconditioned by J^T J of the start (CHOLMOD supernodal,
+//     3 x 13380 unknowns: 220 ms to factorise, 11 ms per solve; a turned limb ages it)
+//                                                      54          103           65.7
+//   exact Gauss-Newton (ShellSolver), 1 per update    >= 100      0.778         0.778
+// Exact Gauss-Newton steps track the drag perfectly but cost a factorisation each (with
+// ShellSolver's default damping floor of 1e-4 they stall instead: E = 194 after the drag, a tent
+// at the handle). Per L-BFGS iteration: gradient 2.1 ms, solve with M 0.9 ms, two-loop 0.5 ms
+// (best of 15 runs at load 4). On the built-in model see `panoman bench --json` (drag_*) and
+// README.
 //
 // Folds. A hinge (interior edge) is folded when its dihedral angle differs from the guidance's
 // (the target a*_e = a_rest_e + RA_e) by more than 90 degrees: |wrap(a_e(V) - a*_e)| > pi / 2.
@@ -39,9 +44,9 @@
 // normals by more than 90 degrees against the guidance pose after one rigid alignment of the
 // body, but folds no hinge; a triangle pushed through its neighbours, or a patch turned inside
 // out, folds the hinges along its border. The line search rejects every step that folds a hinge
-// that was not folded, or that gives a non-finite energy, so a session that starts without
-// inverted triangles never makes one — whatever the handles ask for (a hand pulled 2 m from the
-// body, two handles pulling one hand apart): E then stays finite and only decreases.
+// that was not folded, collapses a triangle or gives a non-finite energy, so a session that starts
+// without inverted triangles never makes one — whatever the handles ask for (a hand pulled 2 m from
+// the body, two handles pulling one hand apart): E then stays finite and only decreases.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
@@ -114,15 +119,20 @@ class DragSession {
   void moveHandle(int k, const Eigen::Vector3d& target);
 
   /// Improves the mesh, warm-started from the last result, for at most `budget_ms` of wall-clock
-  /// time (> 0): no evaluation starts that the measured cost of past ones says would end after
-  /// it. Never raises E, never folds a hinge. Returns the mesh (valid until the next call).
+  /// time (> 0): no step starts that the measured cost of past ones (with a 10 % margin) says
+  /// would end after it — a process descheduled by a busy machine can still overrun by a time
+  /// slice. A budget below the cost of one iteration (~4 ms on the template) lets a step run
+  /// only every few calls. Never raises E, never folds a hinge. Returns the mesh (valid until the
+  /// next call).
   const Points& update(double budget_ms);
   /// Gauss-Newton iterations of ShellSolver on the same energy, from the current mesh (for mouse
   /// release; ~100 ms per iteration on the template). A result that would fold a hinge is
   /// discarded. Clears the L-BFGS history.
   const Points& refine(const ShellSolveOptions& options = refineOptions());
-  /// Five iterations with damping 1e-8: ShellSolver's default floor of 1e-4 (relative to
-  /// diag J^T J) is stiffer than the soft articulation modes a drag moves along and stalls them.
+  /// At most five iterations, none started after 1 s, with damping 1e-8: ShellSolver's default
+  /// floor of 1e-4 (relative to diag J^T J) is stiffer than the soft articulation modes a drag
+  /// moves along and stalls them (a 20 cm hand drag on the template: 30 iterations reach 0.855,
+  /// with 1e-9 7 iterations reach the minimum 0.778).
   static ShellSolveOptions refineOptions();
 
   const Points& mesh() const;

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "core/error.h"
 #include "core/rla.h"
@@ -51,6 +52,18 @@ EdgeLocal edgeLocal(const Points& V, int i0, int i1, int o0, int o1) {
   r.ga[2] = g0;
   r.ga[3] = g1;
   return r;
+}
+
+/// wrapAngle of the difference of an angle in [-pi, pi] and a target in (-2 pi, 2 pi], without
+/// std::remainder (a tenth of a gradient evaluation's time).
+double wrapDifference(double a) {
+  constexpr double pi = std::numbers::pi;
+  if (!(std::abs(a) < 4 * pi)) return wrapAngle(a);
+  if (a > pi) a -= 2 * pi;
+  if (a > pi) a -= 2 * pi;
+  if (a <= -pi) a += 2 * pi;
+  if (a <= -pi) a += 2 * pi;
+  return a;
 }
 
 void requireFinite(const VectorXd& x, int n, const char* what) {
@@ -352,7 +365,7 @@ ShellEnergyParts ShellEnergy::gradient(const Points& V, VectorXd& g, VectorXd* a
     const double rs = (x.length - targetLength_[e]) * il;
     parts.stretch += rs * rs;
     for (int i = 0; i < 2; ++i) g.segment<3>(3 * v[i]) += rs * il * x.gl[i];
-    const double rb = wrapAngle(x.angle - targetAngle_[e]);
+    const double rb = wrapDifference(x.angle - targetAngle_[e]);
     if (angleErrors) (*angleErrors)[e] = rb;
     const double w = bendWeight_[e];
     parts.bend += w * rb * rb;

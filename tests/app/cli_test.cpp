@@ -136,6 +136,7 @@ TEST_F(Cli, BenchPrintsOneJsonObject) {
   EXPECT_LT(j.at("g_roundtrip_max_error_m").get<double>(), 1e-6);
   for (const char* part : {"connection_ms", "frames_ms", "orthonormal_ms", "poisson_ms"})
     EXPECT_GE(j.at("g_parts").at(part).get<double>(), 0.0);
+  EXPECT_TRUE(j.contains("drag_step_ms"));  // null with a note when there is no built-in model
 }
 
 TEST_F(Cli, HelpAndUsageErrors) {

@@ -98,6 +98,14 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   const auto bj = nlohmann::json::parse(b.out);
   EXPECT_GT(bj.at("eval_ms").get<double>(), 0.0);
   for (const char* part : {"blend", "mlp", "g"}) EXPECT_TRUE(bj.at("eval_parts_ms").contains(part));
+  // ... and a drag session on it, with CGAL's ARAP as a peer (null with a note without CGAL).
+  EXPECT_GT(bj.at("drag_step_ms").get<double>(), 0.0);
+  EXPECT_LE(bj.at("drag_step_ms").get<double>(), bj.at("drag_max_step_ms").get<double>());
+  for (const char* key : {"drag_energy_ratio_10", "drag_refine_energy_ratio"}) {
+    EXPECT_TRUE(std::isfinite(bj.at(key).get<double>())) << key;
+    EXPECT_GT(bj.at(key).get<double>(), 0.0) << key;
+  }
+  EXPECT_TRUE(bj.contains("arap_cgal_iteration_ms"));
 
   // Without MODEL the commands use the built-in model ($PANOMAN_MODEL here).
   const auto builtin =
