@@ -255,7 +255,8 @@ struct DragSession::Impl {
     const double f = parts.total();
     double a = 1;
     for (int attempt = 0; attempt < 30; ++attempt, a *= 0.5) {
-      if (msSince(start) + margin * evalMs > budget_ms) return Step::kNoTime;
+      // The first trial was in the estimate that let this iteration start.
+      if (attempt > 0 && msSince(start) + margin * evalMs > budget_ms) return Step::kNoTime;
       trial = V + a * Eigen::Map<const Points>(z.data(), V.rows(), 3);
       const auto t = Clock::now();
       const ShellEnergyParts next = energy.gradient(trial, gTrial, &angleTrial);

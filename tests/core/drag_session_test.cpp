@@ -86,6 +86,18 @@ TEST(DragSession, EnergyNeverIncreasesWithTheHandleStill) {
   EXPECT_LT(last, 0.5 * first);
 }
 
+TEST(DragSession, BudgetBelowOneIterationStillMakesProgress) {
+  // No step fits in 1 microsecond; the cost estimates decay over calls until one is tried.
+  const Limb limb;
+  DragSession s = limb.session(limb.mesh.V);
+  s.setHandles(limb.pins, {{limb.tip, limb.guidance.row(limb.tip).transpose()}});
+  const double first = s.energy().total();
+  int steps = 0;
+  for (int i = 0; i < 300; ++i) steps += (s.update(1e-3), s.lastStats().iterations);
+  EXPECT_GT(steps, 0);
+  EXPECT_LT(s.energy().total(), first);
+}
+
 TEST(DragSession, ReachableHandleReachesItsTargetAndPinsStayPut) {
   // The guidance itself has zero energy and meets the pins and the handle: from the straight
   // limb the session must bend it into the guidance.
