@@ -16,7 +16,9 @@
 
 #include "app/bench_drag.h"
 #include "app/curve_command.h"
+#include "app/fit_command.h"
 #include "app/model_commands.h"
+#include "app/omp_limit.h"
 #include "app/progress.h"
 #include "core/articulation.h"
 #include "core/error.h"
@@ -250,6 +252,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
   };
   out.update(app::benchEval(modelPath, templatePath, runs));
   out.update(app::benchSploc(templatePath));
+  out.update(app::benchFit(modelPath, templatePath, runs));
   out.update(app::benchDrag(modelPath));
   if (json) {
     std::cout << out.dump(2) << "\n";
@@ -278,6 +281,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
 }  // namespace
 
 int main(int argc, char** argv) {
+  panoman::app::limitOpenMpThreads(argv);
   CLI::App app{"PanoMan Studio: a sparse localized components model of the whole human"};
   app.require_subcommand(1);
   std::string templatePath = kTemplatePath;
@@ -365,6 +369,16 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1000.0));
   build->add_option("--mlp-from", buildArgs.mlpFrom,
                     "Keep this model's shape and components, retrain only its MLP");
+  build->add_option("--theta-mlp-from", buildArgs.thetaMlpFrom,
+                    "Keep everything of this model, retrain only its theta -> beta MLP on --data");
+  build->add_option("--theta-mlp-hidden", buildArgs.thetaMlpHidden,
+                    "Widths of the theta MLP's two hidden layers (400,600; 0: no theta MLP)")
+      ->delimiter(',');
+  build->add_option("--theta-mlp-epochs", buildArgs.thetaMlpEpochs, "Theta MLP training epochs")
+      ->check(CLI::Range(0, 100000));
+  build->add_option("--theta-mlp-mirror", buildArgs.thetaMlpMirror,
+                    "1: also train the theta MLP on mirrored samples, 0: not")
+      ->check(CLI::Range(0, 1));
   build->add_option("--seed", buildArgs.seed, "Random seed")->check(CLI::NonNegativeNumber);
   build->add_option("--threads", buildArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
   build->add_option("--template", templatePath, "Template file (.zae or .dae)");
@@ -395,6 +409,10 @@ int main(int argc, char** argv) {
   std::string benchModel;
   bench->add_option("--model", benchModel, "Model for eval_ms; default the built-in model");
 
+  app::FitArgs fitArgs;
+  auto* fit = app::addFitCommand(app, fitArgs);
+  bool evalFit = false;
+  eval->add_flag("--fit", evalFit, "Fit held-out poses from 127 feature points instead");
   app::ComponentCurveArgs curveArgs;
   auto* curve = app::addComponentCurveCommand(app, curveArgs);
 
@@ -420,10 +438,15 @@ int main(int argc, char** argv) {
     if (*pose) app::runPose(poseArgs);
     if (*eval) {
       evalArgs.templatePath = templatePath;
-      app::runEval(evalArgs);
+      if (evalFit)
+        app::runEvalFit(evalArgs.model, templatePath, evalArgs.json, evalArgs.quick, evalArgs.seed,
+                        evalArgs.threads);
+      else
+        app::runEval(evalArgs);
     }
     if (*bench) runBench(templatePath, benchModel, runs, json);
     if (*curve) app::runComponentCurve(curveArgs);
+    if (*fit) app::runFit(fitArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;
