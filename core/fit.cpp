@@ -408,6 +408,7 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
       const Points& next = s.evaluator.evaluate(p);
       if (next.allFinite() && invertedTriangleFraction(s.topo, rest, next) <= kFitMaxFolds) {
         G = next;
+        if (cons.empty()) V = G;  // parameter targets alone: the model's own mesh is the answer
       } else {
         p = before;  // the guidance would fold: keep the last good weights
         if (o.trace) o.trace(name + ": the new weights fold the guidance mesh; kept the last good ones");

@@ -221,6 +221,32 @@ TEST(Fit, MeetsPointAndParameterTargetsWithAFiniteUnfoldedMesh) {
   EXPECT_LT((again.V - r.V).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST(Fit, ParameterTargetsAloneGiveTheModelsOwnPose) {
+  const PanoManModel m = templateModel();
+  FitTargets t;
+  FitParam q;
+  q.kind = kKindRa;
+  q.group = kGroupBody;
+  q.index = 2;
+  q.value = 0.7;
+  q.name = "beta.body.ra.2";
+  t.params.push_back(q);
+  Fitter fitter(m);
+  const FitReport r = fitter.fit(t);
+  ModelParams p = neutralParams(m);
+  p.beta[kKindRa][kGroupBody][2] = 0.7;
+  const Points expected = evaluateModel(m, p);
+  EXPECT_LT(r.paramResidual.at(0), 0.02);
+  // The model's mesh, polished by the final Gauss-Newton step on Eq. 6: close to g(alpha, beta)
+  // and no higher in the shell energy of that pose's targets.
+  EXPECT_LT(rigidAlignedError(r.V, expected).max, 0.02);
+  const Topology topo(m.faces, m.numVertices());
+  ShellEnergy energy(topo, m.shapeMean);
+  const Rla x = modelRla(m, r.params);
+  energy.setTargets(x.rl, x.ra);
+  EXPECT_LE(energy.energy(r.V).total(), energy.energy(evaluateModel(m, r.params)).total() * (1 + 1e-9));
+}
+
 TEST(Fit, UnreachableTargetsGiveAFiniteMeshWithoutFolds) {
   const PanoManModel m = templateModel();
   const Topology topo(m.faces, m.numVertices());
