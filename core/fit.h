@@ -9,15 +9,19 @@
 //   3. face, body, hand   block coordinate descent (§5.3) on the energy of Eq. 6
 //                  E(V, beta) = E_S + E_B + lambda E_C + kappa sum (param - target)^2
 //               with the vertices and the stage's group of beta (both kinds) free. Each
-//               iteration is one damped Gauss-Newton step on V (core/shell_solver.h; the
-//               stretch and bend targets are the model's blend for the current alpha, beta) and
-//               then the exact minimiser over the stage's beta with V fixed: E_S + E_B are
-//               quadratic in beta (RL, RA are linear in it), a weighted least-squares problem
-//               whose normal matrix is factorised per group once.
+//               iteration deforms the guidance mesh G = g(alpha, beta) as rigidly as possible
+//               onto the point targets (core/arap.h: large rotations in few steps, which a
+//               Gauss-Newton step — a linearisation in the positions — makes only in many),
+//               then takes the exact minimiser over the stage's beta with V fixed (E_S + E_B
+//               are quadratic in beta: RL, RA are linear in it; a weighted least-squares
+//               problem whose normal matrix is formed per group once) and re-evaluates G. The
+//               hand stage ends with damped Gauss-Newton steps on Eq. 6 itself
+//               (core/shell_solver.h).
 //
 // The MLP correction R(beta_body) of the targets is evaluated at the current beta and held fixed
 // within a beta step (its Jacobian would be a dense 2 #E x 2 K_body block); alpha stays at the IK
-// estimate (or its parameter target), and the bend weights w_e are those of that rest shape.
+// estimate (or its parameter target), and the bend weights w_e of the beta steps are those of the
+// mean shape.
 #include <functional>
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
