@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <span>
@@ -90,10 +91,25 @@ class Reader {
   }
 
   Eigen::MatrixXd matrix(const std::string& name, std::int64_t rows, std::int64_t cols) const {
-    const std::vector<double> v = floats(name, {rows, cols});
+    const NpyArray& arr = get(name, DType::Float32, {rows, cols});
+    requireFinite(arr, file_, name);
+    // The stored bytes are read in place (little-endian float32, checked by get).
+    const std::uint8_t* bytes = arr.bytes.data();
+    auto value = [bytes](std::int64_t i) {
+      float f;
+      std::memcpy(&f, bytes + i * static_cast<std::int64_t>(sizeof(float)), sizeof(float));
+      return static_cast<double>(f);
+    };
+    // Row-major file to column-major matrix, in tiles: the MLP basis (256 x 80268) is the
+    // largest array of the model, and a plain strided copy made it the slowest part of loading.
     Eigen::MatrixXd m(rows, cols);
-    for (std::int64_t r = 0; r < rows; ++r)
-      for (std::int64_t c = 0; c < cols; ++c) m(r, c) = v[static_cast<size_t>(r * cols + c)];
+    constexpr std::int64_t kTile = 64;
+    for (std::int64_t c0 = 0; c0 < cols; c0 += kTile)
+      for (std::int64_t r0 = 0; r0 < rows; r0 += kTile) {
+        const std::int64_t r1 = std::min(rows, r0 + kTile), c1 = std::min(cols, c0 + kTile);
+        for (std::int64_t c = c0; c < c1; ++c)
+          for (std::int64_t r = r0; r < r1; ++r) m(r, c) = value(r * cols + c);
+      }
     return m;
   }
   Eigen::VectorXd vector(const std::string& name, std::int64_t n) const {
@@ -405,9 +421,9 @@ void mlpForward(const ModelMlp& mlp, const Eigen::VectorXd& x, Eigen::VectorXd& 
 /// The evaluation path of the MLP: as mlpForward, but the output head (the P x 2#E basis, which
 /// the file stores as float32 anyway) multiplied in single precision from `head` =
 /// basis.cast<float>(): half the memory traffic of the largest product of an evaluation.
-void mlpForwardFloatHead(const ModelMlp& mlp, const Eigen::MatrixXf& head,
-                         const Eigen::VectorXd& x, Eigen::VectorXd& hidden, Eigen::VectorXd& coeff,
-                         Eigen::VectorXf& coeffF, Eigen::VectorXf& outF, Eigen::VectorXd& out) {
+void mlpForwardFloatHead(const ModelMlp& mlp, const Eigen::MatrixXf& head, const Eigen::VectorXd& x,
+                         Eigen::VectorXd& hidden, Eigen::VectorXd& coeff, Eigen::VectorXf& coeffF,
+                         Eigen::VectorXf& outF, Eigen::VectorXd& out) {
   if (mlp.numHidden() == 0) {
     out.setZero();
     return;
@@ -548,7 +564,8 @@ void ModelEvaluator::blendInto(const ModelParams& params) {
   timings_.mlp_ms = msSince(t);
 
   rl_ = rl_.cwiseMax(kModelMinRl);
-  if (model_.mlp.numHidden() == 0) mlpOut_.setZero(2 * static_cast<Eigen::Index>(model_.numEdges()));
+  if (model_.mlp.numHidden() == 0)
+    mlpOut_.setZero(2 * static_cast<Eigen::Index>(model_.numEdges()));
 }
 
 const Rla& ModelEvaluator::blend(const ModelParams& params) {

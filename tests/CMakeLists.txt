@@ -16,4 +16,4 @@ target_compile_definitions(panoman_tests PRIVATE
   PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(panoman_tests panoman)
 gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-  ENVIRONMENT "OMP_THREAD_LIMIT=1")
+  ENVIRONMENT "OMP_THREAD_LIMIT=1;GLIBC_TUNABLES=glibc.malloc.hugetlb=1")
