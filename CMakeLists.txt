@@ -48,6 +48,8 @@ set_target_properties(tinygltf::headers PROPERTIES INTERFACE_INCLUDE_DIRECTORIES
   "${TINYGLTF_INCLUDE_DIR}")
 
 add_subdirectory(core)
+add_subdirectory(third_party)
+add_subdirectory(render)
 add_subdirectory(app)
 
 if(PANOMAN_BUILD_TESTS)

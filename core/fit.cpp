@@ -43,6 +43,8 @@ bool parseIndex(const std::string& s, int& out) {
   return true;
 }
 
+}  // namespace
+
 FitParam parseParam(const std::string& name, const PanoManModel& m, const std::string& where) {
   FitParam p;
   p.name = name;
@@ -70,6 +72,8 @@ FitParam parseParam(const std::string& name, const PanoManModel& m, const std::s
   }
   throw Error(where + ": unknown parameter '" + name + "' (expected alpha.I or beta.GROUP.KIND.I)");
 }
+
+namespace {
 
 double finiteNumber(const nlohmann::json& v, const std::string& where, const std::string& key) {
   if (!v.is_number()) throw Error(where + ": '" + key + "' must be a number");

@@ -61,6 +61,11 @@ struct FitParam {
   std::string name;  ///< as written: "alpha.3", "beta.body.rl.17"
 };
 
+/// Parses a parameter name of `model`: "alpha.I" (I in [0, 10)) or "beta.GROUP.KIND.I" (GROUP
+/// body, face or hand; KIND rl or ra; I in [0, K_g)). Returns it with value 0 and weight 1.
+/// Throws Error starting with `where` naming the parameter and the problem.
+FitParam parseParam(const std::string& name, const PanoManModel& model, const std::string& where);
+
 struct FitTargets {
   std::vector<FitPoint> points;
   std::vector<FitParam> params;

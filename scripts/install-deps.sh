@@ -9,6 +9,8 @@ packages=(
   libeigen3-dev libsuitesparse-dev libopenblas0-pthread
   libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
   libstb-dev libtinygltf-dev assimp-testmodels libcgal-dev
+  libglfw3-dev libimgui-dev libglm-dev libepoxy-dev libgl-dev libgl1-mesa-dri libglx-mesa0
+  xvfb xauth
 )
 if [[ "${1:-}" == "--tests" ]]; then
   packages+=(libgtest-dev python3-numpy)

@@ -1,0 +1,144 @@
+#pragma once
+// The editor's state, in one struct (STYLE.md item 5), and the functions that change it. GL
+// objects live in render::Renderer; ImGui panels are functions taking the state and returning
+// whether the document changed.
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "app/editor/editor_doc.h"
+#include "app/editor/mesh_worker.h"
+#include "core/mesh_image.h"
+#include "core/model.h"
+#include "render/camera.h"
+
+namespace panoman::editor {
+
+/// A component of the model: kind (rl / ra), group (body / face / hand), index.
+struct ComponentRef {
+  int kind = 0, group = 0, index = 0;
+  bool operator==(const ComponentRef&) const = default;
+};
+std::string componentName(const ComponentRef& c);  ///< "body.rl.3"
+/// Parses "body.rl.3" (or "beta.body.rl.3") for `model`; throws Error naming it.
+ComponentRef parseComponent(const std::string& name, const PanoManModel& model);
+
+/// Per-vertex magnitude of a component: for each vertex the largest |value| over its edges
+/// (edge values carried to vertices), #V entries; and the counts the inspector shows.
+struct ComponentMap {
+  Eigen::VectorXd vertexMagnitude;
+  double maxAbs = 0;        ///< largest |value| over the component's edges
+  int nonzeros = 0;         ///< stored entries (edges)
+  int supportVertices = 0;  ///< vertices touched by a non-zero edge
+};
+ComponentMap componentMap(const PanoManModel& model, const ComponentRef& c);
+
+struct FrameTimes {
+  double fps = 0;             ///< frames per second over the last second
+  double eval_ms = 0;         ///< last model evaluation
+  double solve_ms = 0;        ///< last solver call
+};
+
+struct EditorState {
+  // The model and its worker (null when no model is loaded: the dialog says why).
+  std::string modelPath;
+  std::unique_ptr<PanoManModel> model;
+  std::unique_ptr<MeshWorker> worker;
+  std::string modelError;  ///< why there is no model (shown as a dialog)
+
+  // The document.
+  EditorDoc doc;
+  UndoStack history;
+  bool docDirty = false;   ///< doc changed since the last submit
+  bool refineNext = false; ///< the next submit asks for refinement (a handle was dropped)
+  std::uint64_t lastSubmitted = 0;  ///< id of the last request sent to the worker
+
+  // What is drawn.
+  Points V, N;             ///< current mesh and normals
+  bool meshDirty = false;  ///< V / N changed since the last upload
+  std::uint64_t shownRequest = 0;
+  double groundY_m = 0;
+  render::OrbitCamera camera;
+  bool wireframe = false, grid = true;
+
+  // Component inspector and slider hover.
+  bool inspectorOn = false;
+  ComponentRef inspected;
+  std::optional<ComponentRef> hovered;  ///< the slider under the mouse this frame
+  std::optional<ComponentRef> coloured; ///< what the uploaded colours show
+  ComponentMap coloursMap;
+  VertexColours colours;
+  bool coloursDirty = false;
+
+  // Handles.
+  int activeHandle = -1;       ///< selected / dragged handle (index into doc.handles)
+  bool draggingHandle = false;
+  glm::dvec3 dragAnchor{0.0};  ///< the dragged handle's target when the drag began
+  bool keepFeet = true;        ///< pin the soles while handles pull (unless a handle is near)
+  std::vector<int> footCandidates;
+
+  // Panels.
+  std::string filter;
+  std::string sessionPath = "pose.json", exportPath = "posed.glb", morphPath = "morphs.glb";
+  std::string morphComponents;  ///< comma-separated component names for the morph export
+  std::vector<std::string> morphPoses;
+  std::string status;           ///< last message in the status line
+  std::string errorDialog;      ///< non-empty: a modal dialog shows it
+
+  FrameTimes times;
+  int viewport_w = 1, viewport_h = 1;
+};
+
+/// Loads the model at `path` into `s` (worker started, camera framed, history reset) or sets
+/// s.modelError with the command that builds it. Never throws.
+void openModel(EditorState& s, const std::string& path, std::function<void()> notify = {});
+
+/// Sends the document to the worker if it changed (with the feet anchors).
+void submitIfDirty(EditorState& s);
+/// Takes the worker's newest result into s.V / s.N. Returns whether one arrived.
+bool takeResult(EditorState& s);
+/// Marks a document change; commit() records it as an undo step.
+void changed(EditorState& s);
+void commit(EditorState& s);
+bool undo(EditorState& s);
+bool redo(EditorState& s);
+
+/// Handle edits (each one undo step).
+void pinVertex(EditorState& s, int vertex);
+void removeHandle(EditorState& s, int index);
+void clearHandles(EditorState& s);
+/// Starts, continues and ends a drag of handle `index` following pixel (x, y).
+void beginHandleDrag(EditorState& s, int index);
+void dragHandleTo(EditorState& s, const Eigen::Vector3d& target);
+void endHandleDrag(EditorState& s);
+/// The vertex under pixel (x, y) of the viewport, or -1.
+int pickVertex(const EditorState& s, double x_px, double y_px);
+
+/// Parameter edits.
+void resetParams(EditorState& s, const std::string& which);  ///< all, shape, body, face, hand
+void randomShape(EditorState& s, std::uint64_t seed);
+
+void frameAll(EditorState& s);
+
+/// Exports the current mesh (.glb with normals, or .obj). Throws Error naming the file.
+void exportMesh(const EditorState& s, const std::string& path);
+/// Exports the rest mesh (current alpha, neutral beta) with morph targets: each component set
+/// to 1 and each pose file's parameters. Throws Error naming the file or entry.
+void exportMorphs(const EditorState& s, const std::string& path,
+                  const std::vector<std::string>& components,
+                  const std::vector<std::string>& poseFiles);
+void saveSessionFile(const EditorState& s, const std::string& path);
+void loadSessionFile(EditorState& s, const std::string& path);
+
+/// Recomputes the colour map when the inspected / hovered component changed.
+void updateColours(EditorState& s);
+
+/// The ImGui panels; return whether the document changed (for the caller's submit).
+void drawPanels(EditorState& s);
+/// Mouse and keyboard on the viewport (ignored while ImGui wants them).
+void handleViewportInput(EditorState& s);
+
+}  // namespace panoman::editor

@@ -1,0 +1,446 @@
+// panoman-editor: the desktop editor (issue 6; DESIGN.md §5). main reads top to bottom as Dear
+// ImGui's examples do: options, window, loop (poll, take the worker's mesh, new frame, panels,
+// input, submit, draw), shutdown in reverse.
+#include <epoxy/gl.h>
+// epoxy before GLFW: GLFW must not pull in the system GL header first.
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <imgui_impl_glfw.h>
+#include <imgui_impl_opengl3.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "app/editor/editor_app.h"
+#include "app/editor/editor_script.h"
+#include "app/omp_limit.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/mesh_image.h"
+#include "core/template_rig.h"
+#include "core/vertex_normals.h"
+#include "render/renderer.h"
+
+using namespace panoman;
+using namespace panoman::editor;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string defaultShaderDir() {
+  if (const char* e = std::getenv("PANOMAN_SHADERS")) return e;
+  return PANOMAN_SOURCE_SHADERS;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+/// Frame and mesh-update rates of one scripted drag (for --stats).
+struct DragMeasure {
+  std::string kind;  // "slider" or "handle"
+  int frames = 0, meshUpdates = 0;
+  double seconds = 0;
+  std::vector<double> frameMs, evalMs, solveMs;
+};
+
+/// Runs a script one frame at a time.
+class ScriptRunner {
+ public:
+  explicit ScriptRunner(EditorScript script) : script_(std::move(script)) {}
+
+  bool finished() const { return next_ >= script_.actions.size() && !inDrag_ && !waiting_; }
+
+  /// Called once per frame before the panels; may throw Error (the action at fault is named).
+  void step(EditorState& s, bool resultArrived) {
+    if (inDrag_) {
+      dragFrame(s, resultArrived);
+      return;
+    }
+    if (waiting_) {
+      if (!s.worker || (!s.docDirty && s.worker->idle() && s.shownRequest >= s.lastSubmitted)) {
+        if (waitFrames_ > 0) {
+          --waitFrames_;
+          return;
+        }
+        waiting_ = false;
+      } else {
+        return;
+      }
+    }
+    if (next_ >= script_.actions.size()) return;
+    const ScriptAction& a = script_.actions[next_++];
+    try {
+      run(s, a);
+    } catch (const Error& e) {
+      throw Error("script action " + std::to_string(a.index) + " (" + a.verb + "): " + e.what());
+    }
+  }
+
+  /// Whether a screenshot is due this frame (after rendering, before swapping).
+  std::optional<std::string> takeScreenshotRequest() {
+    std::optional<std::string> r = std::move(screenshot_);
+    screenshot_.reset();
+    return r;
+  }
+  std::vector<DragMeasure>& measures() { return measures_; }
+
+ private:
+  EditorScript script_;
+  std::size_t next_ = 0;
+  bool waiting_ = true;  // the first action waits for the model's first mesh
+  int waitFrames_ = 0;
+  std::optional<std::string> screenshot_;
+  std::vector<DragMeasure> measures_;
+  // A drag over frames.
+  bool inDrag_ = false;
+  int dragFrames_ = 0, dragFrame_ = 0;
+  double* slider_ = nullptr;
+  double sliderFrom_ = 0, sliderTo_ = 0;
+  Eigen::Vector3d handleFrom_, handleTo_;
+  Clock::time_point dragStart_, lastFrame_;
+
+  void requireModel(const EditorState& s) {
+    if (!s.model) throw Error("no model loaded: " + s.modelError);
+  }
+
+  void run(EditorState& s, const ScriptAction& a) {
+    const nlohmann::json& j = a.args;
+    const std::string& v = a.verb;
+    waiting_ = true;
+    if (v == "screenshot") {
+      screenshot_ = j["screenshot"].get<std::string>();
+      return;
+    }
+    if (v == "wait") {
+      waitFrames_ = j["wait"].get<int>();
+      return;
+    }
+    if (v == "view") {
+      const std::string w = j["view"];
+      s.camera.setView(w == "front"  ? render::ViewPreset::Front
+                       : w == "side" ? render::ViewPreset::Side
+                                     : render::ViewPreset::Top);
+      return;
+    }
+    if (v == "frame") { frameAll(s); return; }
+    if (v == "orbit") { s.camera.orbit(j["orbit"][0].get<double>(), j["orbit"][1].get<double>()); return; }
+    if (v == "zoom") { s.camera.zoom(j["zoom"].get<double>()); return; }
+    if (v == "wireframe") { s.wireframe = j["wireframe"].get<bool>(); return; }
+    if (v == "grid") { s.grid = j["grid"].get<bool>(); return; }
+    requireModel(s);
+    if (v == "set") {
+      paramRef(s.doc.params, *s.model, j["set"].get<std::string>()) = j["value"].get<double>();
+      changed(s);
+      commit(s);
+    } else if (v == "slider") {
+      slider_ = &paramRef(s.doc.params, *s.model, j["slider"].get<std::string>());
+      sliderFrom_ = *slider_;
+      sliderTo_ = j["to"].get<double>();
+      startDrag("slider", j["frames"].get<int>());
+    } else if (v == "pin") {
+      pinVertex(s, j["pin"].get<int>());
+    } else if (v == "pin_at") {
+      const int vertex = pickVertex(s, j["pin_at"][0].get<double>(), j["pin_at"][1].get<double>());
+      if (vertex < 0) throw Error("no part of the body under that pixel");
+      pinVertex(s, vertex);
+    } else if (v == "unpin") {
+      const int vertex = j["unpin"].get<int>();
+      int k = -1;
+      for (std::size_t i = 0; i < s.doc.handles.size(); ++i)
+        if (s.doc.handles[i].vertex == vertex) k = static_cast<int>(i);
+      if (k < 0) throw Error("vertex " + std::to_string(vertex) + " is not pinned");
+      removeHandle(s, k);
+    } else if (v == "drag") {
+      const int vertex = j["drag"].get<int>();
+      pinVertex(s, vertex);
+      beginHandleDrag(s, s.activeHandle);
+      handleFrom_ = s.doc.handles[static_cast<std::size_t>(s.activeHandle)].target;
+      handleTo_ = {j["to"][0].get<double>(), j["to"][1].get<double>(), j["to"][2].get<double>()};
+      startDrag("handle", j["frames"].get<int>());
+    } else if (v == "clear_handles") {
+      if (j["clear_handles"].get<bool>()) clearHandles(s);
+    } else if (v == "undo") {
+      for (int i = 0; i < j["undo"].get<int>(); ++i) undo(s);
+    } else if (v == "redo") {
+      for (int i = 0; i < j["redo"].get<int>(); ++i) redo(s);
+    } else if (v == "reset") {
+      resetParams(s, j["reset"].get<std::string>());
+    } else if (v == "random_shape") {
+      randomShape(s, j["random_shape"].get<std::uint64_t>());
+    } else if (v == "inspect") {
+      if (j["inspect"].is_null()) {
+        s.inspectorOn = false;
+      } else {
+        s.inspected = parseComponent(j["inspect"].get<std::string>(), *s.model);
+        s.inspectorOn = true;
+      }
+    } else if (v == "save") {
+      saveSessionFile(s, j["save"].get<std::string>());
+    } else if (v == "load") {
+      loadSessionFile(s, j["load"].get<std::string>());
+    } else if (v == "export") {
+      exportMesh(s, j["export"].get<std::string>());
+    } else if (v == "export_morphs") {
+      exportMorphs(s, j["export_morphs"].get<std::string>(),
+                   j.value("components", std::vector<std::string>{}),
+                   j.value("poses", std::vector<std::string>{}));
+    }
+  }
+
+  void startDrag(const char* kind, int frames) {
+    inDrag_ = true;
+    waiting_ = false;
+    dragFrames_ = frames;
+    dragFrame_ = 0;
+    DragMeasure m;
+    m.kind = kind;
+    measures_.push_back(std::move(m));
+    dragStart_ = lastFrame_ = Clock::now();
+  }
+
+  void dragFrame(EditorState& s, bool resultArrived) {
+    DragMeasure& m = measures_.back();
+    const auto now = Clock::now();
+    if (dragFrame_ > 0) {
+      m.frameMs.push_back(std::chrono::duration<double, std::milli>(now - lastFrame_).count());
+      if (resultArrived) {
+        ++m.meshUpdates;
+        if (m.kind == "slider" && s.times.eval_ms > 0) m.evalMs.push_back(s.times.eval_ms);
+        if (m.kind == "handle") m.solveMs.push_back(s.times.solve_ms);
+      }
+    }
+    lastFrame_ = now;
+    if (dragFrame_ >= dragFrames_) {
+      m.frames = dragFrames_;
+      m.seconds = secondsSince(dragStart_);
+      inDrag_ = false;
+      waiting_ = true;
+      if (m.kind == "slider") {
+        commit(s);
+      } else {
+        endHandleDrag(s);
+      }
+      return;
+    }
+    ++dragFrame_;
+    const double t = static_cast<double>(dragFrame_) / dragFrames_;
+    if (m.kind == "slider") {
+      *slider_ = sliderFrom_ + t * (sliderTo_ - sliderFrom_);
+      changed(s);
+    } else {
+      dragHandleTo(s, handleFrom_ + t * (handleTo_ - handleFrom_));
+    }
+  }
+};
+
+nlohmann::json statsJson(const std::vector<DragMeasure>& ms, double firstFrame_s,
+                         double modelReady_s, const std::string& renderer) {
+  nlohmann::json j;
+  j["start_to_first_frame_s"] = firstFrame_s;
+  j["start_to_model_mesh_s"] = modelReady_s;
+  j["gl_renderer"] = renderer;
+  for (const DragMeasure& m : ms) {
+    nlohmann::json d;
+    d["frames"] = m.frames;
+    d["seconds"] = m.seconds;
+    d["fps"] = m.seconds > 0 ? m.frames / m.seconds : 0.0;
+    d["frame_ms_median"] = median(m.frameMs);
+    d["frame_ms_max"] = m.frameMs.empty() ? 0.0 : *std::max_element(m.frameMs.begin(), m.frameMs.end());
+    d["mesh_updates"] = m.meshUpdates;
+    d["mesh_updates_per_s"] = m.seconds > 0 ? m.meshUpdates / m.seconds : 0.0;
+    if (!m.evalMs.empty()) d["eval_ms_median"] = median(m.evalMs);
+    if (!m.solveMs.empty()) d["solve_ms_median"] = median(m.solveMs);
+    j[m.kind].push_back(d);
+  }
+  return j;
+}
+
+void glfwError(int code, const char* what) {
+  std::fprintf(stderr, "panoman-editor: GLFW error %d: %s\n", code, what);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  app::limitOpenMpThreads(argv);
+  const auto start = Clock::now();
+  CLI::App cli{"PanoMan Studio editor: shape and pose sliders, component inspector, handles, export"};
+  std::string modelPath = builtinModelPath(), scriptPath, screenshotPath, statsPath;
+  cli.add_option("model", modelPath, "model file (.npz); default: the built-in model");
+  cli.add_option("--script", scriptPath, "run the actions of this JSON file, then quit");
+  cli.add_option("--screenshot", screenshotPath, "save a PNG of the last frame (with --script: after it)");
+  cli.add_option("--stats", statsPath, "write start-up and drag frame rates as JSON (with --script)");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return cli.exit(e);
+  }
+  const bool scripted = !scriptPath.empty() || !screenshotPath.empty();
+  EditorScript script;
+  try {
+    if (!scriptPath.empty()) script = readEditorScript(scriptPath);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "panoman-editor: %s\n", e.what());
+    return 2;
+  }
+
+  glfwSetErrorCallback(scripted ? glfwError : [](int, const char*) {});
+  if (!glfwInit()) {
+    std::fprintf(stderr,
+                 "panoman-editor: no display (%s). Run it headless with a script, e.g.\n"
+                 "  xvfb-run -a -s '-screen 0 1280x800x24' build/bin/panoman-editor --script "
+                 "S.json --screenshot OUT.png\n(an empty script {} renders the default view)\n",
+                 std::getenv("DISPLAY") ? "cannot open DISPLAY" : "DISPLAY is not set");
+    return 2;
+  }
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
+  glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
+  glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+  glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+  GLFWwindow* window = glfwCreateWindow(script.width_px, script.height_px, "PanoMan Studio",
+                                        nullptr, nullptr);
+  if (window == nullptr) {
+    std::fprintf(stderr, "panoman-editor: cannot create an OpenGL 3.3 core window on this display\n");
+    glfwTerminate();
+    return 2;
+  }
+  glfwMakeContextCurrent(window);
+  glfwSwapInterval(scripted ? 0 : 1);
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini in the user's folder
+  ImGui::StyleColorsDark();
+  ImGui_ImplGlfw_InitForOpenGL(window, true);
+  ImGui_ImplOpenGL3_Init("#version 330");
+  const std::string glRenderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+
+  int exitCode = 0;
+  {
+    std::optional<render::Renderer> renderer;
+    EditorState s;
+    std::string fatal;
+    try {
+      renderer.emplace(defaultShaderDir());
+    } catch (const Error& e) {
+      fatal = e.what();
+    }
+    glfwGetFramebufferSize(window, &s.viewport_w, &s.viewport_h);
+    if (fatal.empty()) {
+      // The worker wakes the event loop when it publishes a mesh.
+      openModel(s, modelPath, [] { glfwPostEmptyEvent(); });
+      if (s.model)
+        renderer->setTopology(s.model->numVertices(), s.model->faces, s.model->edges);
+      else if (scripted)
+        fatal = s.modelError;
+    }
+    if (!fatal.empty()) {
+      // Interactive without a model: the window shows the dialog (s.modelError) instead.
+      std::fprintf(stderr, "panoman-editor: %s\n", fatal.c_str());
+      if (scripted || !renderer) exitCode = 2;
+    }
+    std::optional<ScriptRunner> runner;
+    if (scripted && exitCode == 0) runner.emplace(script);
+
+    // One frame: panels (and viewport input unless scripted), submit, upload, draw.
+    auto drawFrame = [&](bool input) {
+      ImGui_ImplOpenGL3_NewFrame();
+      ImGui_ImplGlfw_NewFrame();
+      ImGui::NewFrame();
+      drawPanels(s);
+      if (input) handleViewportInput(s);
+      submitIfDirty(s);
+      ImGui::Render();
+      if (s.meshDirty && s.model) {
+        if (s.N.rows() != s.V.rows()) s.N = vertexNormals(s.V, s.model->faces);
+        renderer->setGeometry(s.V, s.N);
+        s.meshDirty = false;
+      }
+      if (s.coloursDirty) {
+        renderer->setColours(s.colours);
+        s.coloursDirty = false;
+      }
+      render::SceneView view;
+      view.camera = s.camera;
+      view.width_px = s.viewport_w;
+      view.height_px = s.viewport_h;
+      view.wireframe = s.wireframe;
+      view.grid = s.grid;
+      view.groundY_m = s.groundY_m;
+      view.colours = s.coloured.has_value();
+      for (std::size_t i = 0; i < s.doc.handles.size(); ++i) {
+        const Eigen::Vector3d& t = s.doc.handles[i].target;
+        view.handles.push_back({{t.x(), t.y(), t.z()}, static_cast<int>(i) == s.activeHandle});
+      }
+      renderer->draw(view);
+      ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+    };
+
+    double firstFrame_s = -1, modelMesh_s = -1;
+    int framesThisSecond = 0;
+    auto fpsStart = Clock::now();
+    while (exitCode == 0 && !glfwWindowShouldClose(window)) {
+      const bool animating = (s.worker && !s.worker->idle()) || s.draggingHandle || runner;
+      if (animating)
+        glfwPollEvents();
+      else
+        glfwWaitEventsTimeout(0.25);
+      glfwGetFramebufferSize(window, &s.viewport_w, &s.viewport_h);
+      if (s.viewport_w <= 0 || s.viewport_h <= 0) continue;  // minimised
+      const bool arrived = takeResult(s);
+      if (arrived && modelMesh_s < 0) modelMesh_s = secondsSince(start);
+      std::optional<std::string> shot;
+      try {
+        if (runner) {
+          if (runner->finished()) {
+            // The script is done and the mesh is up to date: screenshot, stats, quit.
+            drawFrame(false);
+            if (firstFrame_s < 0) firstFrame_s = secondsSince(start);
+            if (!screenshotPath.empty())
+              writePng(screenshotPath, renderer->readPixels(s.viewport_w, s.viewport_h));
+            if (!statsPath.empty())
+              writeFileAtomically(statsPath, statsJson(runner->measures(), firstFrame_s,
+                                                       modelMesh_s, glRenderer)
+                                                 .dump(1) +
+                                                 "\n");
+            break;
+          }
+          runner->step(s, arrived);
+          shot = runner->takeScreenshotRequest();
+        }
+        drawFrame(!runner);
+        if (shot) writePng(*shot, renderer->readPixels(s.viewport_w, s.viewport_h));
+      } catch (const Error& e) {
+        std::fprintf(stderr, "panoman-editor: %s\n", e.what());
+        exitCode = 2;
+        break;
+      }
+      glfwSwapBuffers(window);
+      if (firstFrame_s < 0) firstFrame_s = secondsSince(start);
+      ++framesThisSecond;
+      const double el = secondsSince(fpsStart);
+      if (el >= 0.5) {
+        s.times.fps = framesThisSecond / el;
+        framesThisSecond = 0;
+        fpsStart = Clock::now();
+      }
+    }
+  }
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui_ImplGlfw_Shutdown();
+  ImGui::DestroyContext();
+  glfwDestroyWindow(window);
+  glfwTerminate();
+  return exitCode;
+}

@@ -1,0 +1,174 @@
+#include "app/editor/editor_script.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace panoman::editor {
+
+namespace {
+
+struct Checker {
+  const std::string& path;
+  std::string where;
+  [[noreturn]] void fail(const std::string& what) const { throw Error(path + ": " + where + what); }
+  void number(const nlohmann::json& a, const char* key) const {
+    if (!a.contains(key) || !a[key].is_number()) fail(std::string("needs a number '") + key + "'");
+    if (!std::isfinite(a[key].get<double>())) fail(std::string("'") + key + "' is not finite");
+  }
+  void integer(const nlohmann::json& a, const char* key, long long lo, long long hi) const {
+    if (!a.contains(key) || !a[key].is_number_integer())
+      fail(std::string("needs an integer '") + key + "'");
+    const long long v = a[key].get<long long>();
+    if (v < lo || v > hi)
+      fail(std::string("'") + key + "' must be in [" + std::to_string(lo) + ", " +
+           std::to_string(hi) + "]");
+  }
+  void string(const nlohmann::json& a, const char* key) const {
+    if (!a.contains(key) || !a[key].is_string() || a[key].get<std::string>().empty())
+      fail(std::string("needs a non-empty string '") + key + "'");
+  }
+  void boolean(const nlohmann::json& a, const char* key) const {
+    if (!a.contains(key) || !a[key].is_boolean()) fail(std::string("needs true or false for '") + key + "'");
+  }
+  void numbers(const nlohmann::json& a, const char* key, std::size_t n) const {
+    if (!a.contains(key) || !a[key].is_array() || a[key].size() != n)
+      fail(std::string("'") + key + "' must be an array of " + std::to_string(n) + " numbers");
+    for (const auto& v : a[key])
+      if (!v.is_number() || !std::isfinite(v.get<double>()))
+        fail(std::string("'") + key + "' must hold finite numbers");
+  }
+  void strings(const nlohmann::json& a, const char* key) const {
+    if (!a.contains(key)) return;
+    if (!a[key].is_array()) fail(std::string("'") + key + "' must be an array of strings");
+    for (const auto& v : a[key])
+      if (!v.is_string() || v.get<std::string>().empty())
+        fail(std::string("'") + key + "' must hold non-empty strings");
+  }
+  void oneOf(const nlohmann::json& a, const char* key, std::set<std::string> allowed) const {
+    string(a, key);
+    if (!allowed.count(a[key].get<std::string>())) {
+      std::string list;
+      for (const auto& s : allowed) list += (list.empty() ? "" : ", ") + s;
+      fail(std::string("'") + key + "' must be one of " + list);
+    }
+  }
+};
+
+const std::set<std::string> kVerbs = {
+    "set", "slider", "pin", "pin_at", "drag", "unpin", "clear_handles", "undo", "redo", "reset",
+    "random_shape", "view", "frame", "orbit", "zoom", "wireframe", "grid", "inspect", "save",
+    "load", "export", "export_morphs", "screenshot", "wait"};
+const std::set<std::string> kArguments = {"value", "to", "frames", "components", "poses"};
+
+constexpr long long kMaxVertex = 100000000, kMaxFrames = 100000;
+
+void checkAction(const ScriptAction& a, const Checker& c) {
+  const nlohmann::json& j = a.args;
+  const std::string& v = a.verb;
+  if (v == "set") {
+    c.string(j, "set");
+    c.number(j, "value");
+  } else if (v == "slider") {
+    c.string(j, "slider");
+    c.number(j, "to");
+    c.integer(j, "frames", 1, kMaxFrames);
+  } else if (v == "pin" || v == "unpin") {
+    c.integer(j, v.c_str(), 0, kMaxVertex);
+  } else if (v == "pin_at") {
+    c.numbers(j, "pin_at", 2);
+  } else if (v == "drag") {
+    c.integer(j, "drag", 0, kMaxVertex);
+    c.numbers(j, "to", 3);
+    c.integer(j, "frames", 1, kMaxFrames);
+  } else if (v == "clear_handles" || v == "frame" || v == "wireframe" || v == "grid") {
+    c.boolean(j, v.c_str());
+  } else if (v == "undo" || v == "redo" || v == "wait") {
+    c.integer(j, v.c_str(), 0, kMaxFrames);
+  } else if (v == "reset") {
+    c.oneOf(j, "reset", {"all", "shape", "body", "face", "hand"});
+  } else if (v == "random_shape") {
+    c.integer(j, "random_shape", 0, 1LL << 53);
+  } else if (v == "view") {
+    c.oneOf(j, "view", {"front", "side", "top"});
+  } else if (v == "orbit") {
+    c.numbers(j, "orbit", 2);
+  } else if (v == "zoom") {
+    c.number(j, "zoom");
+  } else if (v == "inspect") {
+    if (!j["inspect"].is_null()) c.string(j, "inspect");
+  } else if (v == "save" || v == "load" || v == "export" || v == "screenshot") {
+    c.string(j, v.c_str());
+    if (v == "export") {
+      const std::string f = j["export"].get<std::string>();
+      const auto dot = f.rfind('.');
+      const std::string ext = dot == std::string::npos ? "" : f.substr(dot);
+      if (ext != ".glb" && ext != ".obj") c.fail("'export' must name a .glb or .obj file");
+    }
+  } else if (v == "export_morphs") {
+    c.string(j, "export_morphs");
+    c.strings(j, "components");
+    c.strings(j, "poses");
+  }
+}
+
+}  // namespace
+
+EditorScript parseEditorScript(const std::string& text, const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  }
+  if (!j.is_object()) throw Error(path + ": a script must be a JSON object");
+  EditorScript s;
+  for (const auto& [key, value] : j.items())
+    if (key != "window" && key != "actions")
+      throw Error(path + ": unknown key '" + key + "' (expected \"window\" and \"actions\")");
+  if (j.contains("window")) {
+    const auto& w = j["window"];
+    if (!w.is_array() || w.size() != 2 || !w[0].is_number_integer() || !w[1].is_number_integer())
+      throw Error(path + ": 'window' must be [width, height] in pixels");
+    s.width_px = w[0].get<int>();
+    s.height_px = w[1].get<int>();
+    if (s.width_px < 64 || s.height_px < 64 || s.width_px > 8192 || s.height_px > 8192)
+      throw Error(path + ": 'window' must be between 64 and 8192 pixels each way");
+  }
+  if (j.contains("actions")) {
+    if (!j["actions"].is_array()) throw Error(path + ": 'actions' must be an array");
+    int i = 0;
+    for (const auto& a : j["actions"]) {
+      Checker c{path, "action " + std::to_string(i) + ": "};
+      if (!a.is_object() || a.empty()) c.fail("must be a non-empty object");
+      ScriptAction act;
+      for (const auto& [key, value] : a.items()) {
+        if (kVerbs.count(key)) {
+          if (!act.verb.empty()) c.fail("names two actions, '" + act.verb + "' and '" + key + "'");
+          act.verb = key;
+        } else if (!kArguments.count(key)) {
+          c.fail("unknown key '" + key + "'");
+        }
+      }
+      if (act.verb.empty()) c.fail("names no action");
+      act.args = a;
+      act.index = i++;
+      checkAction(act, c);
+      s.actions.push_back(std::move(act));
+    }
+  }
+  return s;
+}
+
+EditorScript readEditorScript(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot read the script");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parseEditorScript(text.str(), path);
+}
+
+}  // namespace panoman::editor

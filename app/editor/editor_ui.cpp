@@ -1,0 +1,327 @@
+// The editor's ImGui panels and viewport input (the only file besides editor_main.cpp that
+// includes ImGui). Panels edit EditorState; the frame loop submits the document afterwards.
+#include <GLFW/glfw3.h>
+#include <imgui.h>
+#include <imgui_stdlib.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <cmath>
+#include <random>
+
+#include "app/editor/editor_app.h"
+#include "core/error.h"
+#include "render/picking.h"
+
+namespace panoman::editor {
+
+namespace {
+
+constexpr double kAlphaRange = 3.0, kBetaRange = 2.0;
+
+// Runs `f`, turning an Error into the dialog.
+template <class F>
+void guarded(EditorState& s, F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    s.errorDialog = e.what();
+  }
+}
+
+bool parameterSlider(EditorState& s, const char* label, double& value, double range,
+                     double neutral) {
+  const double lo = -range, hi = range;
+  ImGui::PushID(label);
+  ImGui::SetNextItemWidth(-90.0f);
+  bool edited = ImGui::SliderScalar(label, ImGuiDataType_Double, &value, &lo, &hi, "%.3f");
+  if (edited) changed(s);
+  if (ImGui::IsItemDeactivatedAfterEdit()) commit(s);
+  const bool hovered = ImGui::IsItemHovered();
+  ImGui::SameLine(ImGui::GetContentRegionMax().x - 22.0f);
+  if (ImGui::SmallButton("x")) {
+    value = neutral;
+    changed(s);
+    commit(s);
+    edited = true;
+  }
+  ImGui::PopID();
+  return hovered;
+}
+
+void shapePanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("Shape", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  Eigen::VectorXd& a = s.doc.params.alpha;
+  if (a.size() < kModelShapeComponents) {
+    const Eigen::Index old = a.size();
+    a.conservativeResize(kModelShapeComponents);
+    a.tail(kModelShapeComponents - old).setZero();
+  }
+  for (int i = 0; i < kModelShapeComponents; ++i) {
+    const std::string label = "alpha " + std::to_string(i);
+    parameterSlider(s, label.c_str(), a[i], kAlphaRange, 0.0);
+  }
+  if (ImGui::Button("Reset shape")) resetParams(s, "shape");
+  ImGui::SameLine();
+  if (ImGui::Button("Random shape")) randomShape(s, std::random_device{}());
+}
+
+void posePanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("Pose", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  ImGui::SetNextItemWidth(-1.0f);
+  ImGui::InputTextWithHint("##filter", "filter, e.g. ra 1", &s.filter);
+  const ModelParams neutral = neutralParams(*s.model);
+  if (!ImGui::BeginTabBar("groups")) return;
+  for (int g = 0; g < kModelGroups; ++g) {
+    if (!ImGui::BeginTabItem(kModelGroupNames[g])) continue;
+    if (ImGui::Button("Reset group")) resetParams(s, kModelGroupNames[g]);
+    ImGui::BeginChild("sliders", ImVec2(0, 260), true);
+    for (int k = 0; k < kModelKinds; ++k) {
+      const int K = s.model->numComponents(k, g);
+      for (int i = 0; i < K; ++i) {
+        const std::string label = std::string(kModelKindNames[k]) + " " + std::to_string(i);
+        if (!s.filter.empty() && label.find(s.filter) == std::string::npos) continue;
+        if (parameterSlider(s, label.c_str(), s.doc.params.beta[k][g][i], kBetaRange,
+                            neutral.beta[k][g][i]))
+          s.hovered = ComponentRef{k, g, i};
+      }
+    }
+    ImGui::EndChild();
+    ImGui::EndTabItem();
+  }
+  ImGui::EndTabBar();
+}
+
+void legend(const EditorState& s, const char* unit) {
+  ImDrawList* dl = ImGui::GetWindowDrawList();
+  const ImVec2 p = ImGui::GetCursorScreenPos();
+  const float w = ImGui::GetContentRegionAvail().x, h = 14.0f;
+  const int steps = 32;
+  Eigen::VectorXd t(steps + 1);
+  for (int i = 0; i <= steps; ++i) t[i] = static_cast<double>(i) / steps;
+  const VertexColours c = colourMap(t, 0.0, 1.0);
+  for (int i = 0; i < steps; ++i) {
+    const float x0 = p.x + w * static_cast<float>(i) / steps, x1 = p.x + w * static_cast<float>(i + 1) / steps;
+    dl->AddRectFilled(ImVec2(x0, p.y), ImVec2(x1, p.y + h),
+                      ImGui::ColorConvertFloat4ToU32(ImVec4(c(i, 0), c(i, 1), c(i, 2), 1.0f)));
+  }
+  ImGui::Dummy(ImVec2(w, h));
+  ImGui::Text("0");
+  ImGui::SameLine(std::max(0.0f, w - 90.0f));
+  ImGui::Text("%.4g %s", s.coloursMap.maxAbs, unit);
+}
+
+void inspectorPanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("Component inspector")) return;
+  ImGui::Checkbox("Show on the mesh", &s.inspectorOn);
+  ComponentRef& c = s.inspected;
+  const char* kinds[] = {"rl (edge length)", "ra (dihedral angle)"};
+  ImGui::Combo("kind", &c.kind, kinds, 2);
+  ImGui::Combo("group", &c.group, kModelGroupNames, kModelGroups);
+  const int K = s.model->numComponents(c.kind, c.group);
+  c.index = std::clamp(c.index, 0, std::max(0, K - 1));
+  ImGui::SliderInt("component", &c.index, 0, std::max(0, K - 1));
+  if (ImGui::ArrowButton("prev", ImGuiDir_Left)) c.index = std::max(0, c.index - 1);
+  ImGui::SameLine();
+  if (ImGui::ArrowButton("next", ImGuiDir_Right)) c.index = std::min(K - 1, c.index + 1);
+  ImGui::SameLine();
+  ImGui::Text("%s", componentName(c).c_str());
+  if (K > 0) {
+    const ComponentMap m = s.coloured == c ? s.coloursMap : componentMap(*s.model, c);
+    ImGui::Text("non-zeros %d of %d edges, support %d vertices", m.nonzeros,
+                s.model->numEdges(), m.supportVertices);
+    if (s.coloured) legend(s, s.coloured->kind == kKindRl ? "(RL)" : "rad");
+  }
+}
+
+void handlesPanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("Handles", ImGuiTreeNodeFlags_DefaultOpen)) return;
+  ImGui::TextWrapped("Ctrl+click the body to pin a vertex; drag a marker to move it.");
+  ImGui::Checkbox("Keep the feet planted", &s.keepFeet);
+  if (ImGui::IsItemEdited()) changed(s);
+  int remove = -1;
+  for (std::size_t i = 0; i < s.doc.handles.size(); ++i) {
+    const EditorHandle& h = s.doc.handles[i];
+    ImGui::PushID(static_cast<int>(i));
+    const bool sel = s.activeHandle == static_cast<int>(i);
+    const std::string label = "vertex " + std::to_string(h.vertex);
+    if (ImGui::Selectable(label.c_str(), sel, 0, ImVec2(120, 0))) s.activeHandle = static_cast<int>(i);
+    ImGui::SameLine();
+    ImGui::Text("(%.3f, %.3f, %.3f)", h.target.x(), h.target.y(), h.target.z());
+    ImGui::SameLine();
+    if (ImGui::SmallButton("delete")) remove = static_cast<int>(i);
+    ImGui::PopID();
+  }
+  if (remove >= 0) removeHandle(s, remove);
+  if (!s.doc.handles.empty() && ImGui::Button("Clear handles")) clearHandles(s);
+}
+
+void filePanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("Files")) return;
+  ImGui::InputText("pose file", &s.sessionPath);
+  if (ImGui::Button("Save pose")) guarded(s, [&] {
+      saveSessionFile(s, s.sessionPath);
+      s.status = "saved " + s.sessionPath;
+    });
+  ImGui::SameLine();
+  if (ImGui::Button("Load pose")) guarded(s, [&] {
+      loadSessionFile(s, s.sessionPath);
+      s.status = "loaded " + s.sessionPath;
+    });
+  ImGui::Separator();
+  ImGui::InputText("export to", &s.exportPath);
+  if (ImGui::Button("Export mesh (.glb / .obj)")) guarded(s, [&] {
+      exportMesh(s, s.exportPath);
+      s.status = "exported " + s.exportPath;
+    });
+  ImGui::Separator();
+  ImGui::TextWrapped("Morph targets: the rest mesh with the listed components (each at 1) and "
+                     "pose files as glTF morph targets.");
+  ImGui::InputTextWithHint("components", "body.ra.0, face.rl.3", &s.morphComponents);
+  if (ImGui::Button("Add the inspected component")) {
+    if (!s.morphComponents.empty()) s.morphComponents += ", ";
+    s.morphComponents += componentName(s.inspected);
+  }
+  ImGui::InputText("morph file", &s.morphPath);
+  if (ImGui::Button("Export morph targets")) guarded(s, [&] {
+      std::vector<std::string> names;
+      std::string cur;
+      for (char ch : s.morphComponents + ",") {
+        if (ch == ',' || ch == ' ') {
+          if (!cur.empty()) names.push_back(cur);
+          cur.clear();
+        } else {
+          cur += ch;
+        }
+      }
+      std::vector<std::string> poses;
+      if (std::filesystem::exists(s.sessionPath)) poses.push_back(s.sessionPath);
+      exportMorphs(s, s.morphPath, names, poses);
+      s.status = "exported " + s.morphPath;
+    });
+}
+
+void viewPanel(EditorState& s) {
+  if (!ImGui::CollapsingHeader("View")) return;
+  if (ImGui::Button("Front")) s.camera.setView(render::ViewPreset::Front);
+  ImGui::SameLine();
+  if (ImGui::Button("Side")) s.camera.setView(render::ViewPreset::Side);
+  ImGui::SameLine();
+  if (ImGui::Button("Top")) s.camera.setView(render::ViewPreset::Top);
+  ImGui::SameLine();
+  if (ImGui::Button("Frame all")) frameAll(s);
+  ImGui::Checkbox("Wireframe", &s.wireframe);
+  ImGui::SameLine();
+  ImGui::Checkbox("Grid", &s.grid);
+  ImGui::TextWrapped("Mouse: left drag orbits, right or Shift+left drag pans, wheel zooms. Keys: "
+                     "F frame, 1 / 3 / 7 front / side / top, W wireframe, Delete removes the "
+                     "selected handle, Ctrl+Z / Ctrl+Shift+Z undo / redo.");
+}
+
+void overlay(const EditorState& s) {
+  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.viewport_w) - 10.0f, 10.0f),
+                          ImGuiCond_Always, ImVec2(1.0f, 0.0f));
+  ImGui::SetNextWindowBgAlpha(0.45f);
+  ImGui::Begin("##overlay", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize |
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing |
+                   ImGuiWindowFlags_NoNav | ImGuiWindowFlags_NoInputs);
+  ImGui::Text("%.0f fps", s.times.fps);
+  ImGui::Text("evaluation %.1f ms", s.times.eval_ms);
+  ImGui::Text("solve %.1f ms", s.times.solve_ms);
+  ImGui::Text("%d handles", static_cast<int>(s.doc.handles.size()));
+  ImGui::End();
+}
+
+}  // namespace
+
+void drawPanels(EditorState& s) {
+  s.hovered.reset();
+  if (s.model) {
+    ImGui::SetNextWindowPos(ImVec2(0, 0), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(400, static_cast<float>(s.viewport_h)), ImGuiCond_FirstUseEver);
+    ImGui::Begin("PanoMan Studio");
+    if (ImGui::Button("Undo")) undo(s);
+    ImGui::SameLine();
+    if (ImGui::Button("Redo")) redo(s);
+    ImGui::SameLine();
+    if (ImGui::Button("Reset all")) resetParams(s, "all");
+    shapePanel(s);
+    posePanel(s);
+    handlesPanel(s);
+    inspectorPanel(s);
+    viewPanel(s);
+    filePanel(s);
+    ImGui::Separator();
+    ImGui::TextWrapped("%s", s.status.c_str());
+    ImGui::End();
+    overlay(s);
+  }
+  const std::string& message = s.model ? s.errorDialog : s.modelError;
+  if (!message.empty() && !ImGui::IsPopupOpen(s.model ? "Error" : "No model")) ImGui::OpenPopup(s.model ? "Error" : "No model");
+  const char* title = s.model ? "Error" : "No model";
+  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.viewport_w) * 0.5f, static_cast<float>(s.viewport_h) * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  ImGui::SetNextWindowSize(ImVec2(520, 0));
+  if (ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_NoSavedSettings)) {
+    ImGui::TextWrapped("%s", message.c_str());
+    if (s.model) {
+      if (ImGui::Button("OK")) {
+        s.errorDialog.clear();
+        ImGui::CloseCurrentPopup();
+      }
+    } else if (ImGui::Button("Quit")) {
+      ImGui::CloseCurrentPopup();
+      glfwSetWindowShouldClose(glfwGetCurrentContext(), GLFW_TRUE);
+    }
+    ImGui::EndPopup();
+  }
+  updateColours(s);
+}
+
+void handleViewportInput(EditorState& s) {
+  if (!s.model) return;
+  ImGuiIO& io = ImGui::GetIO();
+  if (!io.WantCaptureKeyboard) {
+    if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Z)) {
+      if (io.KeyShift) redo(s); else undo(s);
+    } else if (io.KeyCtrl && ImGui::IsKeyPressed(GLFW_KEY_Y)) {
+      redo(s);
+    } else if (!io.KeyCtrl) {
+      if (ImGui::IsKeyPressed(GLFW_KEY_F)) frameAll(s);
+      if (ImGui::IsKeyPressed(GLFW_KEY_1)) s.camera.setView(render::ViewPreset::Front);
+      if (ImGui::IsKeyPressed(GLFW_KEY_3)) s.camera.setView(render::ViewPreset::Side);
+      if (ImGui::IsKeyPressed(GLFW_KEY_7)) s.camera.setView(render::ViewPreset::Top);
+      if (ImGui::IsKeyPressed(GLFW_KEY_W)) s.wireframe = !s.wireframe;
+      if (ImGui::IsKeyPressed(GLFW_KEY_DELETE) && s.activeHandle >= 0) removeHandle(s, s.activeHandle);
+    }
+  }
+  // A drag that started in the viewport keeps the mouse until release, even over a panel.
+  if (s.draggingHandle) {
+    const glm::dvec3 p = render::dragPoint(s.camera, s.dragAnchor, io.MousePos.x, io.MousePos.y,
+                                           s.viewport_w, s.viewport_h);
+    dragHandleTo(s, Eigen::Vector3d(p.x, p.y, p.z));
+    if (!io.MouseDown[0]) endHandleDrag(s);
+    return;
+  }
+  if (io.WantCaptureMouse) return;
+  const double x = io.MousePos.x, y = io.MousePos.y;
+  if (io.MouseClicked[0]) {
+    std::vector<glm::dvec3> markers;
+    for (const EditorHandle& h : s.doc.handles) markers.push_back({h.target.x(), h.target.y(), h.target.z()});
+    const int k = render::pickPoint(markers, s.camera, x, y, s.viewport_w, s.viewport_h, 9.0);
+    if (k >= 0) {
+      beginHandleDrag(s, k);
+      return;
+    }
+    if (io.KeyCtrl) {
+      const int v = pickVertex(s, x, y);
+      if (v >= 0) guarded(s, [&] { pinVertex(s, v); });
+      return;
+    }
+  }
+  if (io.MouseDown[0] && !io.KeyShift && !io.KeyCtrl) s.camera.orbit(io.MouseDelta.x, io.MouseDelta.y);
+  if (io.MouseDown[1] || (io.MouseDown[0] && io.KeyShift)) s.camera.pan(io.MouseDelta.x, io.MouseDelta.y, s.viewport_h);
+  if (io.MouseWheel != 0.0f) s.camera.zoom(io.MouseWheel);
+}
+
+}  // namespace panoman::editor

@@ -1,0 +1,207 @@
+#include "app/editor/mesh_worker.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/vertex_normals.h"
+
+namespace panoman::editor {
+
+namespace {
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+bool allFinite(const Points& V) { return V.allFinite(); }
+}  // namespace
+
+struct MeshWorker::Impl {
+  const PanoManModel& model;
+  std::function<void()> notify;
+  double budget_ms;
+  int maxUpdates;
+
+  mutable std::mutex mutex;
+  std::condition_variable wake, done;
+  std::optional<MeshRequest> pending;
+  std::optional<MeshResult> result;
+  std::uint64_t nextId = 1, submitted = 0, finished = 0;
+  bool stop = false;
+
+  // Worker-thread state.
+  ModelEvaluator evaluator;
+  std::optional<ModelParams> evaluatedParams;
+  Points guidance;  // g(alpha, beta) of evaluatedParams
+  Points lastGood;
+  std::optional<DragSession> session;
+  std::vector<int> sessionPins;
+  std::vector<int> sessionVertices;
+  std::thread thread;
+
+  Impl(const PanoManModel& m, std::function<void()> n, double b, int u)
+      : model(m), notify(std::move(n)), budget_ms(b), maxUpdates(u), evaluator(m) {
+    thread = std::thread([this] { run(); });
+  }
+
+  void publish(MeshResult r) {
+    if (r.V.rows() > 0 && r.N.rows() == 0) r.N = vertexNormals(r.V, model.faces);
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (r.final) finished = r.id;
+      result = std::move(r);
+    }
+    done.notify_all();
+    if (notify) notify();
+  }
+
+  bool hasPending() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return pending.has_value() || stop;
+  }
+
+  void run() {
+    for (;;) {
+      MeshRequest req;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        wake.wait(lock, [this] { return stop || pending.has_value(); });
+        if (stop) return;
+        req = std::move(*pending);
+        pending.reset();
+      }
+      try {
+        process(req);
+      } catch (const std::exception& e) {
+        MeshResult r;
+        r.id = req.id;
+        r.final = true;
+        r.V = lastGood;
+        r.error = e.what();
+        session.reset();
+        evaluatedParams.reset();
+        publish(std::move(r));
+      }
+    }
+  }
+
+  void process(const MeshRequest& req) {
+    MeshResult r;
+    r.id = req.id;
+    const bool paramsChanged = !evaluatedParams || !sameParams(*evaluatedParams, req.doc.params);
+    if (paramsChanged) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const Points& V = evaluator.evaluate(req.doc.params);
+      if (!allFinite(V)) throw Error("the model gave a non-finite mesh for these parameters");
+      guidance = V;
+      evaluatedParams = req.doc.params;
+      r.eval_ms = msSince(t0);
+    }
+    if (req.doc.handles.empty()) {
+      session.reset();
+      r.V = guidance;
+      r.final = true;
+      lastGood = r.V;
+      publish(std::move(r));
+      return;
+    }
+    std::vector<int> vertices;
+    std::vector<DragHandle> moving;
+    for (const EditorHandle& h : req.doc.handles) {
+      vertices.push_back(h.vertex);
+      moving.push_back({h.vertex, h.target});
+    }
+    if (paramsChanged || !session) {
+      // New guidance: start again from g(alpha, beta), so the handles pull the new pose.
+      const Points rest = modelRestShape(model, req.doc.params.alpha);
+      session.emplace(evaluator.topology(), rest, evaluator.lastRl(), evaluator.lastRa(),
+                      guidance);
+      sessionPins.clear();
+      sessionVertices.clear();
+    }
+    if (vertices != sessionVertices || req.anchors != sessionPins) {
+      session->setHandles(req.anchors, moving);
+      sessionVertices = vertices;
+      sessionPins = req.anchors;
+    } else {
+      for (std::size_t k = 0; k < moving.size(); ++k)
+        if (session->moving()[k].target != moving[k].target)
+          session->moveHandle(static_cast<int>(k), moving[k].target);
+    }
+    r.solved = true;
+    for (int u = 0;; ++u) {
+      const Points& V = session->update(budget_ms);
+      const DragStats& st = session->lastStats();
+      MeshResult step;
+      step.id = req.id;
+      step.solved = true;
+      step.V = V;
+      step.eval_ms = u == 0 ? r.eval_ms : 0.0;
+      step.solve_ms = st.ms;
+      step.solverIterations = st.iterations;
+      const bool last = st.converged || u + 1 >= maxUpdates || hasPending();
+      if (last && req.refine && !hasPending()) {
+        publish(std::move(step));
+        const Points& R = session->refine();
+        MeshResult fin;
+        fin.id = req.id;
+        fin.solved = true;
+        fin.V = R;
+        fin.solve_ms = session->lastStats().ms;
+        fin.solverIterations = session->lastStats().iterations;
+        fin.final = true;
+        lastGood = fin.V;
+        publish(std::move(fin));
+        return;
+      }
+      step.final = last;
+      lastGood = step.V;
+      publish(std::move(step));
+      if (last) return;
+    }
+  }
+};
+
+MeshWorker::MeshWorker(const PanoManModel& model, std::function<void()> notify,
+                       double stepBudget_ms, int maxUpdates)
+    : impl_(std::make_unique<Impl>(model, std::move(notify), stepBudget_ms, maxUpdates)) {}
+
+MeshWorker::~MeshWorker() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->stop = true;
+  }
+  impl_->wake.notify_all();
+  impl_->thread.join();
+}
+
+std::uint64_t MeshWorker::submit(MeshRequest request) {
+  std::uint64_t id;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    id = request.id = impl_->nextId++;
+    impl_->submitted = id;
+    impl_->pending = std::move(request);
+  }
+  impl_->wake.notify_all();
+  return id;
+}
+
+std::optional<MeshResult> MeshWorker::take() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::optional<MeshResult> r = std::move(impl_->result);
+  impl_->result.reset();
+  return r;
+}
+
+bool MeshWorker::idle() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->finished >= impl_->submitted;
+}
+
+bool MeshWorker::waitIdle(double timeout_s) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->done.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                              [this] { return impl_->finished >= impl_->submitted; });
+}
+
+}  // namespace panoman::editor

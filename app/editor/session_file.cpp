@@ -1,0 +1,151 @@
+#include "app/editor/session_file.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace panoman::editor {
+
+namespace {
+
+nlohmann::json vectorJson(const Eigen::VectorXd& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+nlohmann::json pointJson(double x, double y, double z) { return {x, y, z}; }
+
+struct Reader {
+  const std::string& path;
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw Error(path + ": " + where + " " + what);
+  }
+  double number(const nlohmann::json& v, const std::string& where) const {
+    if (!v.is_number()) fail(where, "must be a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) fail(where, "is not finite");
+    return d;
+  }
+  Eigen::VectorXd vector(const nlohmann::json& v, const std::string& where,
+                         Eigen::Index size) const {
+    if (!v.is_array()) fail(where, "must be an array of numbers");
+    if (static_cast<Eigen::Index>(v.size()) != size)
+      fail(where, "has " + std::to_string(v.size()) + " entries, the model has " +
+                      std::to_string(size));
+    Eigen::VectorXd out(size);
+    for (Eigen::Index i = 0; i < size; ++i)
+      out[i] = number(v[static_cast<std::size_t>(i)], where + "[" + std::to_string(i) + "]");
+    return out;
+  }
+  const nlohmann::json& member(const nlohmann::json& o, const char* key,
+                               const std::string& where) const {
+    if (!o.is_object()) fail(where, "must be an object");
+    const auto it = o.find(key);
+    if (it == o.end()) fail(where, std::string("has no '") + key + "'");
+    return *it;
+  }
+};
+
+}  // namespace
+
+void saveSession(const std::string& path, const SessionFile& s, const PanoManModel& model) {
+  nlohmann::json j;
+  j["format"] = "panoman-pose";
+  j["version"] = 1;
+  Eigen::VectorXd alpha = Eigen::VectorXd::Zero(kModelShapeComponents);
+  alpha.head(std::min<Eigen::Index>(s.doc.params.alpha.size(), kModelShapeComponents)) =
+      s.doc.params.alpha.head(std::min<Eigen::Index>(s.doc.params.alpha.size(),
+                                                     kModelShapeComponents));
+  j["alpha"] = vectorJson(alpha);
+  for (int g = 0; g < kModelGroups; ++g)
+    for (int k = 0; k < kModelKinds; ++k) {
+      if (s.doc.params.beta[k][g].size() != model.numComponents(k, g))
+        throw Error(path + ": beta." + kModelGroupNames[g] + "." + kModelKindNames[k] +
+                    " does not match the model; nothing written");
+      j["beta"][kModelGroupNames[g]][kModelKindNames[k]] = vectorJson(s.doc.params.beta[k][g]);
+    }
+  j["handles"] = nlohmann::json::array();
+  for (const EditorHandle& h : s.doc.handles)
+    j["handles"].push_back(
+        {{"vertex", h.vertex}, {"target", pointJson(h.target.x(), h.target.y(), h.target.z())}});
+  if (s.camera) {
+    const render::OrbitCamera& c = *s.camera;
+    j["camera"] = {{"target", pointJson(c.target.x, c.target.y, c.target.z)},
+                   {"distance_m", c.distance_m},
+                   {"yaw_rad", c.yaw_rad},
+                   {"pitch_rad", c.pitch_rad},
+                   {"fov_y_rad", c.fovY_rad}};
+  }
+  writeFileAtomically(path, j.dump(1) + "\n");
+}
+
+SessionFile loadSession(const std::string& path, const PanoManModel& model) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot read the pose file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  }
+  const Reader r{path};
+  if (!j.is_object()) r.fail("the file", "must hold a JSON object");
+  if (j.contains("format") && j["format"] != "panoman-pose")
+    r.fail("'format'", "is not \"panoman-pose\"");
+  if (j.contains("version") && (!j["version"].is_number_integer() || j["version"] != 1))
+    r.fail("'version'", "is not 1 (the version this editor reads)");
+  SessionFile s;
+  s.doc.params = neutralParams(model);
+  s.doc.params.alpha = r.vector(r.member(j, "alpha", "the file"), "'alpha'", kModelShapeComponents);
+  const nlohmann::json& beta = r.member(j, "beta", "the file");
+  for (int g = 0; g < kModelGroups; ++g) {
+    const std::string gw = std::string("'beta.") + kModelGroupNames[g] + "'";
+    const nlohmann::json& group = r.member(beta, kModelGroupNames[g], "'beta'");
+    for (int k = 0; k < kModelKinds; ++k)
+      s.doc.params.beta[k][g] =
+          r.vector(r.member(group, kModelKindNames[k], gw),
+                   std::string("'beta.") + kModelGroupNames[g] + "." + kModelKindNames[k] + "'",
+                   model.numComponents(k, g));
+  }
+  if (j.contains("handles")) {
+    const nlohmann::json& hs = j["handles"];
+    if (!hs.is_array()) r.fail("'handles'", "must be an array");
+    for (std::size_t i = 0; i < hs.size(); ++i) {
+      const std::string where = "handle " + std::to_string(i);
+      const nlohmann::json& v = r.member(hs[i], "vertex", where);
+      if (!v.is_number_integer()) r.fail(where, "'vertex' must be an integer");
+      const long long vi = v.get<long long>();
+      if (vi < 0 || vi >= model.numVertices())
+        r.fail(where, "vertex " + std::to_string(vi) + " is out of range [0, " +
+                          std::to_string(model.numVertices()) + ")");
+      const Eigen::VectorXd t = r.vector(r.member(hs[i], "target", where), where + " 'target'", 3);
+      for (const EditorHandle& h : s.doc.handles)
+        if (h.vertex == vi) r.fail(where, "repeats vertex " + std::to_string(vi));
+      s.doc.handles.push_back({static_cast<int>(vi), Eigen::Vector3d(t[0], t[1], t[2])});
+    }
+  }
+  if (j.contains("camera")) {
+    const nlohmann::json& c = j["camera"];
+    render::OrbitCamera cam;
+    const Eigen::VectorXd t = r.vector(r.member(c, "target", "'camera'"), "'camera.target'", 3);
+    cam.target = {t[0], t[1], t[2]};
+    cam.distance_m = r.number(r.member(c, "distance_m", "'camera'"), "'camera.distance_m'");
+    cam.yaw_rad = r.number(r.member(c, "yaw_rad", "'camera'"), "'camera.yaw_rad'");
+    cam.pitch_rad = r.number(r.member(c, "pitch_rad", "'camera'"), "'camera.pitch_rad'");
+    cam.fovY_rad = r.number(r.member(c, "fov_y_rad", "'camera'"), "'camera.fov_y_rad'");
+    if (cam.distance_m <= 0) r.fail("'camera.distance_m'", "must be positive");
+    if (cam.fovY_rad <= 0 || cam.fovY_rad >= 3.1) r.fail("'camera.fov_y_rad'", "must be in (0, 3.1)");
+    if (std::abs(cam.pitch_rad) > 1.5707963) r.fail("'camera.pitch_rad'", "must be within +-pi/2");
+    s.camera = cam;
+  }
+  return s;
+}
+
+}  // namespace panoman::editor

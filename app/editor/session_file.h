@@ -1,0 +1,31 @@
+#pragma once
+// Pose / session files of the editor (JSON; DESIGN.md §4), GL-free:
+//   {"format": "panoman-pose", "version": 1,
+//    "alpha": [10 numbers],
+//    "beta": {"body": {"rl": [K], "ra": [K]}, "face": {...}, "hand": {...}},
+//    "handles": [{"vertex": i, "target": [x, y, z]}, ...],
+//    "camera": {"target": [x, y, z], "distance_m": d, "yaw_rad": y, "pitch_rad": p,
+//               "fov_y_rad": f}}
+// "handles" and "camera" may be absent (no handles; the camera is left as it is). Written
+// atomically (core/atomic_file.h).
+#include <optional>
+#include <string>
+
+#include "app/editor/editor_doc.h"
+#include "render/camera.h"
+
+namespace panoman::editor {
+
+struct SessionFile {
+  EditorDoc doc;
+  std::optional<render::OrbitCamera> camera;
+};
+
+/// Writes `session` to `path` atomically. Throws Error naming `path` when it cannot be written.
+void saveSession(const std::string& path, const SessionFile& session, const PanoManModel& model);
+
+/// Reads a file saveSession wrote, for `model`: beta sizes must match K_g, vertices be in range,
+/// every number finite. Throws Error with one line naming `path` and the entry at fault.
+SessionFile loadSession(const std::string& path, const PanoManModel& model);
+
+}  // namespace panoman::editor
