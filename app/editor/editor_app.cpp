@@ -347,6 +347,9 @@ void updateColours(EditorState& s) {
   s.coloursMap = componentMap(*s.model, *want);
   s.colours = colourMap(s.coloursMap.vertexMagnitude, 0.0,
                         s.coloursMap.maxAbs > 0 ? s.coloursMap.maxAbs : 1.0);
+  // Outside the support the body keeps its own colour, so the support stands out.
+  for (Eigen::Index v = 0; v < s.colours.rows(); ++v)
+    if (s.coloursMap.vertexMagnitude[v] == 0) s.colours.row(v) << kBodyColour[0], kBodyColour[1], kBodyColour[2];
   s.coloursDirty = true;
 }
 

@@ -17,6 +17,9 @@
 
 namespace panoman::editor {
 
+/// The body's sRGB colour where no colour map applies (also the shader's base colour).
+inline constexpr float kBodyColour[3] = {0.78f, 0.74f, 0.70f};
+
 /// A component of the model: kind (rl / ra), group (body / face / hand), index.
 struct ComponentRef {
   int kind = 0, group = 0, index = 0;

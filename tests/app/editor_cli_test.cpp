@@ -1,0 +1,219 @@
+// End-to-end: panoman-editor under Xvfb with Mesa's software OpenGL (llvmpipe), driven by a
+// script, on a `--quick` model of the real template: the screenshot shows the body, the
+// exports hold the dragged pose, the pose file loads back; bad scripts, a missing model and a
+// missing display are reported with one line and exit code 2.
+#include <gtest/gtest.h>
+#include <stb_image.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "app/editor/session_file.h"
+#include "core/gltf_io.h"
+#include "core/mesh_io.h"
+#include "core/model.h"
+#include "tests/support/files.h"
+#include "tests/support/process.h"
+
+using namespace panoman;
+namespace fs = std::filesystem;
+using testproc::shellQuoted;
+
+namespace {
+
+const char* kXvfb = "xvfb-run -a -s '-screen 0 1024x768x24' ";
+
+testproc::Result run(const std::string& command, const fs::path& dir) {
+  static int n = 0;
+  return testproc::run(command, dir / ("proc" + std::to_string(n++)));
+}
+
+std::string editorCommand(const std::string& args) {
+  return std::string(kXvfb) + shellQuoted(PANOMAN_EDITOR) + " " + args;
+}
+
+void expectOneLineError(const testproc::Result& r, const std::vector<std::string>& parts) {
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  const std::string err = r.err;
+  // xvfb-run adds nothing to stderr; the editor's message is one line.
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  for (const auto& p : parts) EXPECT_NE(err.find(p), std::string::npos) << p << " in " << err;
+}
+
+/// The --quick model, built once per test binary run into a shared folder.
+const std::string& quickModel() {
+  static const std::string path = [] {
+    const fs::path dir = fs::path(PANOMAN_TEST_TMP) / "editor_cli_model";
+    fs::create_directories(dir);
+    const std::string model = (dir / "quick.npz").string();
+    const auto r = testproc::run(shellQuoted(PANOMAN_CLI) + " build-model --quick --out " +
+                                     shellQuoted(model), dir / "build");
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return model;
+  }();
+  return path;
+}
+
+struct Picture {
+  int w = 0, h = 0;
+  std::vector<unsigned char> rgb;
+};
+
+Picture readPng(const std::string& path) {
+  Picture p;
+  int n = 0;
+  unsigned char* data = stbi_load(path.c_str(), &p.w, &p.h, &n, 3);
+  if (data) {
+    p.rgb.assign(data, data + static_cast<std::size_t>(p.w) * p.h * 3);
+    stbi_image_free(data);
+  }
+  return p;
+}
+
+/// Of the pixels right of x0: the fraction unlike the top-right corner's colour (the
+/// background), and the mean brightness of those.
+std::pair<double, double> foreground(const Picture& p, int x0) {
+  const unsigned char* bg = &p.rgb[static_cast<std::size_t>(p.w - 1) * 3];
+  long count = 0, total = 0;
+  double bright = 0;
+  for (int y = 0; y < p.h; ++y)
+    for (int x = x0; x < p.w; ++x) {
+      const unsigned char* c = &p.rgb[(static_cast<std::size_t>(y) * p.w + x) * 3];
+      ++total;
+      if (std::abs(c[0] - bg[0]) + std::abs(c[1] - bg[1]) + std::abs(c[2] - bg[2]) > 30) {
+        ++count;
+        bright += (c[0] + c[1] + c[2]) / 3.0;
+      }
+    }
+  return {static_cast<double>(count) / static_cast<double>(std::max(1L, total)),
+          count ? bright / static_cast<double>(count) : 0.0};
+}
+
+}  // namespace
+
+TEST(EditorCli, ScriptedSessionShowsTheBodyAndExportsThePose) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli");
+  const PanoManModel m = loadModel(model);
+  // The left hand's outermost vertex, lifted 25 cm and brought 5 cm forward.
+  int hand = 0;
+  for (Eigen::Index v = 0; v < m.shapeMean.rows(); ++v)
+    if (m.shapeMean(v, 0) > m.shapeMean(hand, 0)) hand = static_cast<int>(v);
+  const Eigen::Vector3d target = m.shapeMean.row(hand).transpose() + Eigen::Vector3d(0, 0.25, 0.05);
+  const fs::path glb = dir / "posed.glb", obj = dir / "posed.obj", pose = dir / "pose.json",
+                 morphs = dir / "morphs.glb", shot = dir / "shot.png", mid = dir / "mid.png",
+                 stats = dir / "stats.json";
+  nlohmann::json script = {
+      {"window", {800, 600}},
+      {"actions",
+       {{{"set", "alpha.0"}, {"value", 1.0}},
+        {{"slider", "beta.body.ra.0"}, {"to", 0.5}, {"frames", 10}},
+        {{"inspect", "body.ra.0"}},
+        {{"screenshot", mid.string()}},
+        {{"inspect", nullptr}},
+        {{"drag", hand}, {"to", {target.x(), target.y(), target.z()}}, {"frames", 10}},
+        {{"pin_at", {600, 300}}},
+        {{"export", glb.string()}},
+        {{"export", obj.string()}},
+        {{"save", pose.string()}},
+        {{"export_morphs", morphs.string()}, {"components", {"body.ra.0"}}, {"poses", {pose.string()}}}}}};
+  const fs::path scriptPath = dir / "script.json";
+  testfiles::writeFile(scriptPath, script.dump());
+  const auto r = run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(scriptPath.string()) +
+                            " --screenshot " + shellQuoted(shot.string()) + " --stats " +
+                            shellQuoted(stats.string())),
+                     dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+
+  // The screenshot: the window's size, the body drawn in the viewport (right of the panel),
+  // neither blank nor black.
+  const Picture p = readPng(shot.string());
+  ASSERT_EQ(p.w, 800);
+  ASSERT_EQ(p.h, 600);
+  const auto [fraction, brightness] = foreground(p, 420);
+  EXPECT_GT(fraction, 0.03) << "the body covers part of the viewport";
+  EXPECT_LT(fraction, 0.9);
+  EXPECT_GT(brightness, 60.0) << "lit, not black";
+  EXPECT_EQ(readPng(mid.string()).w, 800) << "a screenshot action mid-script";
+
+  // The exports: the same mesh in both formats, the model's triangles, the hand at its target.
+  const GlbMesh g = readGlb(glb.string());
+  const TriMesh o = readMesh(obj.string());
+  ASSERT_EQ(g.V.rows(), m.numVertices());
+  EXPECT_EQ(g.F, m.faces);
+  EXPECT_EQ(o.F, m.faces);
+  EXPECT_LE((g.V - o.V).cwiseAbs().maxCoeff(), 1e-6) << "glTF positions round-trip to 1e-6 m";
+  EXPECT_EQ(g.normals.rows(), m.numVertices());
+  EXPECT_LT((o.V.row(hand).transpose() - target).norm(), 0.01) << "the dragged hand is at its target";
+  EXPECT_TRUE(o.V.allFinite());
+
+  // The pose file: both handles, the sliders as set.
+  const editor::SessionFile s = editor::loadSession(pose.string(), m);
+  EXPECT_EQ(s.doc.params.alpha[0], 1.0);
+  EXPECT_NEAR(s.doc.params.beta[kKindRa][kGroupBody][0], 0.5, 1e-12);
+  ASSERT_EQ(s.doc.handles.size(), 2u);
+  EXPECT_EQ(s.doc.handles[0].vertex, hand);
+  EXPECT_NE(s.doc.handles[1].vertex, hand) << "pin_at picked a vertex of the body";
+  EXPECT_TRUE(s.camera.has_value());
+
+  // The morph export: the rest mesh with two targets.
+  const GlbMesh mg = readGlb(morphs.string());
+  EXPECT_EQ(mg.targets.size(), 2u);
+
+  // The stats: the scripted drags were measured.
+  const nlohmann::json st = nlohmann::json::parse(testfiles::readFile(stats));
+  EXPECT_GT(st["slider"][0]["fps"].get<double>(), 0.0);
+  EXPECT_GT(st["handle"][0]["mesh_updates"].get<int>(), 0);
+  EXPECT_GT(st["start_to_first_frame_s"].get<double>(), 0.0);
+}
+
+TEST(EditorCli, AnEmptyScriptRendersTheDefaultView) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli");
+  testfiles::writeFile(dir / "empty.json", "{}");
+  const fs::path shot = dir / "default.png";
+  const auto r = run(editorCommand(shellQuoted(model) + " --script " + shellQuoted((dir / "empty.json").string()) +
+                            " --screenshot " + shellQuoted(shot.string())),
+                     dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Picture p = readPng(shot.string());
+  ASSERT_EQ(p.w, 1280);
+  EXPECT_GT(foreground(p, 420).first, 0.03);
+}
+
+TEST(EditorCli, BadInputIsReportedWithOneLine) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli");
+  const fs::path bad = dir / "bad.json", shot = dir / "never.png";
+  testfiles::writeFile(bad, R"({"actions": [{"drag": 1, "to": [0, 1], "frames": 3}]})");
+  expectOneLineError(run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(bad.string())), dir),
+                     {"bad.json", "action 0", "'to'"});
+  // Checked when it runs: a vertex the model does not have, a component it does not have.
+  const fs::path vertex = dir / "vertex.json";
+  testfiles::writeFile(vertex, R"({"actions": [{"pin": 99999999}]})");
+  expectOneLineError(run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(vertex.string()) +
+                                " --screenshot " + shellQuoted(shot.string())), dir),
+                     {"action 0", "pin", "out of range"});
+  EXPECT_FALSE(fs::exists(shot)) << "nothing written after a failed script";
+  const fs::path missingPose = dir / "load.json";
+  testfiles::writeFile(missingPose, R"({"actions": [{"load": "/nonexistent/p.json"}]})");
+  expectOneLineError(run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(missingPose.string())), dir),
+                     {"action 0", "/nonexistent/p.json"});
+  // No model where it is looked for: the command that builds one.
+  testfiles::writeFile(dir / "empty.json", "{}");
+  expectOneLineError(run(editorCommand(shellQuoted((dir / "nomodel.npz").string()) + " --script " +
+                                shellQuoted((dir / "empty.json").string())), dir),
+                     {"nomodel.npz", "build-model"});
+  // A damaged model: named, with the command that rebuilds it.
+  testfiles::writeFile(dir / "damaged.npz", testfiles::readFile(model).substr(0, 5000));
+  expectOneLineError(run(editorCommand(shellQuoted((dir / "damaged.npz").string()) + " --script " +
+                                shellQuoted((dir / "empty.json").string())), dir),
+                     {"damaged.npz", "build-model"});
+  // No display at all: says so and how to run headless.
+  const auto nodisplay = run("env -u DISPLAY -u WAYLAND_DISPLAY " + shellQuoted(PANOMAN_EDITOR) +
+                                 " " + shellQuoted(model), dir);
+  EXPECT_EQ(nodisplay.exitCode, 2);
+  EXPECT_NE(nodisplay.err.find("no display"), std::string::npos) << nodisplay.err;
+  EXPECT_NE(nodisplay.err.find("xvfb-run"), std::string::npos) << nodisplay.err;
+}

@@ -1,0 +1,368 @@
+// The editor's GL-free parts (app/editor/): document and undo, pose files, scripts, the
+// component inspector's map, the mesh worker and the exports, on a small synthetic model.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "app/editor/editor_app.h"
+#include "app/editor/editor_doc.h"
+#include "app/editor/editor_script.h"
+#include "app/editor/mesh_worker.h"
+#include "app/editor/session_file.h"
+#include "core/error.h"
+#include "core/gltf_io.h"
+#include "tests/support/files.h"
+#include "tests/support/synthetic_model.h"
+#include "tests/support/test_meshes.h"
+
+using namespace panoman;
+using namespace panoman::editor;
+namespace fs = std::filesystem;
+using testfiles::expectError;
+
+namespace {
+
+const PanoManModel& smallModel() {
+  static const PanoManModel m = testmodel::syntheticModel(testmesh::icosphere(2), {}, 11);
+  return m;
+}
+
+fs::path scratch() { return testfiles::freshScratch("editor_model"); }
+
+EditorDoc someDoc(const PanoManModel& m) {
+  EditorDoc d = neutralDoc(m);
+  d.params.alpha[2] = 0.5;
+  d.params.beta[kKindRa][kGroupBody][1] = -0.25;
+  d.handles.push_back({7, Eigen::Vector3d(0.1, 0.2, 0.3)});
+  return d;
+}
+
+}  // namespace
+
+TEST(UndoStack, UndoAndRedoWalkTheCommittedSteps) {
+  const PanoManModel& m = smallModel();
+  UndoStack h;
+  EditorDoc d = neutralDoc(m);
+  h.reset(d);
+  EXPECT_FALSE(h.canUndo());
+  EXPECT_FALSE(h.commit(d)) << "an unchanged document is not a step";
+  std::vector<EditorDoc> states{d};
+  for (int i = 0; i < 4; ++i) {
+    d.params.alpha[0] = i + 1.0;
+    EXPECT_TRUE(h.commit(d));
+    states.push_back(d);
+  }
+  EditorDoc cur = d;
+  for (int i = 3; i >= 0; --i) {
+    ASSERT_TRUE(h.undo(cur));
+    EXPECT_TRUE(cur == states[static_cast<std::size_t>(i)]);
+  }
+  EXPECT_FALSE(h.undo(cur));
+  EXPECT_TRUE(cur == states[0]);
+  ASSERT_TRUE(h.redo(cur));
+  EXPECT_TRUE(cur == states[1]);
+  // A new step after an undo drops the redo side.
+  cur.handles.push_back({3, Eigen::Vector3d::Zero()});
+  EXPECT_TRUE(h.commit(cur));
+  EXPECT_FALSE(h.canRedo());
+  EditorDoc back = cur;
+  ASSERT_TRUE(h.undo(back));
+  EXPECT_TRUE(back == states[1]);
+}
+
+TEST(UndoStack, KeepsAtMostItsLimit) {
+  const PanoManModel& m = smallModel();
+  UndoStack h(3);
+  EditorDoc d = neutralDoc(m);
+  h.reset(d);
+  for (int i = 0; i < 10; ++i) {
+    d.params.alpha[1] = i + 1.0;
+    h.commit(d);
+  }
+  EXPECT_EQ(h.undoSteps(), 3u);
+  EditorDoc cur = d;
+  while (h.undo(cur)) {
+  }
+  EXPECT_EQ(cur.params.alpha[1], 7.0);
+}
+
+TEST(EditorDoc, ParamRefNamesEveryParameterAndRejectsOthers) {
+  const PanoManModel& m = smallModel();
+  ModelParams p = neutralParams(m);
+  paramRef(p, m, "alpha.9") = 1.5;
+  EXPECT_EQ(p.alpha[9], 1.5);
+  paramRef(p, m, "beta.hand.rl.1") = -0.5;
+  EXPECT_EQ(p.beta[kKindRl][kGroupHand][1], -0.5);
+  expectError([&] { paramRef(p, m, "alpha.10"); }, {"alpha.10"});
+  expectError([&] { paramRef(p, m, "beta.hand.rl.2"); }, {"beta.hand.rl.2", "out of range"});
+  expectError([&] { paramRef(p, m, "beta.leg.rl.0"); }, {"beta.leg.rl.0"});
+  expectError([&] { paramRef(p, m, "gamma"); }, {"gamma"});
+}
+
+TEST(SessionFile, RoundTripsDocumentAndCamera) {
+  const PanoManModel& m = smallModel();
+  const fs::path dir = scratch();
+  SessionFile s;
+  s.doc = someDoc(m);
+  render::OrbitCamera cam;
+  cam.target = {0.25, 1.5, -0.125};
+  cam.distance_m = 2.5;
+  cam.yaw_rad = 0.75;
+  cam.pitch_rad = -0.5;
+  s.camera = cam;
+  const std::string path = (dir / "pose.json").string();
+  saveSession(path, s, m);
+  const SessionFile back = loadSession(path, m);
+  EXPECT_TRUE(back.doc == s.doc);
+  ASSERT_TRUE(back.camera.has_value());
+  EXPECT_EQ(back.camera->target, cam.target);
+  EXPECT_EQ(back.camera->distance_m, cam.distance_m);
+  EXPECT_EQ(back.camera->yaw_rad, cam.yaw_rad);
+  EXPECT_EQ(back.camera->pitch_rad, cam.pitch_rad);
+  EXPECT_EQ(back.camera->fovY_rad, cam.fovY_rad);
+  // No temporary is left beside it.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+}
+
+TEST(SessionFile, RejectsBadFilesWithOneLine) {
+  const PanoManModel& m = smallModel();
+  const fs::path dir = scratch();
+  SessionFile s;
+  s.doc = someDoc(m);
+  const std::string good = (dir / "good.json").string();
+  saveSession(good, s, m);
+  const std::string text = testfiles::readFile(good);
+  auto variant = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    const fs::path p = dir / name;
+    testfiles::writeFile(p, t);
+    return p.string();
+  };
+  expectError([&] { loadSession((dir / "missing.json").string(), m); }, {"missing.json", "cannot read"});
+  const fs::path truncated = dir / "truncated.json";
+  testfiles::writeFile(truncated, text.substr(0, text.size() / 2));
+  expectError([&] { loadSession(truncated.string(), m); }, {"truncated.json", "not valid JSON"});
+  expectError([&] { loadSession(variant("vertex.json", "\"vertex\": 7", "\"vertex\": 100000"), m); },
+              {"vertex.json", "handle 0", "out of range"});
+  expectError([&] { loadSession(variant("negative.json", "\"vertex\": 7", "\"vertex\": -1"), m); },
+              {"negative.json", "handle 0"});
+  expectError([&] { loadSession(variant("alpha.json", "\"alpha\": [", "\"alpha\": [1,"), m); },
+              {"alpha.json", "'alpha'", "11 entries"});
+  expectError([&] { loadSession(variant("string.json", "0.5", "\"x\""), m); },
+              {"string.json", "must be a number"});
+  expectError([&] { loadSession(variant("nobeta.json", "\"beta\"", "\"beeta\""), m); },
+              {"nobeta.json", "'beta'"});
+  expectError([&] { loadSession(variant("format.json", "panoman-pose", "other"), m); },
+              {"format.json", "format"});
+  // A model with other component counts does not take the file.
+  testmodel::SynthSizes other;
+  other.k[kGroupFace] = 5;
+  const PanoManModel m2 = testmodel::syntheticModel(testmesh::icosphere(2), other, 12);
+  expectError([&] { loadSession(good, m2); }, {"good.json", "beta.face"});
+}
+
+TEST(EditorScript, ParsesEveryActionAndRejectsBadOnes) {
+  const std::string ok = R"({"window": [640, 480], "actions": [
+    {"set": "alpha.0", "value": 1}, {"slider": "beta.body.ra.0", "to": 1, "frames": 10},
+    {"pin": 3}, {"pin_at": [10, 20]}, {"drag": 3, "to": [0, 1, 0], "frames": 5}, {"unpin": 3},
+    {"clear_handles": true}, {"undo": 2}, {"redo": 1}, {"reset": "face"}, {"random_shape": 4},
+    {"view": "side"}, {"frame": true}, {"orbit": [10, 0]}, {"zoom": 1.5}, {"wireframe": true},
+    {"grid": false}, {"inspect": "hand.rl.1"}, {"inspect": null}, {"save": "p.json"},
+    {"load": "p.json"}, {"export": "a.glb"}, {"export": "a.obj"},
+    {"export_morphs": "m.glb", "components": ["body.rl.0"], "poses": ["p.json"]},
+    {"screenshot": "s.png"}, {"wait": 3}]})";
+  const EditorScript s = parseEditorScript(ok, "ok.json");
+  EXPECT_EQ(s.width_px, 640);
+  EXPECT_EQ(s.height_px, 480);
+  ASSERT_EQ(s.actions.size(), 26u);
+  EXPECT_EQ(s.actions[1].verb, "slider") << "the verb, not the alphabetically first key";
+  EXPECT_EQ(s.actions[4].verb, "drag");
+  EXPECT_TRUE(parseEditorScript("{}", "empty.json").actions.empty());
+  auto bad = [](const std::string& text, const std::vector<std::string>& parts) {
+    expectError([&] { parseEditorScript(text, "s.json"); }, parts);
+  };
+  bad("{", {"s.json", "not valid JSON"});
+  bad("[]", {"s.json", "object"});
+  bad(R"({"actoins": []})", {"s.json", "actoins"});
+  bad(R"({"window": [10, 10]})", {"s.json", "window"});
+  bad(R"({"actions": [{"fly": 1}]})", {"s.json", "action 0", "names no action"});
+  bad(R"({"actions": [{"pin": 1}, {"pin": 1, "unpin": 2}]})", {"action 1", "two actions"});
+  bad(R"({"actions": [{"slider": "alpha.0", "to": 1}]})", {"action 0", "frames"});
+  bad(R"({"actions": [{"drag": 1, "to": [0, 1], "frames": 3}]})", {"action 0", "'to'"});
+  bad(R"({"actions": [{"pin": -3}]})", {"action 0", "'pin'"});
+  bad(R"({"actions": [{"export": "a.fbx"}]})", {"action 0", ".glb"});
+  bad(R"({"actions": [{"view": "back"}]})", {"action 0", "front"});
+  bad(R"({"actions": [{"set": "alpha.0", "value": "x"}]})", {"action 0", "value"});
+  bad(R"({"actions": [{"pin": 1, "colour": 2}]})", {"action 0", "colour"});
+}
+
+TEST(ComponentMap, CarriesEdgeValuesToTheirVertices) {
+  const PanoManModel& m = smallModel();
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g)
+      for (int i = 0; i < m.numComponents(k, g); ++i) {
+        const ComponentMap c = componentMap(m, {k, g, i});
+        const Eigen::SparseMatrix<double>& M = m.components[k][g].comp;
+        std::set<int> support;
+        double maxAbs = 0;
+        for (Eigen::SparseMatrix<double>::InnerIterator it(M, i); it; ++it) {
+          maxAbs = std::max(maxAbs, std::abs(it.value()));
+          if (it.value() != 0) {
+            support.insert(m.edges(it.row(), 0));
+            support.insert(m.edges(it.row(), 1));
+            // Each endpoint shows at least this edge's magnitude.
+            EXPECT_GE(c.vertexMagnitude[m.edges(it.row(), 0)], std::abs(it.value()));
+          }
+        }
+        EXPECT_EQ(c.nonzeros, M.col(i).nonZeros());
+        EXPECT_EQ(c.supportVertices, static_cast<int>(support.size()));
+        EXPECT_EQ(c.maxAbs, maxAbs);
+        EXPECT_EQ(c.vertexMagnitude.maxCoeff(), maxAbs);
+        for (Eigen::Index v = 0; v < c.vertexMagnitude.size(); ++v)
+          if (!support.count(static_cast<int>(v))) {
+            EXPECT_EQ(c.vertexMagnitude[v], 0.0);
+          }
+      }
+  expectError([&] { parseComponent("body.rl.99", m); }, {"body.rl.99", "out of range"});
+  expectError([&] { parseComponent("body.xx.0", m); }, {"body.xx.0"});
+  EXPECT_TRUE(parseComponent("beta.face.ra.2", m) == (ComponentRef{kKindRa, kGroupFace, 2}));
+}
+
+TEST(MeshWorker, EvaluatesTheModelWithoutHandles) {
+  const PanoManModel& m = smallModel();
+  MeshWorker w(m);
+  MeshRequest r;
+  r.doc = someDoc(m);
+  r.doc.handles.clear();
+  const std::uint64_t id = w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const std::optional<MeshResult> res = w.take();
+  ASSERT_TRUE(res.has_value());
+  EXPECT_EQ(res->id, id);
+  EXPECT_TRUE(res->final);
+  EXPECT_FALSE(res->solved);
+  EXPECT_TRUE(res->error.empty()) << res->error;
+  const Points expected = evaluateModel(m, r.doc.params);
+  EXPECT_LT((res->V - expected).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(res->N.rows(), res->V.rows());
+  EXPECT_FALSE(w.take().has_value()) << "a result is taken once";
+}
+
+TEST(MeshWorker, HandlesPullTheirVerticesAndAnchorsStay) {
+  const PanoManModel& m = smallModel();
+  MeshWorker w(m);
+  MeshRequest r;
+  r.doc = neutralDoc(m);
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const Points start = w.take()->V;
+  // Pull vertex 0 outwards by 10 % of the radius; hold the vertex farthest from it.
+  int far = 0;
+  for (Eigen::Index v = 0; v < start.rows(); ++v)
+    if ((start.row(v) - start.row(0)).norm() > (start.row(far) - start.row(0)).norm())
+      far = static_cast<int>(v);
+  const Eigen::Vector3d target = 1.1 * start.row(0).transpose();
+  r.doc.handles = {{0, target}};
+  r.anchors = {far};
+  r.refine = true;
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(120.0));
+  const std::optional<MeshResult> res = w.take();
+  ASSERT_TRUE(res.has_value());
+  ASSERT_TRUE(res->final);
+  EXPECT_TRUE(res->solved);
+  EXPECT_TRUE(res->error.empty()) << res->error;
+  ASSERT_TRUE(res->V.allFinite());
+  const double pulled = 0.1 * start.row(0).norm();
+  EXPECT_LT((res->V.row(0).transpose() - target).norm(), 0.2 * pulled);
+  EXPECT_LT((res->V.row(far) - start.row(far)).norm(), 0.2 * pulled);
+}
+
+TEST(MeshWorker, ABadRequestKeepsTheLastGoodMesh) {
+  const PanoManModel& m = smallModel();
+  MeshWorker w(m);
+  MeshRequest r;
+  r.doc = neutralDoc(m);
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const Points good = w.take()->V;
+  r.doc.params.alpha[0] = std::nan("");
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const std::optional<MeshResult> res = w.take();
+  ASSERT_TRUE(res.has_value());
+  EXPECT_FALSE(res->error.empty());
+  EXPECT_EQ(res->V, good);
+  // And it recovers on the next good request.
+  r.doc.params.alpha[0] = 0.5;
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  EXPECT_TRUE(w.take()->error.empty());
+}
+
+TEST(EditorState, MorphExportHoldsTheRestMeshAndOneTargetPerEntry) {
+  const PanoManModel& m = smallModel();
+  const fs::path dir = scratch();
+  EditorState s;
+  s.model = std::make_unique<PanoManModel>(m);
+  s.doc = someDoc(*s.model);
+  s.V = s.model->shapeMean;
+  // A pose file as a second kind of target.
+  SessionFile pose;
+  pose.doc = neutralDoc(*s.model);
+  pose.doc.params.beta[kKindRl][kGroupFace][0] = 0.7;
+  const std::string posePath = (dir / "smile.json").string();
+  saveSession(posePath, pose, *s.model);
+  const std::string out = (dir / "morphs.glb").string();
+  exportMorphs(s, out, {"body.ra.1", "hand.rl.0"}, {posePath});
+  const GlbMesh g = readGlb(out);
+  ModelParams rest = neutralParams(*s.model);
+  rest.alpha = s.doc.params.alpha;
+  EXPECT_LT((g.V - evaluateModel(*s.model, rest)).cwiseAbs().maxCoeff(), 1e-5);
+  ASSERT_EQ(g.targets.size(), 3u);
+  EXPECT_EQ(g.targetNames, (std::vector<std::string>{"body.ra.1", "hand.rl.0", "smile"}));
+  ModelParams p = rest;
+  p.beta[kKindRa][kGroupBody][1] = 1.0;
+  EXPECT_LT((g.targets[0] - evaluateModel(*s.model, p)).cwiseAbs().maxCoeff(), 1e-5);
+  ModelParams q = pose.doc.params;
+  q.alpha = rest.alpha;
+  EXPECT_LT((g.targets[2] - evaluateModel(*s.model, q)).cwiseAbs().maxCoeff(), 1e-5);
+  // A bad entry writes nothing.
+  const std::string bad = (dir / "bad.glb").string();
+  expectError([&] { exportMorphs(s, bad, {"body.ra.1", "body.ra.99"}, {}); }, {"body.ra.99"});
+  expectError([&] { exportMorphs(s, bad, {}, {(dir / "none.json").string()}); }, {"none.json"});
+  expectError([&] { exportMorphs(s, (dir / "m.obj").string(), {"body.ra.1"}, {}); }, {"m.obj", ".glb"});
+  EXPECT_FALSE(fs::exists(bad));
+}
+
+TEST(EditorState, HandleEditsAreUndoSteps) {
+  const PanoManModel& m = smallModel();
+  EditorState s;
+  s.model = std::make_unique<PanoManModel>(m);
+  s.doc = neutralDoc(*s.model);
+  s.history.reset(s.doc);
+  s.V = s.model->shapeMean;
+  pinVertex(s, 5);
+  ASSERT_EQ(s.doc.handles.size(), 1u);
+  EXPECT_EQ(s.doc.handles[0].target, s.V.row(5).transpose()) << "pinned where it is";
+  pinVertex(s, 5);
+  EXPECT_EQ(s.doc.handles.size(), 1u) << "pinning a pinned vertex selects it";
+  beginHandleDrag(s, 0);
+  for (int i = 1; i <= 5; ++i) dragHandleTo(s, s.V.row(5).transpose() + Eigen::Vector3d(0, 0.01 * i, 0));
+  endHandleDrag(s);
+  EXPECT_EQ(s.history.undoSteps(), 2u) << "a whole drag is one step";
+  expectError([&] { pinVertex(s, s.model->numVertices()); }, {"out of range"});
+  ASSERT_TRUE(undo(s));
+  EXPECT_EQ(s.doc.handles[0].target, s.V.row(5).transpose());
+  ASSERT_TRUE(undo(s));
+  EXPECT_TRUE(s.doc.handles.empty());
+  ASSERT_TRUE(redo(s));
+  EXPECT_EQ(s.doc.handles.size(), 1u);
+}
