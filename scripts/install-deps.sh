@@ -2,7 +2,14 @@
 # Installs the Debian packages PanoMan Studio needs, if any are missing.
 # Usage: scripts/install-deps.sh [--tests]
 # Runs apt-get as root, or through sudo when not root. Installs nothing that is already there.
+# With --tests it also installs the test tools: GoogleTest, numpy, and Node.js with the npm
+# packages of tests/js (the Khronos glTF-Validator), pinned by tests/js/package-lock.json.
 set -euo pipefail
+cd "$(dirname "$0")/.."
+tests=false
+if [[ "${1:-}" == "--tests" ]]; then
+  tests=true
+fi
 
 packages=(
   cmake g++ make pkg-config
@@ -10,8 +17,11 @@ packages=(
   libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
   libstb-dev libtinygltf-dev assimp-testmodels libcgal-dev
 )
-if [[ "${1:-}" == "--tests" ]]; then
+if $tests; then
   packages+=(libgtest-dev python3-numpy)
+  if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    packages+=(nodejs npm)
+  fi
 fi
 
 missing=()
@@ -20,19 +30,29 @@ for p in "${packages[@]}"; do
     missing+=("$p")
   fi
 done
-if [[ ${#missing[@]} -eq 0 ]]; then
-  exit 0
+if [[ ${#missing[@]} -gt 0 ]]; then
+  echo "Installing Debian packages: ${missing[*]}"
+  if [[ $(id -u) -eq 0 ]]; then
+    sudo=()
+  elif command -v sudo >/dev/null 2>&1; then
+    sudo=(sudo)
+  else
+    echo "error: missing packages ${missing[*]}; run this script as root or install sudo" >&2
+    exit 1
+  fi
+  export DEBIAN_FRONTEND=noninteractive
+  "${sudo[@]}" apt-get update -qq
+  "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-echo "Installing Debian packages: ${missing[*]}"
-if [[ $(id -u) -eq 0 ]]; then
-  sudo=()
-elif command -v sudo >/dev/null 2>&1; then
-  sudo=(sudo)
-else
-  echo "error: missing packages ${missing[*]}; run this script as root or install sudo" >&2
-  exit 1
+# The npm packages of the tests, exactly as tests/js/package-lock.json pins them.
+if $tests && [[ ! -d tests/js/node_modules/gltf-validator ]]; then
+  for tool in node npm; do
+    if ! command -v "$tool" >/dev/null 2>&1; then
+      echo "error: '$tool' is not on PATH after installing nodejs and npm; install Node.js" >&2
+      exit 1
+    fi
+  done
+  echo "Installing npm packages of tests/js (npm ci)"
+  npm ci --prefix tests/js --no-audit --no-fund --loglevel=error
 fi
-export DEBIAN_FRONTEND=noninteractive
-"${sudo[@]}" apt-get update -qq
-"${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,5 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+# Node.js runs the Khronos glTF-Validator (tests/js, installed by scripts/install-deps.sh --tests)
+# on the .glb files the tests write.
+find_program(NODE_EXECUTABLE node REQUIRED)
 
 # Unit tests mirror core/ (tests/core/<module>_test.cpp); end-to-end tests run the real programs.
 file(GLOB PANOMAN_TEST_SOURCES CONFIGURE_DEPENDS
@@ -13,7 +16,9 @@ target_link_libraries(panoman_tests PRIVATE
 target_compile_definitions(panoman_tests PRIVATE
   PANOMAN_CLI="$<TARGET_FILE:panoman>"
   PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
-  PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets")
+  PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
+  PANOMAN_NODE="${NODE_EXECUTABLE}"
+  PANOMAN_GLTF_VALIDATOR="${PROJECT_SOURCE_DIR}/tests/js/validate_gltf.mjs")
 add_dependencies(panoman_tests panoman)
 gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
   ENVIRONMENT "OMP_THREAD_LIMIT=1")
