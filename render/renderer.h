@@ -23,7 +23,8 @@ struct HandleMarker {
 /// What one frame shows.
 struct SceneView {
   OrbitCamera camera;
-  int width_px = 1, height_px = 1;  ///< the framebuffer
+  int x_px = 0;                     ///< left edge of the viewport in the framebuffer
+  int width_px = 1, height_px = 1;  ///< the viewport (bottom-aligned in the framebuffer)
   bool wireframe = false;
   bool grid = true;
   double groundY_m = 0.0;   ///< height of the grid plane

@@ -237,6 +237,14 @@ void endHandleDrag(EditorState& s) {
   commit(s);
 }
 
+void setWindowSize(EditorState& s, int width_px, int height_px) {
+  s.window_w = std::max(1, width_px);
+  s.window_h = std::max(1, height_px);
+  s.viewport_x = s.model && s.window_w >= kPanelWidth + 200 ? kPanelWidth : 0;
+  s.viewport_w = std::max(1, s.window_w - s.viewport_x);
+  s.viewport_h = s.window_h;
+}
+
 int pickVertex(const EditorState& s, double x_px, double y_px) {
   if (!s.model || s.V.rows() == 0) return -1;
   const render::Ray ray = render::pickRay(s.camera, x_px, y_px, s.viewport_w, s.viewport_h);

@@ -92,7 +92,10 @@ struct EditorState {
   std::string errorDialog;      ///< non-empty: a modal dialog shows it
 
   FrameTimes times;
-  int viewport_w = 1, viewport_h = 1;
+  /// The window (framebuffer) and the 3D viewport in it: right of the panel, full height.
+  /// Viewport pixels count from its own left edge (window x - viewport_x) and the top.
+  int window_w = 1, window_h = 1;
+  int viewport_x = 0, viewport_w = 1, viewport_h = 1;
 };
 
 /// Loads the model at `path` into `s` (worker started, camera framed, history reset) or sets
@@ -117,6 +120,11 @@ void clearHandles(EditorState& s);
 void beginHandleDrag(EditorState& s, int index);
 void dragHandleTo(EditorState& s, const Eigen::Vector3d& target);
 void endHandleDrag(EditorState& s);
+/// Width of the side panel (pixels).
+inline constexpr int kPanelWidth = 380;
+/// Sets the window size and the viewport right of the panel (the whole window without model).
+void setWindowSize(EditorState& s, int width_px, int height_px);
+
 /// The vertex under pixel (x, y) of the viewport, or -1.
 int pickVertex(const EditorState& s, double x_px, double y_px);
 

@@ -152,7 +152,9 @@ class ScriptRunner {
     } else if (v == "pin") {
       pinVertex(s, j["pin"].get<int>());
     } else if (v == "pin_at") {
-      const int vertex = pickVertex(s, j["pin_at"][0].get<double>(), j["pin_at"][1].get<double>());
+      // Window pixels, as a mouse click gives them.
+      const int vertex = pickVertex(s, j["pin_at"][0].get<double>() - s.viewport_x,
+                                    j["pin_at"][1].get<double>());
       if (vertex < 0) throw Error("no part of the body under that pixel");
       pinVertex(s, vertex);
     } else if (v == "unpin") {
@@ -336,10 +338,14 @@ int main(int argc, char** argv) {
     } catch (const Error& e) {
       fatal = e.what();
     }
-    glfwGetFramebufferSize(window, &s.viewport_w, &s.viewport_h);
+    int fbw = 1, fbh = 1;
+    glfwGetFramebufferSize(window, &fbw, &fbh);
+    setWindowSize(s, fbw, fbh);
     if (fatal.empty()) {
       // The worker wakes the event loop when it publishes a mesh.
       openModel(s, modelPath, [] { glfwPostEmptyEvent(); });
+      setWindowSize(s, fbw, fbh);
+      frameAll(s);
       if (s.model)
         renderer->setTopology(s.model->numVertices(), s.model->faces, s.model->edges);
       else if (scripted)
@@ -373,6 +379,7 @@ int main(int argc, char** argv) {
       }
       render::SceneView view;
       view.camera = s.camera;
+      view.x_px = s.viewport_x;
       view.width_px = s.viewport_w;
       view.height_px = s.viewport_h;
       view.wireframe = s.wireframe;
@@ -396,8 +403,9 @@ int main(int argc, char** argv) {
         glfwPollEvents();
       else
         glfwWaitEventsTimeout(0.25);
-      glfwGetFramebufferSize(window, &s.viewport_w, &s.viewport_h);
-      if (s.viewport_w <= 0 || s.viewport_h <= 0) continue;  // minimised
+      glfwGetFramebufferSize(window, &fbw, &fbh);
+      if (fbw <= 0 || fbh <= 0) continue;  // minimised
+      setWindowSize(s, fbw, fbh);
       const bool arrived = takeResult(s);
       if (arrived && modelMesh_s < 0) modelMesh_s = secondsSince(start);
       std::optional<std::string> shot;
@@ -408,7 +416,7 @@ int main(int argc, char** argv) {
             drawFrame(false);
             if (firstFrame_s < 0) firstFrame_s = secondsSince(start);
             if (!screenshotPath.empty())
-              writePng(screenshotPath, renderer->readPixels(s.viewport_w, s.viewport_h));
+              writePng(screenshotPath, renderer->readPixels(s.window_w, s.window_h));
             if (!statsPath.empty())
               writeFileAtomically(statsPath, statsJson(runner->measures(), firstFrame_s,
                                                        modelMesh_s, glRenderer)
@@ -420,7 +428,7 @@ int main(int argc, char** argv) {
           shot = runner->takeScreenshotRequest();
         }
         drawFrame(!runner);
-        if (shot) writePng(*shot, renderer->readPixels(s.viewport_w, s.viewport_h));
+        if (shot) writePng(*shot, renderer->readPixels(s.window_w, s.window_h));
       } catch (const Error& e) {
         std::fprintf(stderr, "panoman-editor: %s\n", e.what());
         exitCode = 2;

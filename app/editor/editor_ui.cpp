@@ -219,7 +219,7 @@ void viewPanel(EditorState& s) {
 }
 
 void overlay(const EditorState& s) {
-  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.viewport_w) - 10.0f, 10.0f),
+  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.viewport_x + s.viewport_w) - 10.0f, 10.0f),
                           ImGuiCond_Always, ImVec2(1.0f, 0.0f));
   ImGui::SetNextWindowBgAlpha(0.45f);
   ImGui::Begin("##overlay", nullptr,
@@ -238,9 +238,12 @@ void overlay(const EditorState& s) {
 void drawPanels(EditorState& s) {
   s.hovered.reset();
   if (s.model) {
-    ImGui::SetNextWindowPos(ImVec2(0, 0), ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize(ImVec2(400, static_cast<float>(s.viewport_h)), ImGuiCond_FirstUseEver);
-    ImGui::Begin("PanoMan Studio");
+    ImGui::SetNextWindowPos(ImVec2(0, 0), ImGuiCond_Always);
+    ImGui::SetNextWindowSize(ImVec2(static_cast<float>(s.viewport_x > 0 ? s.viewport_x : kPanelWidth),
+                                    static_cast<float>(s.window_h)),
+                             ImGuiCond_Always);
+    ImGui::Begin("PanoMan Studio", nullptr,
+                 ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
     if (ImGui::Button("Undo")) undo(s);
     ImGui::SameLine();
     if (ImGui::Button("Redo")) redo(s);
@@ -260,7 +263,7 @@ void drawPanels(EditorState& s) {
   const std::string& message = s.model ? s.errorDialog : s.modelError;
   if (!message.empty() && !ImGui::IsPopupOpen(s.model ? "Error" : "No model")) ImGui::OpenPopup(s.model ? "Error" : "No model");
   const char* title = s.model ? "Error" : "No model";
-  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.viewport_w) * 0.5f, static_cast<float>(s.viewport_h) * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.window_w) * 0.5f, static_cast<float>(s.window_h) * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
   ImGui::SetNextWindowSize(ImVec2(520, 0));
   if (ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_NoSavedSettings)) {
     ImGui::TextWrapped("%s", message.c_str());
@@ -297,14 +300,14 @@ void handleViewportInput(EditorState& s) {
   }
   // A drag that started in the viewport keeps the mouse until release, even over a panel.
   if (s.draggingHandle) {
-    const glm::dvec3 p = render::dragPoint(s.camera, s.dragAnchor, io.MousePos.x, io.MousePos.y,
+    const glm::dvec3 p = render::dragPoint(s.camera, s.dragAnchor, static_cast<double>(io.MousePos.x) - s.viewport_x, io.MousePos.y,
                                            s.viewport_w, s.viewport_h);
     dragHandleTo(s, Eigen::Vector3d(p.x, p.y, p.z));
     if (!io.MouseDown[0]) endHandleDrag(s);
     return;
   }
   if (io.WantCaptureMouse) return;
-  const double x = io.MousePos.x, y = io.MousePos.y;
+  const double x = static_cast<double>(io.MousePos.x) - s.viewport_x, y = io.MousePos.y;
   if (io.MouseClicked[0]) {
     std::vector<glm::dvec3> markers;
     for (const EditorHandle& h : s.doc.handles) markers.push_back({h.target.x(), h.target.y(), h.target.z()});

@@ -3,11 +3,16 @@
 // exports hold the dragged pose, the pose file loads back; bad scripts, a missing model and a
 // missing display are reported with one line and exit code 2.
 #include <gtest/gtest.h>
+// A static copy of stb_image (Debian's libstb-dev header) to decode the screenshots.
+#define STB_IMAGE_STATIC
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
 #include <stb_image.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "app/editor/session_file.h"
 #include "core/gltf_io.h"
@@ -161,10 +166,25 @@ TEST(EditorCli, ScriptedSessionShowsTheBodyAndExportsThePose) {
   const GlbMesh mg = readGlb(morphs.string());
   EXPECT_EQ(mg.targets.size(), 2u);
 
+  // Both .glb files pass the Khronos glTF-Validator with no error and no warning.
+  const auto v = run(shellQuoted(PANOMAN_NODE) + " " + shellQuoted(PANOMAN_GLTF_VALIDATOR) + " " +
+                         shellQuoted(glb.string()) + " " + shellQuoted(morphs.string()),
+                     dir);
+  EXPECT_EQ(v.exitCode, 0) << v.out << v.err;
+  std::istringstream lines(v.out);
+  int reports = 0;
+  for (std::string line; std::getline(lines, line); ++reports) {
+    const nlohmann::json rep = nlohmann::json::parse(line);
+    EXPECT_EQ(rep["errors"], 0) << line;
+    EXPECT_EQ(rep["warnings"], 0) << line;
+  }
+  EXPECT_EQ(reports, 2);
+
   // The stats: the scripted drags were measured.
   const nlohmann::json st = nlohmann::json::parse(testfiles::readFile(stats));
   EXPECT_GT(st["slider"][0]["fps"].get<double>(), 0.0);
-  EXPECT_GT(st["handle"][0]["mesh_updates"].get<int>(), 0);
+  EXPECT_EQ(st["handle"][0]["frames"].get<int>(), 10);
+  EXPECT_GT(st["handle"][0]["fps"].get<double>(), 0.0);
   EXPECT_GT(st["start_to_first_frame_s"].get<double>(), 0.0);
 }
 

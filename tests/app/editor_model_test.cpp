@@ -192,7 +192,7 @@ TEST(EditorScript, ParsesEveryActionAndRejectsBadOnes) {
   bad("[]", {"s.json", "object"});
   bad(R"({"actoins": []})", {"s.json", "actoins"});
   bad(R"({"window": [10, 10]})", {"s.json", "window"});
-  bad(R"({"actions": [{"fly": 1}]})", {"s.json", "action 0", "names no action"});
+  bad(R"({"actions": [{"fly": 1}]})", {"s.json", "action 0", "fly"});
   bad(R"({"actions": [{"pin": 1}, {"pin": 1, "unpin": 2}]})", {"action 1", "two actions"});
   bad(R"({"actions": [{"slider": "alpha.0", "to": 1}]})", {"action 0", "frames"});
   bad(R"({"actions": [{"drag": 1, "to": [0, 1], "frames": 3}]})", {"action 0", "'to'"});

@@ -166,6 +166,7 @@ TEST(Picking, HitsTheNearSideOfASphere) {
   for (int i = 0; i < 20; ++i) {
     OrbitCamera c = randomCamera(rng);
     c.target = {0.0, 0.0, 0.0};
+    c.distance_m += 2.0;  // outside the unit sphere
     const Ray r = pickRay(c, kW / 2.0 + 20.0, kH / 2.0 - 10.0, kW, kH);
     const auto hit = pickMesh(sphere.V, sphere.F, r);
     ASSERT_TRUE(hit.has_value());
