@@ -166,7 +166,12 @@ bool takeResult(EditorState& s) {
 
 void changed(EditorState& s) { s.docDirty = true; }
 
-void commit(EditorState& s) { s.history.commit(s.doc); }
+void commit(EditorState& s) {
+  // An edit ended: record it and have the worker finish the mesh (full g, drag refinement).
+  s.history.commit(s.doc);
+  s.refineNext = true;
+  s.docDirty = true;
+}
 
 bool undo(EditorState& s) {
   if (!s.history.undo(s.doc)) return false;

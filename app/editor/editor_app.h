@@ -106,7 +106,8 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
 void submitIfDirty(EditorState& s);
 /// Takes the worker's newest result into s.V / s.N. Returns whether one arrived.
 bool takeResult(EditorState& s);
-/// Marks a document change; commit() records it as an undo step.
+/// Marks a document change (an edit in progress: the worker may draft); commit() ends the
+/// edit: records it as an undo step and asks the worker for the finished mesh.
 void changed(EditorState& s);
 void commit(EditorState& s);
 bool undo(EditorState& s);

@@ -29,8 +29,10 @@ struct MeshWorker::Impl {
   bool stop = false;
 
   // Worker-thread state.
-  ModelEvaluator evaluator;
+  ModelEvaluator evaluator, draftEvaluator;
   std::optional<ModelParams> evaluatedParams;
+  bool evaluatedDraft = false;
+  ModelEvaluator* lastEvaluator = nullptr;  // the one that evaluated evaluatedParams
   Points guidance;  // g(alpha, beta) of evaluatedParams
   Points lastGood;
   std::optional<DragSession> session;
@@ -39,8 +41,15 @@ struct MeshWorker::Impl {
   std::thread thread;
 
   Impl(const PanoManModel& m, std::function<void()> n, double b, int u)
-      : model(m), notify(std::move(n)), budget_ms(b), maxUpdates(u), evaluator(m) {
+      : model(m), notify(std::move(n)), budget_ms(b), maxUpdates(u), evaluator(m),
+        draftEvaluator(m, draftOptions()) {
     thread = std::thread([this] { run(); });
+  }
+
+  static ReconstructorOptions draftOptions() {
+    ReconstructorOptions o = modelReconstructorOptions();
+    o.maxFrameIterations = kDraftFrameIterations;
+    return o;
   }
 
   void publish(MeshResult r) {
@@ -79,6 +88,7 @@ struct MeshWorker::Impl {
         r.error = e.what();
         session.reset();
         evaluatedParams.reset();
+        lastEvaluator = nullptr;
         publish(std::move(r));
       }
     }
@@ -87,15 +97,20 @@ struct MeshWorker::Impl {
   void process(const MeshRequest& req) {
     MeshResult r;
     r.id = req.id;
-    const bool paramsChanged = !evaluatedParams || !sameParams(*evaluatedParams, req.doc.params);
+    const bool paramsChanged = !evaluatedParams || !sameParams(*evaluatedParams, req.doc.params) ||
+                               (evaluatedDraft && req.refine);
+    ModelEvaluator& ev = req.refine ? evaluator : draftEvaluator;
     if (paramsChanged) {
       const auto t0 = std::chrono::steady_clock::now();
-      const Points& V = evaluator.evaluate(req.doc.params);
+      const Points& V = ev.evaluate(req.doc.params);
       if (!allFinite(V)) throw Error("the model gave a non-finite mesh for these parameters");
       guidance = V;
       evaluatedParams = req.doc.params;
+      evaluatedDraft = !req.refine;
+      lastEvaluator = &ev;
       r.eval_ms = msSince(t0);
     }
+    r.draft = evaluatedDraft;
     if (req.doc.handles.empty()) {
       session.reset();
       r.V = guidance;
@@ -113,8 +128,8 @@ struct MeshWorker::Impl {
     if (paramsChanged || !session) {
       // New guidance: start again from g(alpha, beta), so the handles pull the new pose.
       const Points rest = modelRestShape(model, req.doc.params.alpha);
-      session.emplace(evaluator.topology(), rest, evaluator.lastRl(), evaluator.lastRa(),
-                      guidance);
+      session.emplace(lastEvaluator->topology(), rest, lastEvaluator->lastRl(),
+                      lastEvaluator->lastRa(), guidance);
       sessionPins.clear();
       sessionVertices.clear();
     }

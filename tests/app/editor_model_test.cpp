@@ -241,6 +241,14 @@ TEST(MeshWorker, EvaluatesTheModelWithoutHandles) {
   MeshRequest r;
   r.doc = someDoc(m);
   r.doc.handles.clear();
+  // An edit in progress gets a draft of g; the same parameters with the edit ended, the full g.
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const std::optional<MeshResult> draft = w.take();
+  ASSERT_TRUE(draft.has_value());
+  EXPECT_TRUE(draft->draft);
+  EXPECT_TRUE(draft->V.allFinite());
+  r.refine = true;
   const std::uint64_t id = w.submit(r);
   ASSERT_TRUE(w.waitIdle(60.0));
   const std::optional<MeshResult> res = w.take();
@@ -248,6 +256,7 @@ TEST(MeshWorker, EvaluatesTheModelWithoutHandles) {
   EXPECT_EQ(res->id, id);
   EXPECT_TRUE(res->final);
   EXPECT_FALSE(res->solved);
+  EXPECT_FALSE(res->draft);
   EXPECT_TRUE(res->error.empty()) << res->error;
   const Points expected = evaluateModel(m, r.doc.params);
   EXPECT_LT((res->V - expected).cwiseAbs().maxCoeff(), 1e-9);
