@@ -105,12 +105,10 @@ void Renderer::setColours(const VertexColours& C) {
 }
 
 void Renderer::draw(const SceneView& view) {
+  // The whole framebuffer is cleared (the panel beside the viewport is drawn over it).
   glViewport(view.x_px, 0, view.width_px, view.height_px);
-  glEnable(GL_SCISSOR_TEST);
-  glScissor(view.x_px, 0, view.width_px, view.height_px);
   glClearColor(view.background.r, view.background.g, view.background.b, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glDisable(GL_SCISSOR_TEST);
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LEQUAL);
   const double aspect = static_cast<double>(view.width_px) / std::max(1, view.height_px);

@@ -86,6 +86,14 @@ ComponentMap componentMap(const PanoManModel& model, const ComponentRef& c) {
     }
   }
   m.supportVertices = static_cast<int>(std::count(touched.begin(), touched.end(), 1));
+  std::vector<double> support;
+  for (Eigen::Index v = 0; v < m.vertexMagnitude.size(); ++v)
+    if (m.vertexMagnitude[v] > 0) support.push_back(m.vertexMagnitude[v]);
+  if (!support.empty()) {
+    const std::size_t k = (support.size() - 1) * 95 / 100;
+    std::nth_element(support.begin(), support.begin() + static_cast<std::ptrdiff_t>(k), support.end());
+    m.scaleTop = support[k];
+  }
   return m;
 }
 
@@ -359,7 +367,7 @@ void updateColours(EditorState& s) {
   if (!want) return;
   s.coloursMap = componentMap(*s.model, *want);
   s.colours = colourMap(s.coloursMap.vertexMagnitude, 0.0,
-                        s.coloursMap.maxAbs > 0 ? s.coloursMap.maxAbs : 1.0);
+                        s.coloursMap.scaleTop > 0 ? s.coloursMap.scaleTop : 1.0);
   // Outside the support the body keeps its own colour, so the support stands out.
   for (Eigen::Index v = 0; v < s.colours.rows(); ++v)
     if (s.coloursMap.vertexMagnitude[v] == 0) s.colours.row(v) << kBodyColour[0], kBodyColour[1], kBodyColour[2];

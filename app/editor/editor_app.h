@@ -34,6 +34,10 @@ ComponentRef parseComponent(const std::string& name, const PanoManModel& model);
 struct ComponentMap {
   Eigen::VectorXd vertexMagnitude;
   double maxAbs = 0;        ///< largest |value| over the component's edges
+  /// The top of the colour scale: the 95th percentile of the support's vertex magnitudes (a
+  /// few large entries would otherwise leave the rest of the support in the darkest colour);
+  /// larger magnitudes take the top colour.
+  double scaleTop = 0;
   int nonzeros = 0;         ///< stored entries (edges)
   int supportVertices = 0;  ///< vertices touched by a non-zero edge
 };
@@ -69,6 +73,7 @@ struct EditorState {
 
   // Component inspector and slider hover.
   bool inspectorOn = false;
+  bool openInspector = false;  ///< open the inspector's panel on the next frame
   ComponentRef inspected;
   std::optional<ComponentRef> hovered;  ///< the slider under the mouse this frame
   std::optional<ComponentRef> coloured; ///< what the uploaded colours show

@@ -187,6 +187,7 @@ class ScriptRunner {
       } else {
         s.inspected = parseComponent(j["inspect"].get<std::string>(), *s.model);
         s.inspectorOn = true;
+        s.openInspector = true;
       }
     } else if (v == "save") {
       saveSessionFile(s, j["save"].get<std::string>());

@@ -107,12 +107,19 @@ void legend(const EditorState& s, const char* unit) {
   }
   ImGui::Dummy(ImVec2(w, h));
   ImGui::Text("0");
-  ImGui::SameLine(std::max(0.0f, w - 90.0f));
-  ImGui::Text("%.4g %s", s.coloursMap.maxAbs, unit);
+  ImGui::SameLine(std::max(0.0f, w - 100.0f));
+  ImGui::Text("%.3g %s", s.coloursMap.scaleTop, unit);
+  ImGui::TextDisabled("95th percentile of the support; largest %.3g", s.coloursMap.maxAbs);
 }
 
 void inspectorPanel(EditorState& s) {
+  const bool bringIntoView = s.openInspector;
+  if (s.openInspector) {
+    ImGui::SetNextItemOpen(true);
+    s.openInspector = false;
+  }
   if (!ImGui::CollapsingHeader("Component inspector")) return;
+  if (bringIntoView) ImGui::SetScrollHereY(0.0f);
   ImGui::Checkbox("Show on the mesh", &s.inspectorOn);
   ComponentRef& c = s.inspected;
   const char* kinds[] = {"rl (edge length)", "ra (dihedral angle)"};

@@ -225,6 +225,10 @@ TEST(ComponentMap, CarriesEdgeValuesToTheirVertices) {
         EXPECT_EQ(c.supportVertices, static_cast<int>(support.size()));
         EXPECT_EQ(c.maxAbs, maxAbs);
         EXPECT_EQ(c.vertexMagnitude.maxCoeff(), maxAbs);
+        if (!support.empty()) {
+          EXPECT_GT(c.scaleTop, 0.0);
+          EXPECT_LE(c.scaleTop, maxAbs);
+        }
         for (Eigen::Index v = 0; v < c.vertexMagnitude.size(); ++v)
           if (!support.count(static_cast<int>(v))) {
             EXPECT_EQ(c.vertexMagnitude[v], 0.0);
