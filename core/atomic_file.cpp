@@ -5,6 +5,9 @@
 
 #include <atomic>
 #include <cerrno>
+#include <csignal>
+#include <cstdlib>
+#include <string>
 #include <filesystem>
 #include <system_error>
 
@@ -16,6 +19,50 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string errnoText(int code) { return std::error_code(code, std::generic_category()).message(); }
+
+// The fault-injection hook (atomic_file.h): the byte count after which writes fail, and how.
+struct Fault {
+  std::string suffix;         // files whose path ends with it
+  long long afterBytes = -1;  // -1: no fault
+  bool kill = false;
+};
+
+Fault faultFromEnvironment() {
+  const char* e = std::getenv("PANOMAN_FAULT_INJECT_WRITE");
+  if (e == nullptr) return {};
+  const std::string s(e);
+  const auto a = s.find(':'), b = s.rfind(':');
+  if (a == std::string::npos || b == a) return {};
+  Fault f;
+  f.suffix = s.substr(0, a);
+  try {
+    f.afterBytes = std::stoll(s.substr(a + 1, b - a - 1));
+  } catch (const std::exception&) {
+    return {};
+  }
+  f.kill = s.substr(b + 1) == "kill";
+  return f;
+}
+
+const Fault& fault() {
+  static const Fault f = faultFromEnvironment();
+  return f;
+}
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+bool injectedWriteFault(const std::string& path, long long bytesSoFar) {
+  const Fault& f = fault();
+  if (f.afterBytes < 0 || bytesSoFar <= f.afterBytes || !endsWith(path, f.suffix)) return false;
+  if (f.kill) ::raise(SIGKILL);
+  return true;
+}
+
+namespace {
 
 }  // namespace
 
@@ -54,6 +101,8 @@ void AtomicFileWriter::abandon(const std::string& what, int code) {
 
 void AtomicFileWriter::write(std::string_view bytes) {
   if (fd_ < 0) throw Error(path_ + ": not written: the file was already committed or abandoned");
+  written_ += static_cast<long long>(bytes.size());
+  if (injectedWriteFault(path_, written_)) abandon("write failed", ENOSPC);
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);

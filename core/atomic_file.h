@@ -1,6 +1,11 @@
 #pragma once
 // Files are never half-written: everything the programs write goes to a temporary file in the
 // target's folder, is flushed to disk and renamed over the target.
+//
+// Fault injection, for tests of exactly that: with PANOMAN_FAULT_INJECT_WRITE=SUFFIX:N:fail in
+// the environment, the write that takes a file whose path ends with SUFFIX past N bytes fails as
+// on a full disk (ENOSPC); with SUFFIX:N:kill the process kills itself (SIGKILL) there, as a
+// crash would.
 
 #include <string>
 #include <string_view>
@@ -28,7 +33,14 @@ class AtomicFileWriter {
   [[noreturn]] void abandon(const std::string& what, int code);
   std::string path_, temp_;
   int fd_ = -1;
+  long long written_ = 0;  ///< bytes written so far (for the fault-injection hook)
 };
+
+/// The fault-injection hook (see the top of this file) for writers that do not go through
+/// AtomicFileWriter: call it with the bytes written so far to the temporary of `path`. Kills
+/// the process (N:kill) or returns true (N:fail: the caller abandons the write as on ENOSPC)
+/// once they exceed N for a matching path; false otherwise (and always without the variable).
+bool injectedWriteFault(const std::string& path, long long bytesSoFar);
 
 /// Writes `bytes` to `path` atomically: readers see the old file or the complete new one. On any
 /// failure the temporary is removed, an existing file at `path` is left as it was, and Error names

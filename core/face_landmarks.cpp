@@ -1,5 +1,7 @@
 #include "core/face_landmarks.h"
 
+#include "core/atomic_file.h"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <array>
@@ -607,10 +609,7 @@ void writeFaceLandmarks(const std::string& path, const FaceLandmarks& landmarks,
   s << "  ],\n  \"lip_loop\": " << intList(landmarks.lipLoop)
     << ",\n  \"eyelid_loop_L\": " << intList(landmarks.eyelidLoopL)
     << ",\n  \"eyelid_loop_R\": " << intList(landmarks.eyelidLoopR) << "\n}\n";
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << s.str();
-  out.close();
-  if (!out) throw Error(path + ": cannot write the face landmarks file");
+  writeFileAtomically(path, s.str());
 }
 
 FaceLandmarks readFaceLandmarks(const std::string& path) {

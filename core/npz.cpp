@@ -1,5 +1,7 @@
 #include "core/npz.h"
 
+#include "core/atomic_file.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -988,6 +990,13 @@ void writeNpz(const std::string& path, const NpzArchive& arrays, bool compress) 
     writeZip(path, tmp.path(), arrays, compress);
   }
   syncFile(path, tmp.path(), O_RDONLY);
+  {
+    struct stat written {};
+    if (::stat(tmp.path().c_str(), &written) == 0 &&
+        injectedWriteFault(path, static_cast<long long>(written.st_size)))
+      throw Error(path + ": not written: write failed (" + std::strerror(ENOSPC) +
+                  "); the previous file is unchanged");
+  }
 
   struct stat old {};
   if (::stat(path.c_str(), &old) == 0 && S_ISREG(old.st_mode)) {

@@ -358,6 +358,64 @@ void loadSessionFile(EditorState& s, const std::string& path) {
   commit(s);
 }
 
+std::string defaultAutosavePath() {
+  if (const char* p = std::getenv("PANOMAN_AUTOSAVE")) return p;
+  if (const char* x = std::getenv("XDG_STATE_HOME"); x && *x)
+    return (std::filesystem::path(x) / "panoman" / "autosave.json").string();
+  if (const char* h = std::getenv("HOME"); h && *h)
+    return (std::filesystem::path(h) / ".local" / "state" / "panoman" / "autosave.json").string();
+  return {};
+}
+
+bool autosaveIfDue(EditorState& s, double now_s) {
+  if (s.autosavePath.empty() || !s.model || s.restoreOffer) return false;
+  if (now_s - s.lastAutosave_s < s.autosaveInterval_s) return false;
+  if (s.autosavedDoc && *s.autosavedDoc == s.doc) return false;
+  if (!s.autosavedDoc && s.doc == neutralDoc(*s.model)) return false;  // nothing to lose yet
+  s.lastAutosave_s = now_s;
+  try {
+    std::filesystem::create_directories(std::filesystem::path(s.autosavePath).parent_path());
+    saveSessionFile(s, s.autosavePath);
+    s.autosavedDoc = s.doc;
+    return true;
+  } catch (const std::exception& e) {
+    s.status = std::string("autosave failed: ") + e.what();
+    return false;
+  }
+}
+
+void removeAutosave(const EditorState& s) {
+  if (s.autosavePath.empty() || s.restoreOffer) return;  // an unanswered offer stays on disk
+  std::error_code ec;
+  std::filesystem::remove(s.autosavePath, ec);
+}
+
+void findAutosave(EditorState& s) {
+  s.restoreOffer.reset();
+  if (s.autosavePath.empty() || !s.model || !std::filesystem::exists(s.autosavePath)) return;
+  try {
+    s.restoreOffer = loadSession(s.autosavePath, *s.model);
+  } catch (const std::exception& e) {
+    s.status = std::string("an autosaved session was found but not restored: ") + e.what();
+  }
+}
+
+void acceptRestore(EditorState& s, bool restore) {
+  if (!s.restoreOffer) return;
+  SessionFile f = std::move(*s.restoreOffer);
+  s.restoreOffer.reset();
+  if (restore) {
+    s.doc = std::move(f.doc);
+    if (f.camera) s.camera = *f.camera;
+    s.activeHandle = -1;
+    s.status = "restored the autosaved session";
+    commit(s);
+  } else {
+    std::error_code ec;
+    std::filesystem::remove(s.autosavePath, ec);
+  }
+}
+
 void updateColours(EditorState& s) {
   if (!s.model) return;
   std::optional<ComponentRef> want = s.hovered;

@@ -11,6 +11,7 @@
 
 #include "app/editor/editor_doc.h"
 #include "app/editor/mesh_worker.h"
+#include "app/editor/session_file.h"
 #include "core/mesh_image.h"
 #include "core/model.h"
 #include "render/camera.h"
@@ -96,6 +97,15 @@ struct EditorState {
   std::string status;           ///< last message in the status line
   std::string errorDialog;      ///< non-empty: a modal dialog shows it
 
+  // Autosave (issue 7): the session is written to autosavePath (atomically) at most every
+  // autosaveInterval_s seconds while it differs from what was last written; a clean exit removes
+  // the file, so one found at start-up is from a session that ended unexpectedly.
+  std::string autosavePath;  ///< "" : no autosave
+  double autosaveInterval_s = 60.0;
+  double lastAutosave_s = 0.0;
+  std::optional<EditorDoc> autosavedDoc;  ///< what the file holds
+  std::optional<SessionFile> restoreOffer;  ///< a leftover autosave the dialog offers to restore
+
   FrameTimes times;
   /// The window (framebuffer) and the 3D viewport in it: right of the panel, full height.
   /// Viewport pixels count from its own left edge (window x - viewport_x) and the top.
@@ -149,6 +159,21 @@ void exportMorphs(const EditorState& s, const std::string& path,
                   const std::vector<std::string>& poseFiles);
 void saveSessionFile(const EditorState& s, const std::string& path);
 void loadSessionFile(EditorState& s, const std::string& path);
+
+/// Where the editor autosaves: $PANOMAN_AUTOSAVE, else $XDG_STATE_HOME/panoman/autosave.json,
+/// else ~/.local/state/panoman/autosave.json ("" when none of these can be formed).
+std::string defaultAutosavePath();
+/// Writes the autosave when it is due (now_s - lastAutosave_s >= interval) and the document
+/// differs from the last one written. Returns whether it wrote. A failed write goes to the
+/// status line (the session goes on).
+bool autosaveIfDue(EditorState& s, double now_s);
+/// A clean exit: removes the autosave file.
+void removeAutosave(const EditorState& s);
+/// Looks for a leftover autosave for the loaded model and sets s.restoreOffer; one that does not
+/// load (damaged, another model) is left alone and reported in the status line.
+void findAutosave(EditorState& s);
+/// Restores the offered autosave (one undo step) or discards it (removes the file).
+void acceptRestore(EditorState& s, bool restore);
 
 /// Recomputes the colour map when the inspected / hovered component changed.
 void updateColours(EditorState& s);

@@ -285,6 +285,13 @@ int main(int argc, char** argv) {
   cli.add_option("--script", scriptPath, "run the actions of this JSON file, then quit");
   cli.add_option("--screenshot", screenshotPath, "save a PNG of the last frame (with --script: after it)");
   cli.add_option("--stats", statsPath, "write start-up and drag frame rates as JSON (with --script)");
+  std::string autosavePath;
+  double autosaveInterval_s = 60.0;
+  cli.add_option("--autosave", autosavePath,
+                 "autosave file (default: $PANOMAN_AUTOSAVE or ~/.local/state/panoman/autosave.json; "
+                 "scripted sessions autosave only when this is given)");
+  cli.add_option("--autosave-interval", autosaveInterval_s, "seconds between autosaves (default 60)")
+      ->check(CLI::NonNegativeNumber);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -347,6 +354,10 @@ int main(int argc, char** argv) {
       openModel(s, modelPath, [] { glfwPostEmptyEvent(); });
       setWindowSize(s, fbw, fbh);
       frameAll(s);
+      s.autosavePath = !autosavePath.empty() ? autosavePath : scripted ? "" : defaultAutosavePath();
+      s.autosaveInterval_s = autosaveInterval_s;
+      s.lastAutosave_s = 0.0;
+      if (!scripted) findAutosave(s);
       if (s.model)
         renderer->setTopology(s.model->numVertices(), s.model->faces, s.model->edges);
       else if (scripted)
@@ -437,6 +448,7 @@ int main(int argc, char** argv) {
       }
       glfwSwapBuffers(window);
       if (firstFrame_s < 0) firstFrame_s = secondsSince(start);
+      autosaveIfDue(s, secondsSince(start));
       ++framesThisSecond;
       const double el = secondsSince(fpsStart);
       if (el >= 0.5) {
@@ -445,6 +457,7 @@ int main(int argc, char** argv) {
         fpsStart = Clock::now();
       }
     }
+    if (exitCode == 0) removeAutosave(s);  // a clean exit: nothing to restore next time
   }
   ImGui_ImplOpenGL3_Shutdown();
   ImGui_ImplGlfw_Shutdown();

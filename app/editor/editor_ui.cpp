@@ -267,6 +267,22 @@ void drawPanels(EditorState& s) {
     ImGui::End();
     overlay(s);
   }
+  if (s.restoreOffer && !ImGui::IsPopupOpen("Restore")) ImGui::OpenPopup("Restore");
+  ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.window_w) * 0.5f, static_cast<float>(s.window_h) * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+  if (ImGui::BeginPopupModal("Restore", nullptr, ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoSavedSettings)) {
+    ImGui::Text("The last session did not end normally.");
+    ImGui::Text("Restore the pose autosaved in %s?", s.autosavePath.c_str());
+    if (ImGui::Button("Restore")) {
+      acceptRestore(s, true);
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Discard")) {
+      acceptRestore(s, false);
+      ImGui::CloseCurrentPopup();
+    }
+    ImGui::EndPopup();
+  }
   const std::string& message = s.model ? s.errorDialog : s.modelError;
   if (!message.empty() && !ImGui::IsPopupOpen(s.model ? "Error" : "No model")) ImGui::OpenPopup(s.model ? "Error" : "No model");
   const char* title = s.model ? "Error" : "No model";

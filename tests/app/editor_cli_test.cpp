@@ -237,3 +237,28 @@ TEST(EditorCli, BadInputIsReportedWithOneLine) {
   EXPECT_NE(nodisplay.err.find("no display"), std::string::npos) << nodisplay.err;
   EXPECT_NE(nodisplay.err.find("xvfb-run"), std::string::npos) << nodisplay.err;
 }
+
+TEST(EditorCli, AnAutosaveOutlivesAKilledSessionAndACleanExitRemovesIt) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli");
+  const fs::path autosave = dir / "autosave.json", script = dir / "long.json";
+  // Set a slider, then idle for far longer than the test waits: `timeout -s KILL` ends it.
+  testfiles::writeFile(script, R"({"actions": [{"set": "alpha.2", "value": 1.25}, {"wait": 100000}]})");
+  const auto killed = run("timeout -s KILL 20 " + editorCommand(shellQuoted(model) + " --script " +
+                              shellQuoted(script.string()) + " --autosave " +
+                              shellQuoted(autosave.string()) + " --autosave-interval 0"),
+                          dir);
+  EXPECT_NE(killed.exitCode, 0);
+  ASSERT_TRUE(fs::exists(autosave)) << "the autosave is left by a session that was killed";
+  const PanoManModel m = loadModel(model);
+  EXPECT_EQ(editor::loadSession(autosave.string(), m).doc.params.alpha[2], 1.25);
+  // A session that ends normally removes its autosave.
+  const fs::path quick = dir / "quick.json";
+  testfiles::writeFile(quick, R"({"actions": [{"set": "alpha.2", "value": 0.5}, {"wait": 5}]})");
+  const auto clean = run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(quick.string()) +
+                                       " --autosave " + shellQuoted(autosave.string()) +
+                                       " --autosave-interval 0"),
+                         dir);
+  EXPECT_EQ(clean.exitCode, 0) << clean.err;
+  EXPECT_FALSE(fs::exists(autosave));
+}

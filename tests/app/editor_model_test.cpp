@@ -379,3 +379,56 @@ TEST(EditorState, HandleEditsAreUndoSteps) {
   ASSERT_TRUE(redo(s));
   EXPECT_EQ(s.doc.handles.size(), 1u);
 }
+
+TEST(Autosave, WritesChangesWhenDueAndOffersThemAfterAnUncleanEnd) {
+  const PanoManModel& m = smallModel();
+  const fs::path dir = scratch();
+  EditorState s;
+  s.model = std::make_unique<PanoManModel>(m);
+  s.doc = neutralDoc(*s.model);
+  s.history.reset(s.doc);
+  s.V = s.model->shapeMean;
+  s.autosavePath = (dir / "state" / "autosave.json").string();
+  s.autosaveInterval_s = 60.0;
+  EXPECT_FALSE(autosaveIfDue(s, 100.0)) << "an untouched session has nothing to save";
+  s.doc.params.alpha[3] = 0.75;
+  commit(s);
+  EXPECT_FALSE(autosaveIfDue(s, 30.0)) << "not due yet";
+  EXPECT_TRUE(autosaveIfDue(s, 61.0));
+  EXPECT_TRUE(fs::exists(s.autosavePath));
+  EXPECT_FALSE(autosaveIfDue(s, 200.0)) << "unchanged since the last autosave";
+  pinVertex(s, 4);
+  EXPECT_FALSE(autosaveIfDue(s, 100.0)) << "the interval counts from the last write";
+  EXPECT_TRUE(autosaveIfDue(s, 130.0));
+
+  // A new editor finds it (the first one ended without removeAutosave) and offers it.
+  EditorState t;
+  t.model = std::make_unique<PanoManModel>(m);
+  t.doc = neutralDoc(*t.model);
+  t.history.reset(t.doc);
+  t.V = t.model->shapeMean;
+  t.autosavePath = s.autosavePath;
+  findAutosave(t);
+  ASSERT_TRUE(t.restoreOffer.has_value());
+  EXPECT_TRUE(t.restoreOffer->doc == s.doc);
+  EXPECT_FALSE(autosaveIfDue(t, 1000.0)) << "no autosave over an unanswered offer";
+  removeAutosave(t);
+  EXPECT_TRUE(fs::exists(s.autosavePath)) << "an unanswered offer stays on disk";
+  acceptRestore(t, true);
+  EXPECT_TRUE(t.doc == s.doc);
+  EXPECT_EQ(t.history.undoSteps(), 1u) << "restoring is one undo step";
+  removeAutosave(t);
+  EXPECT_FALSE(fs::exists(s.autosavePath)) << "a clean exit removes it";
+
+  // Discarding removes it; a damaged autosave is not offered.
+  s.autosavedDoc.reset();  // as if the document had changed again
+  ASSERT_TRUE(autosaveIfDue(s, 1000.0));
+  findAutosave(t);
+  ASSERT_TRUE(t.restoreOffer.has_value());
+  acceptRestore(t, false);
+  EXPECT_FALSE(fs::exists(s.autosavePath));
+  testfiles::writeFile(s.autosavePath, "{\"alpha\": [1, 2");
+  findAutosave(t);
+  EXPECT_FALSE(t.restoreOffer.has_value());
+  EXPECT_NE(t.status.find("autosave.json"), std::string::npos) << t.status;
+}
