@@ -157,10 +157,10 @@ bool takeResult(EditorState& s) {
   if (!s.worker) return false;
   std::optional<MeshResult> r = s.worker->take();
   if (!r) return false;
-  if (!r->error.empty()) {
-    s.status = "kept the last good mesh: " + r->error;
-    s.errorDialog = r->error;
-  }
+  // The worker's errors (a fold, a non-finite result) are shown in the viewport's overlay, not
+  // as a dialog: they come while a slider or handle moves and clear with the next good mesh.
+  s.warning = r->error;
+  if (!r->error.empty()) s.status = "kept the last good mesh: " + r->error;
   if (r->V.rows() == s.model->numVertices() && r->V.allFinite()) {
     s.V = std::move(r->V);
     s.N = std::move(r->N);

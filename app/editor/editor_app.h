@@ -96,6 +96,7 @@ struct EditorState {
   std::vector<std::string> morphPoses;
   std::string status;           ///< last message in the status line
   std::string errorDialog;      ///< non-empty: a modal dialog shows it
+  std::string warning;          ///< the worker's last error, shown in the overlay until a good mesh
 
   // Autosave (issue 7): the session is written to autosavePath (atomically) at most every
   // autosaveInterval_s seconds while it differs from what was last written; a clean exit removes

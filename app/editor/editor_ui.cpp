@@ -237,6 +237,11 @@ void overlay(const EditorState& s) {
   ImGui::Text("evaluation %.1f ms", s.times.eval_ms);
   ImGui::Text("solve %.1f ms", s.times.solve_ms);
   ImGui::Text("%d handles", static_cast<int>(s.doc.handles.size()));
+  if (!s.warning.empty()) {
+    ImGui::PushTextWrapPos(360.0f);
+    ImGui::TextColored(ImVec4(1.0f, 0.45f, 0.35f, 1.0f), "%s", s.warning.c_str());
+    ImGui::PopTextWrapPos();
+  }
   ImGui::End();
 }
 

@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/fit.h"
+#include "core/mesh_measure.h"
 #include "core/vertex_normals.h"
 
 namespace panoman::editor {
@@ -34,6 +36,8 @@ struct MeshWorker::Impl {
   bool evaluatedDraft = false;
   ModelEvaluator* lastEvaluator = nullptr;  // the one that evaluated evaluatedParams
   Points guidance;  // g(alpha, beta) of evaluatedParams
+  Points rest;      // B_S(alpha) of restAlpha
+  std::optional<Eigen::VectorXd> restAlpha;
   Points lastGood;
   std::optional<DragSession> session;
   std::vector<int> sessionPins;
@@ -104,6 +108,15 @@ struct MeshWorker::Impl {
       const auto t0 = std::chrono::steady_clock::now();
       const Points& V = ev.evaluate(req.doc.params);
       if (!allFinite(V)) throw Error("the model gave a non-finite mesh for these parameters");
+      if (!restAlpha || *restAlpha != req.doc.params.alpha) {
+        rest = modelRestShape(model, req.doc.params.alpha);
+        restAlpha = req.doc.params.alpha;
+      }
+      const double folded = invertedTriangleFraction(ev.topology(), rest, V);
+      if (folded > kFitMaxFolds)
+        throw Error("these parameters fold " + std::to_string(static_cast<int>(
+                        std::lround(folded * static_cast<double>(model.numFaces())))) +
+                    " triangles of the mesh; kept the last good pose");
       guidance = V;
       evaluatedParams = req.doc.params;
       evaluatedDraft = !req.refine;
@@ -127,7 +140,6 @@ struct MeshWorker::Impl {
     }
     if (paramsChanged || !session) {
       // New guidance: start again from g(alpha, beta), so the handles pull the new pose.
-      const Points rest = modelRestShape(model, req.doc.params.alpha);
       session.emplace(lastEvaluator->topology(), rest, lastEvaluator->lastRl(),
                       lastEvaluator->lastRa(), guidance);
       sessionPins.clear();
@@ -145,6 +157,7 @@ struct MeshWorker::Impl {
     r.solved = true;
     for (int u = 0;; ++u) {
       const Points& V = session->update(budget_ms);
+      if (!allFinite(V)) throw Error("the shell solver gave a non-finite mesh; kept the last good one");
       const DragStats& st = session->lastStats();
       MeshResult step;
       step.id = req.id;
@@ -157,6 +170,7 @@ struct MeshWorker::Impl {
       if (last && req.refine && !hasPending()) {
         publish(std::move(step));
         const Points& R = session->refine();
+        if (!allFinite(R)) throw Error("the refinement gave a non-finite mesh; kept the last good one");
         MeshResult fin;
         fin.id = req.id;
         fin.solved = true;

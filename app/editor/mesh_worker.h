@@ -16,8 +16,10 @@
 // mesh differs from the converged one by ~0.02 mm); the request sent when the slider is released
 // (`refine`) evaluates to g's full tolerance.
 //
-// A request whose evaluation or solve fails (non-finite parameters, a folded result) publishes
-// an error and the last good mesh: the editor never draws NaN.
+// A request whose evaluation or solve fails (non-finite parameters, a non-finite mesh, or an
+// evaluation that folds more than kFitMaxFolds of the triangles against the rest shape,
+// core/mesh_measure.h) publishes an error and the last good mesh: the editor never draws NaN or
+// a crumpled body. (The drag session itself never folds a hinge, core/drag_session.h.)
 #include <condition_variable>
 #include <cstdint>
 #include <functional>

@@ -12,7 +12,9 @@
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
 #include "core/error.h"
+#include "core/fit.h"
 #include "core/gltf_io.h"
+#include "core/mesh_measure.h"
 #include "tests/support/files.h"
 #include "tests/support/synthetic_model.h"
 #include "tests/support/test_meshes.h"
@@ -431,4 +433,35 @@ TEST(Autosave, WritesChangesWhenDueAndOffersThemAfterAnUncleanEnd) {
   findAutosave(t);
   EXPECT_FALSE(t.restoreOffer.has_value());
   EXPECT_NE(t.status.find("autosave.json"), std::string::npos) << t.status;
+}
+
+TEST(MeshWorker, AFoldingEvaluationKeepsTheLastGoodMesh) {
+  const PanoManModel& m = smallModel();
+  const Topology topo(m.faces, m.numVertices());
+  const Points rest = modelRestShape(m, Eigen::VectorXd::Zero(kModelShapeComponents));
+  // Find parameters whose mesh folds: one RA component pushed far outside its range.
+  ModelParams bad = neutralParams(m);
+  bool found = false;
+  for (double w : {5.0, 20.0, 80.0, 300.0}) {
+    bad.beta[kKindRa][kGroupBody].setConstant(w);
+    if (invertedTriangleFraction(topo, rest, evaluateModel(m, bad)) > kFitMaxFolds) {
+      found = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(found) << "no folding parameters on the test model";
+  MeshWorker w(m);
+  MeshRequest r;
+  r.doc = neutralDoc(m);
+  r.refine = true;
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const Points good = w.take()->V;
+  r.doc.params = bad;
+  w.submit(r);
+  ASSERT_TRUE(w.waitIdle(60.0));
+  const std::optional<MeshResult> res = w.take();
+  ASSERT_TRUE(res.has_value());
+  EXPECT_NE(res->error.find("fold"), std::string::npos) << res->error;
+  EXPECT_EQ(res->V, good);
 }
