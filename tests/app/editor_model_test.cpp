@@ -33,6 +33,15 @@ const PanoManModel& smallModel() {
 
 fs::path scratch() { return testfiles::freshScratch("editor_model"); }
 
+/// Submits `r`, waits for the worker to finish it and returns its final result.
+MeshResult settle(MeshWorker& w, const MeshRequest& r) {
+  w.submit(r);
+  EXPECT_TRUE(w.waitIdle(120.0));
+  std::optional<MeshResult> res = w.take();
+  EXPECT_TRUE(res.has_value());
+  return res ? std::move(*res) : MeshResult{};
+}
+
 EditorDoc someDoc(const PanoManModel& m) {
   EditorDoc d = neutralDoc(m);
   d.params.alpha[2] = 0.5;
@@ -275,9 +284,7 @@ TEST(MeshWorker, HandlesPullTheirVerticesAndAnchorsStay) {
   MeshWorker w(m);
   MeshRequest r;
   r.doc = neutralDoc(m);
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(60.0));
-  const Points start = w.take()->V;
+  const Points start = settle(w, r).V;
   // Pull vertex 0 outwards by 10 % of the radius; hold the vertex farthest from it.
   int far = 0;
   for (Eigen::Index v = 0; v < start.rows(); ++v)
@@ -287,10 +294,7 @@ TEST(MeshWorker, HandlesPullTheirVerticesAndAnchorsStay) {
   r.doc.handles = {{0, target}};
   r.anchors = {far};
   r.refine = true;
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(120.0));
-  const std::optional<MeshResult> res = w.take();
-  ASSERT_TRUE(res.has_value());
+  const std::optional<MeshResult> res = settle(w, r);
   ASSERT_TRUE(res->final);
   EXPECT_TRUE(res->solved);
   EXPECT_TRUE(res->error.empty()) << res->error;
@@ -305,14 +309,9 @@ TEST(MeshWorker, ABadRequestKeepsTheLastGoodMesh) {
   MeshWorker w(m);
   MeshRequest r;
   r.doc = neutralDoc(m);
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(60.0));
-  const Points good = w.take()->V;
+  const Points good = settle(w, r).V;
   r.doc.params.alpha[0] = std::nan("");
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(60.0));
-  const std::optional<MeshResult> res = w.take();
-  ASSERT_TRUE(res.has_value());
+  const std::optional<MeshResult> res = settle(w, r);
   EXPECT_FALSE(res->error.empty());
   EXPECT_EQ(res->V, good);
   // And it recovers on the next good request.
@@ -454,14 +453,9 @@ TEST(MeshWorker, AFoldingEvaluationKeepsTheLastGoodMesh) {
   MeshRequest r;
   r.doc = neutralDoc(m);
   r.refine = true;
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(60.0));
-  const Points good = w.take()->V;
+  const Points good = settle(w, r).V;
   r.doc.params = bad;
-  w.submit(r);
-  ASSERT_TRUE(w.waitIdle(60.0));
-  const std::optional<MeshResult> res = w.take();
-  ASSERT_TRUE(res.has_value());
+  const std::optional<MeshResult> res = settle(w, r);
   EXPECT_NE(res->error.find("fold"), std::string::npos) << res->error;
   EXPECT_EQ(res->V, good);
 }
