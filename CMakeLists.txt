@@ -13,6 +13,21 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(PANOMAN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PANOMAN_WERROR "Treat warnings as errors" OFF)
+# libFuzzer targets of the file readers (tests/fuzz, scripts/fuzz.sh): clang only; builds core,
+# render_math, editor_model and the fuzz targets, with ASan and UBSan — not the programs, not
+# the tests.
+option(PANOMAN_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; nothing else)" OFF)
+if(PANOMAN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PANOMAN_FUZZ needs clang (found ${CMAKE_CXX_COMPILER_ID}); configure "
+      "with CC=clang CXX=clang++, as scripts/fuzz.sh does")
+  endif()
+  # Every object is instrumented for coverage and the sanitizers; only the fuzz targets link
+  # libFuzzer's main (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt). A sanitizer report aborts.
+  add_compile_options(-g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 if(PANOMAN_WERROR)
@@ -48,6 +63,12 @@ set_target_properties(tinygltf::headers PROPERTIES INTERFACE_INCLUDE_DIRECTORIES
   "${TINYGLTF_INCLUDE_DIR}")
 
 add_subdirectory(core)
+if(PANOMAN_FUZZ)
+  add_subdirectory(render)
+  add_subdirectory(app/editor)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 add_subdirectory(third_party)
 add_subdirectory(render)
 add_subdirectory(app)

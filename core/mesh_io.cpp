@@ -593,6 +593,9 @@ TriMesh readPlyBody(const std::string& path, const Header& header, Reader& in) {
   for (const Element& e : header.elements) {
     const bool isVertex = &e == vertex;
     const bool isFace = &e == face;
+    // An element without properties holds no data, whatever its count claims (looping over a
+    // count of 10^18 would hang).
+    if (e.properties.empty()) continue;
     for (std::uint64_t i = 0; i < e.count; ++i) {
       in.at(e, i);
       double p[3] = {0.0, 0.0, 0.0};

@@ -450,6 +450,10 @@ void saveModel(const std::string& path, const PanoManModel& model) {
 
 PanoManModel loadModel(const std::string& path) { return fromArchive(readNpz(path), path); }
 
+PanoManModel modelFromArchive(const NpzArchive& archive, const std::string& file) {
+  return fromArchive(archive, file);
+}
+
 void clearMlp(PanoManModel& m) {
   const Eigen::Index E = m.numEdges();
   m.mlp.w1.resize(0, 2 * m.numComponents(kKindRl, kGroupBody));

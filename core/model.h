@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "core/mesh.h"
+#include "core/npz.h"
 #include "core/reconstruct.h"
 #include "core/theta_mlp.h"
 #include "core/topology.h"
@@ -166,6 +167,10 @@ void saveModel(const std::string& path, const PanoManModel& model);
 /// Throws panoman::Error with one line naming `path` and the array, also for a damaged or
 /// truncated file.
 PanoManModel loadModel(const std::string& path);
+
+/// Builds and checks a model from arrays already read (what loadModel does after readNpz), with
+/// the same checks and messages; `file` names the source in them.
+PanoManModel modelFromArchive(const NpzArchive& archive, const std::string& file);
 
 /// Parameters of one evaluation.
 struct ModelParams {

@@ -1099,6 +1099,22 @@ NpyArray readNpy(const std::string& path) {
   }
 }
 
+NpyArray parseNpy(std::span<const std::uint8_t> bytes, const std::string& source) {
+  std::size_t pos = 0;
+  try {
+    return readNpyStream(
+        [&](std::uint8_t* p, std::size_t n) {
+          const std::size_t got = std::min(n, bytes.size() - pos);
+          if (got > 0) std::memcpy(p, bytes.data() + pos, got);
+          pos += got;
+          return got;
+        },
+        static_cast<std::uint64_t>(bytes.size()));
+  } catch (const EntryError& e) {
+    throw Error(source + ": " + e.message);
+  }
+}
+
 const NpyArray& requireArray(const NpzArchive& archive, const std::string& file,
                              const std::string& name, DType dtype,
                              const std::vector<std::int64_t>& shape) {

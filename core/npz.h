@@ -147,6 +147,10 @@ NpzArchive readNpz(const std::string& path);
 /// actually read. Throws panoman::Error naming `path` and the problem.
 NpyArray readNpy(const std::string& path);
 
+/// Parses the bytes of one .npy file held in memory, exactly as readNpy parses a file's
+/// contents; `source` names the bytes in error messages ("<source>: <problem>").
+NpyArray parseNpy(std::span<const std::uint8_t> bytes, const std::string& source);
+
 /// Fetches the array `name` of `archive` and checks its dtype and shape; what loaders call for
 /// every array they need.
 ///

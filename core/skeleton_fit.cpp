@@ -102,7 +102,9 @@ std::vector<double> geodesic(const Mesh& m, const std::vector<int>& sources) {
     q.push({0.0, s});
   }
   while (!q.empty()) {
-    const auto [dist, i] = q.top();
+    // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
+    const double dist = q.top().first;
+    const int i = q.top().second;
     q.pop();
     if (dist > d[static_cast<size_t>(i)]) continue;
     m.forNeighbors(i, [&](int j, double l) {

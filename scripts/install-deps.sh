@@ -1,15 +1,22 @@
 #!/usr/bin/env bash
 # Installs the Debian packages PanoMan Studio needs, if any are missing.
-# Usage: scripts/install-deps.sh [--tests]
+# Usage: scripts/install-deps.sh [--tests] [--fuzz]
 # Runs apt-get as root, or through sudo when not root. Installs nothing that is already there.
 # With --tests it also installs the test tools: GoogleTest, numpy, and Node.js with the npm
 # packages of tests/js (the Khronos glTF-Validator), pinned by tests/js/package-lock.json.
+# With --fuzz it also installs clang and its runtime libraries (libFuzzer, ASan, UBSan) for the
+# fuzz targets of tests/fuzz (scripts/fuzz.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tests=false
-if [[ "${1:-}" == "--tests" ]]; then
-  tests=true
-fi
+fuzz=false
+for arg in "$@"; do
+  case "$arg" in
+    --tests) tests=true ;;
+    --fuzz) fuzz=true ;;
+    *) echo "usage: scripts/install-deps.sh [--tests] [--fuzz]" >&2; exit 2 ;;
+  esac
+done
 
 packages=(
   cmake g++ make pkg-config
@@ -24,6 +31,9 @@ if $tests; then
   if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
     packages+=(nodejs npm)
   fi
+fi
+if $fuzz; then
+  packages+=(clang libclang-rt-14-dev)
 fi
 
 missing=()

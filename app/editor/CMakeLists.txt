@@ -5,6 +5,9 @@ add_library(editor_model STATIC editor_doc.cpp session_file.cpp mesh_worker.cpp 
   editor_app.cpp)
 target_link_libraries(editor_model PUBLIC core render_math nlohmann_json::nlohmann_json
   Threads::Threads)
+if(PANOMAN_FUZZ)
+  return()  # the fuzz build needs only editor_model (the session and script readers)
+endif()
 
 add_executable(panoman-editor editor_main.cpp editor_ui.cpp)
 target_link_libraries(panoman-editor PRIVATE editor_model render imgui_backends CLI11::CLI11)

@@ -293,6 +293,25 @@ TEST(MeshIo, PlyQuadsSplitAlongTheShorterDiagonal) {
   EXPECT_EQ(m.F.row(1), Eigen::RowVector3i(1, 2, 3));
 }
 
+// Fuzzing regression: an element without properties holds no data, so its count (here 10^18)
+// is not looped over; the reader used to hang on it.
+TEST(MeshIo, PlyElementWithoutPropertiesIsSkippedWhateverItsCount) {
+  const fs::path dir = scratch("ply_empty_element");
+  const std::string header =
+      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element nothing 1000000000000000000\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  writeFile(dir / "ascii.ply", "ply\nformat ascii 1.0\n" + header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  std::string binary = bigEndianPly();
+  binary.insert(binary.find("element face"), "element nothing 1000000000000000000\n");
+  writeFile(dir / "binary.ply", binary);
+  for (const char* name : {"ascii.ply", "binary.ply"}) {
+    const TriMesh m = readMesh((dir / name).string());
+    EXPECT_EQ(m.V.rows(), 3) << name;
+    EXPECT_EQ(m.F.rows(), 1) << name;
+  }
+}
+
 // --- Errors
 
 TEST(MeshIo, MissingFile) {

@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz (clang, ASan + UBSan) in build-fuzz/ and runs each
+# for SECONDS_PER_TARGET seconds (default 60) on a copy of its seed corpus, so the repository
+# stays clean. Prints one line per target (executions, final corpus); exits 1 if any target
+# found a crash, a leak, a hang or a sanitizer report (its log and the input that did it are in
+# build-fuzz/fuzz/<target>/). Total time: 9 targets x SECONDS_PER_TARGET plus the build.
+# Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]     (FUZZ_JOBS=N: build jobs, default nproc)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${1:-60}"
+if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]]; then
+  echo "usage: scripts/fuzz.sh [SECONDS_PER_TARGET]  (a whole number of seconds > 0)" >&2
+  exit 2
+fi
+jobs="${FUZZ_JOBS:-$(nproc)}"
+
+scripts/install-deps.sh --fuzz
+mkdir -p build-fuzz
+CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPANOMAN_FUZZ=ON >build-fuzz/configure.log
+echo "Building the fuzz targets (build-fuzz/build.log)"
+if ! cmake --build build-fuzz -j"$jobs" >build-fuzz/build.log 2>&1; then
+  tail -n 30 build-fuzz/build.log >&2
+  echo "error: the fuzz build failed; see build-fuzz/build.log" >&2
+  exit 1
+fi
+
+# target:max_len. Inputs grow to max_len bytes; the seeds fit well inside.
+targets=(npz:16384 model:32768 obj:4096 ply:4096 glb:8192 fit_targets:4096 session:4096
+  editor_script:4096 bvh:8192)
+# A sanitizer report aborts (the build passes -fno-sanitize-recover); leaks are checked at the
+# end of each input and at exit.
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+failed=0
+echo "Fuzzing ${#targets[@]} targets for ${seconds} s each"
+for entry in "${targets[@]}"; do
+  name="${entry%%:*}"
+  max_len="${entry##*:}"
+  work="build-fuzz/fuzz/$name"
+  rm -rf "$work"
+  mkdir -p "$work/corpus" "$work/artifacts" "$work/tmp"
+  cp tests/fuzz/corpus/"$name"/* "$work/corpus/"
+  seeds=$(find "$work/corpus" -type f | wc -l)
+  rc=0
+  TMPDIR="$work/tmp" "build-fuzz/bin/${name}_fuzz" "$work/corpus" \
+    -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
+    -timeout=10 -artifact_prefix="$work/artifacts/" >"$work/fuzz.log" 2>&1 || rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/fuzz.log" | tail -n 1)
+  files=$(find "$work/corpus" -type f | wc -l)
+  bytes=$(find "$work/corpus" -type f -printf '%s\n' | awk '{s += $1} END {print s + 0}')
+  status=ok
+  if [[ $rc -ne 0 ]] || grep -qE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|==[0-9]+== ?ERROR|deadly signal|Timeout after' "$work/fuzz.log"; then
+    status=FAILED
+    failed=1
+  fi
+  printf '%-14s %-6s %10s executions in %s s, corpus %s -> %s files (%s bytes)\n' \
+    "$name" "$status" "${execs:-?}" "$seconds" "$seeds" "$files" "$bytes"
+  if [[ $status == FAILED ]]; then
+    grep -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >&2 || true
+    ls "$work/artifacts" | sed "s|^|  input: $work/artifacts/|" >&2
+  fi
+done
+if [[ $failed -ne 0 ]]; then
+  echo "error: fuzzing found bugs; see build-fuzz/fuzz/<target>/fuzz.log" >&2
+  exit 1
+fi
+echo "Fuzzing found nothing"

@@ -1,0 +1,26 @@
+// libFuzzer target: fit target files (readFitTargets, so parseFitTargets behind it) against the
+// small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
+#include <cmath>
+
+#include "core/fit.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace panoman;
+  static fuzz::InputFile file(".json");
+  const PanoManModel& model = fuzz::fuzzModel();
+  const std::string& path = file.write(data, size);
+  fuzz::expectOnlyError(path, [&] {
+    const FitTargets t = readFitTargets(path, model);
+    // parseFitTargets' guarantees: entries in range, numbers finite, not empty.
+    if (t.points.empty() && t.params.empty()) __builtin_trap();
+    for (const FitPoint& p : t.points) {
+      if ((p.vertex < 0) == (p.joint < 0)) __builtin_trap();
+      if (p.vertex >= model.numVertices() || p.joint >= model.numJoints()) __builtin_trap();
+      if (!p.position.allFinite() || !std::isfinite(p.weight)) __builtin_trap();
+    }
+    for (const FitParam& p : t.params)
+      if (!std::isfinite(p.value) || !std::isfinite(p.weight)) __builtin_trap();
+  });
+  return 0;
+}

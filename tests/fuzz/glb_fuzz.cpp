@@ -1,0 +1,22 @@
+// libFuzzer target: the binary glTF reader (readGlb; readMesh on a .glb is the same reader).
+#include <cmath>
+
+#include "core/gltf_io.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace panoman;
+  static fuzz::InputFile file(".glb");
+  const std::string& path = file.write(data, size);
+  fuzz::expectOnlyError(path, [&] {
+    const GlbMesh m = readGlb(path);
+    // readGlb's guarantees: indices in range, finite positions, one name per target.
+    if (m.F.size() > 0 && (m.F.minCoeff() < 0 || m.F.maxCoeff() >= m.V.rows())) __builtin_trap();
+    if (!m.V.allFinite()) __builtin_trap();
+    if (m.targetNames.size() != m.targets.size()) __builtin_trap();
+    for (const Points& t : m.targets)
+      if (t.rows() != m.V.rows()) __builtin_trap();
+    if (m.normals.rows() != 0 && m.normals.rows() != m.V.rows()) __builtin_trap();
+  });
+  return 0;
+}

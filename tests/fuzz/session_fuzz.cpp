@@ -1,0 +1,19 @@
+// libFuzzer target: the editor's pose / session files (panoman::editor::loadSession) against the
+// small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
+#include "app/editor/session_file.h"
+#include "tests/fuzz/fuzz_support.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace panoman;
+  static fuzz::InputFile file(".json");
+  const PanoManModel& model = fuzz::fuzzModel();
+  const std::string& path = file.write(data, size);
+  fuzz::expectOnlyError(path, [&] {
+    const editor::SessionFile s = editor::loadSession(path, model);
+    if (!s.doc.params.alpha.allFinite()) __builtin_trap();
+    for (int k = 0; k < kModelKinds; ++k)
+      for (int g = 0; g < kModelGroups; ++g)
+        if (s.doc.params.beta[k][g].size() != model.numComponents(k, g)) __builtin_trap();
+  });
+  return 0;
+}
