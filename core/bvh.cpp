@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "core/message_text.h"
 
 namespace panoman {
 namespace {
@@ -145,8 +146,8 @@ class Parser {
   std::string describe(const Block& b) const {
     const BvhJoint& j = motion_.joints[b.joint];
     return b.endSite
-               ? "the End Site of joint '" + j.name + "' (line " + std::to_string(b.line) + ")"
-               : "joint '" + j.name + "' (line " + std::to_string(b.line) + ")";
+               ? "the End Site of joint '" + messageText(j.name) + "' (line " + std::to_string(b.line) + ")"
+               : "joint '" + messageText(j.name) + "' (line " + std::to_string(b.line) + ")";
   }
 
   /// The name after ROOT or JOINT: the rest of the line, trimmed.
@@ -188,7 +189,7 @@ class Parser {
     const int index = static_cast<int>(motion_.joints.size()) - 1;
     const long long declared = line_;
     expectOpeningBrace(
-        std::string(parent < 0 ? "ROOT" : "JOINT") + " '" + motion_.joints.back().name + "'",
+        std::string(parent < 0 ? "ROOT" : "JOINT") + " '" + messageText(motion_.joints.back().name) + "'",
         declared);
     stack_.push_back(Block{index, false, declared, 0});
   }
@@ -286,7 +287,7 @@ class Parser {
         requireComplete(top, found);
         if (top.endSite) fail(line_, "an End Site cannot contain another (" + describe(top) + ")");
         if (joint.hasEndSite) {
-          fail(line_, "joint '" + joint.name + "' has a second End Site (first at line " +
+          fail(line_, "joint '" + messageText(joint.name) + "' has a second End Site (first at line " +
                           std::to_string(endSiteLine[top.joint]) + ")");
         }
         const long long declared = line_;
@@ -336,7 +337,7 @@ class Parser {
     for (const BvhJoint& j : motion_.joints) {
       const int k = c - j.firstChannel;
       if (k >= 0 && k < static_cast<int>(j.channels.size())) {
-        return "column " + std::to_string(c + 1) + " (" + j.name + " " +
+        return "column " + std::to_string(c + 1) + " (" + messageText(j.name) + " " +
                std::string(bvhChannelName(j.channels[k])) + ")";
       }
     }

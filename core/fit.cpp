@@ -12,6 +12,7 @@
 
 #include "core/arap.h"
 #include "core/error.h"
+#include "core/message_text.h"
 #include "core/mesh_measure.h"
 #include "core/rla.h"
 #include "core/shell_solver.h"
@@ -54,7 +55,7 @@ FitParam parseParam(const std::string& name, const PanoManModel& m, const std::s
   if (parts.size() == 2 && parts[0] == "alpha") {
     p.alpha = true;
     if (!parseIndex(parts[1], p.index) || p.index >= kModelShapeComponents)
-      throw Error(where + ": parameter '" + name + "': alpha index must be 0-" +
+      throw Error(where + ": parameter '" + messageText(name) + "': alpha index must be 0-" +
                   std::to_string(kModelShapeComponents - 1));
     return p;
   }
@@ -62,15 +63,15 @@ FitParam parseParam(const std::string& name, const PanoManModel& m, const std::s
     p.group = nameIndex(kModelGroupNames, parts[1]);
     p.kind = nameIndex(kModelKindNames, parts[2]);
     if (p.group < 0 || p.kind < 0)
-      throw Error(where + ": parameter '" + name + "': expected beta.GROUP.KIND.INDEX with GROUP "
+      throw Error(where + ": parameter '" + messageText(name) + "': expected beta.GROUP.KIND.INDEX with GROUP "
                   "body, face or hand and KIND rl or ra");
     const int K = m.numComponents(p.kind, p.group);
     if (!parseIndex(parts[3], p.index) || p.index >= K)
-      throw Error(where + ": parameter '" + name + "': index out of range [0, " +
+      throw Error(where + ": parameter '" + messageText(name) + "': index out of range [0, " +
                   std::to_string(K) + ")");
     return p;
   }
-  throw Error(where + ": unknown parameter '" + name + "' (expected alpha.I or beta.GROUP.KIND.I)");
+  throw Error(where + ": unknown parameter '" + messageText(name) + "' (expected alpha.I or beta.GROUP.KIND.I)");
 }
 
 namespace {
@@ -99,7 +100,7 @@ FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& m, con
       const std::string& key = item.key();
       if (key != "vertex" && key != "joint" && key != "position" && key != "weight" &&
           key != "param" && key != "value")
-        throw Error(where + ": unknown key '" + key + "'");
+        throw Error(where + ": unknown key '" + messageText(key) + "'");
     }
     double weight = 1.0;
     if (e.contains("weight")) {
@@ -135,7 +136,7 @@ FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& m, con
       if (!e["joint"].is_string()) throw Error(where + ": 'joint' must be a string");
       const std::string name = e["joint"].get<std::string>();
       const auto it = std::find(m.jointNames.begin(), m.jointNames.end(), name);
-      if (it == m.jointNames.end()) throw Error(where + ": unknown joint '" + name + "'");
+      if (it == m.jointNames.end()) throw Error(where + ": unknown joint '" + messageText(name) + "'");
       p.joint = static_cast<int>(it - m.jointNames.begin());
       p.name = name;
     }

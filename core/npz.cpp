@@ -22,6 +22,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/message_text.h"
 
 // NPY stores little-endian data and NpyArray::bytes holds it as-is; typed access is a memcpy.
 static_assert(std::endian::native == std::endian::little, "npz.cpp assumes a little-endian host");
@@ -46,7 +47,8 @@ std::string hex(std::uint32_t v) {
   return buf;
 }
 
-std::string quoted(const std::string& name) { return "'" + name + "'"; }
+/// A name from the file (zip entry, array) for a one-line message (core/error.h messageText).
+std::string quoted(const std::string& name) { return "'" + messageText(name) + "'"; }
 
 std::string arrayContext(const std::string& file, const std::string& name) {
   return file + ": array " + quoted(name) + ": ";
@@ -306,7 +308,7 @@ class HeaderParser {
     while (!peek('}')) {
       const std::string key = parseString("a quoted key");
       skipSpace();
-      expect(':', "expected ':' after key '" + key + "'");
+      expect(':', "expected ':' after key '" + messageText(key) + "'");
       skipSpace();
       if (key == "descr") {
         if (descr) fail("key 'descr' appears twice");
@@ -321,7 +323,7 @@ class HeaderParser {
         if (shape) fail("key 'shape' appears twice");
         shape = parseShape();
       } else {
-        fail("unexpected key '" + key + "'");
+        fail("unexpected key '" + messageText(key) + "'");
       }
       skipSpace();
       if (peek(',')) {
@@ -434,11 +436,11 @@ class HeaderParser {
 
   static void parseDescr(const std::string& d, NpyHeader& h) {
     const std::string supported = " (supported: <f8, <f4, <i8, <i4, |u1, |b1, <U{n})";
-    if (d.size() < 3) throw EntryError{"unsupported descr '" + d + "'" + supported};
+    if (d.size() < 3) throw EntryError{"unsupported descr '" + messageText(d) + "'" + supported};
     const char order = d[0];
     const std::string code = d.substr(1);
     if (order != '<' && order != '>' && order != '|' && order != '=') {
-      throw EntryError{"unsupported descr '" + d + "'" + supported};
+      throw EntryError{"unsupported descr '" + messageText(d) + "'" + supported};
     }
     const bool oneByte = code == "u1" || code == "b1";
     if (oneByte) {
@@ -447,11 +449,11 @@ class HeaderParser {
       return;
     }
     if (order == '>') {
-      throw EntryError{"big-endian descr '" + d +
+      throw EntryError{"big-endian descr '" + messageText(d) +
                        "' is not supported (save it as little-endian, e.g. a.astype('<" + code +
                        "'))"};
     }
-    if (order != '<') throw EntryError{"unsupported descr '" + d + "'" + supported};
+    if (order != '<') throw EntryError{"unsupported descr '" + messageText(d) + "'" + supported};
     if (code == "f8") {
       h.dtype = DType::Float64;
     } else if (code == "f4") {
@@ -465,13 +467,13 @@ class HeaderParser {
                            [](char c) { return c >= '0' && c <= '9'; })) {
       const std::int64_t n = std::stoll(code.substr(1));
       if (n < 1 || n > kMaxUnicodeChars) {
-        throw EntryError{"unsupported descr '" + d + "' (string width out of range)"};
+        throw EntryError{"unsupported descr '" + messageText(d) + "' (string width out of range)"};
       }
       h.dtype = DType::Unicode;
       h.itemsize = static_cast<int>(4 * n);
       return;
     } else {
-      throw EntryError{"unsupported descr '" + d + "'" + supported};
+      throw EntryError{"unsupported descr '" + messageText(d) + "'" + supported};
     }
     h.itemsize = fixedItemsize(h.dtype);
   }

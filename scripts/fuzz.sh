@@ -43,21 +43,23 @@ for entry in "${targets[@]}"; do
   cp tests/fuzz/corpus/"$name"/* "$work/corpus/"
   seeds=$(find "$work/corpus" -type f | wc -l)
   rc=0
+  start=$SECONDS
   TMPDIR="$work/tmp" "build-fuzz/bin/${name}_fuzz" "$work/corpus" \
     -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
     -timeout=10 -artifact_prefix="$work/artifacts/" >"$work/fuzz.log" 2>&1 || rc=$?
+  took=$((SECONDS - start))
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/fuzz.log" | tail -n 1)
   files=$(find "$work/corpus" -type f | wc -l)
   bytes=$(find "$work/corpus" -type f -printf '%s\n' | awk '{s += $1} END {print s + 0}')
   status=ok
-  if [[ $rc -ne 0 ]] || grep -qE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|==[0-9]+== ?ERROR|deadly signal|Timeout after' "$work/fuzz.log"; then
+  if [[ $rc -ne 0 ]] || grep -aqE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|==[0-9]+== ?ERROR|deadly signal|Timeout after' "$work/fuzz.log"; then
     status=FAILED
     failed=1
   fi
-  printf '%-14s %-6s %10s executions in %s s, corpus %s -> %s files (%s bytes)\n' \
-    "$name" "$status" "${execs:-?}" "$seconds" "$seeds" "$files" "$bytes"
+  printf '%-14s %-6s %10s executions in %4s s, corpus %s -> %s files (%s bytes)\n' \
+    "$name" "$status" "${execs:-?}" "$took" "$seeds" "$files" "$bytes"
   if [[ $status == FAILED ]]; then
-    grep -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >&2 || true
+    grep -a -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >&2 || true
     ls "$work/artifacts" | sed "s|^|  input: $work/artifacts/|" >&2
   fi
 done

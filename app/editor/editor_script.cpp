@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/message_text.h"
 
 namespace panoman::editor {
 
@@ -123,20 +124,25 @@ EditorScript parseEditorScript(const std::string& text, const std::string& path)
     j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(path + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  } catch (const nlohmann::json::exception&) {  // out_of_range: a number such as 1e999
+    throw Error(path + ": not valid JSON (a number out of the range of a double)");
   }
   if (!j.is_object()) throw Error(path + ": a script must be a JSON object");
   EditorScript s;
   for (const auto& [key, value] : j.items())
     if (key != "window" && key != "actions")
-      throw Error(path + ": unknown key '" + key + "' (expected \"window\" and \"actions\")");
+      throw Error(path + ": unknown key '" + messageText(key) + "' (expected \"window\" and \"actions\")");
   if (j.contains("window")) {
     const auto& w = j["window"];
     if (!w.is_array() || w.size() != 2 || !w[0].is_number_integer() || !w[1].is_number_integer())
       throw Error(path + ": 'window' must be [width, height] in pixels");
-    s.width_px = w[0].get<int>();
-    s.height_px = w[1].get<int>();
-    if (s.width_px < 64 || s.height_px < 64 || s.width_px > 8192 || s.height_px > 8192)
+    // As long long, so that no size outside int wraps into the range (an unsigned beyond
+    // LLONG_MAX becomes negative, and is rejected too).
+    const long long width = w[0].get<long long>(), height = w[1].get<long long>();
+    if (width < 64 || height < 64 || width > 8192 || height > 8192)
       throw Error(path + ": 'window' must be between 64 and 8192 pixels each way");
+    s.width_px = static_cast<int>(width);
+    s.height_px = static_cast<int>(height);
   }
   if (j.contains("actions")) {
     if (!j["actions"].is_array()) throw Error(path + ": 'actions' must be an array");
@@ -150,7 +156,7 @@ EditorScript parseEditorScript(const std::string& text, const std::string& path)
           if (!act.verb.empty()) c.fail("names two actions, '" + act.verb + "' and '" + key + "'");
           act.verb = key;
         } else if (!kArguments.count(key)) {
-          c.fail("unknown key '" + key + "'");
+          c.fail("unknown key '" + messageText(key) + "'");
         }
       }
       if (act.verb.empty()) c.fail("names no action");

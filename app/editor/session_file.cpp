@@ -94,6 +94,8 @@ SessionFile loadSession(const std::string& path, const PanoManModel& model) {
     j = nlohmann::json::parse(text.str());
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(path + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
+  } catch (const nlohmann::json::exception&) {  // out_of_range: a number such as 1e999
+    throw Error(path + ": not valid JSON (a number out of the range of a double)");
   }
   const Reader r{path};
   if (!j.is_object()) r.fail("the file", "must hold a JSON object");

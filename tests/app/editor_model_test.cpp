@@ -161,6 +161,10 @@ TEST(SessionFile, RejectsBadFilesWithOneLine) {
               {"nobeta.json", "'beta'"});
   expectError([&] { loadSession(variant("format.json", "panoman-pose", "other"), m); },
               {"format.json", "format"});
+  // Fuzzing regression: a number beyond double's range is nlohmann's out_of_range, which
+  // escaped as a non-panoman exception.
+  expectError([&] { loadSession(variant("huge.json", "\"alpha\": [", "\"alpha\": [1e999, "), m); },
+              {"huge.json", "not valid JSON"});
   // A model with other component counts does not take the file.
   testmodel::SynthSizes other;
   other.k[kGroupFace] = 5;
@@ -201,6 +205,20 @@ TEST(EditorScript, ParsesEveryActionAndRejectsBadOnes) {
   bad(R"({"actions": [{"view": "back"}]})", {"action 0", "front"});
   bad(R"({"actions": [{"set": "alpha.0", "value": "x"}]})", {"action 0", "value"});
   bad(R"({"actions": [{"pin": 1, "colour": 2}]})", {"action 0", "colour"});
+}
+
+// Fuzzing regressions: keys from the file went into the message as they were (a "\n" in a key
+// broke the one-line rule), and a window size beyond int wrapped into the accepted range.
+TEST(EditorScript, RejectsWithOneLineMessagesAndNoWrappedSizes) {
+  auto bad = [](const std::string& text, const std::vector<std::string>& parts) {
+    expectError([&] { parseEditorScript(text, "s.json"); }, parts);
+  };
+  bad(R"({"win\ndow": [640, 480]})", {"s.json", "unknown key"});
+  bad(R"({"actions": [{"pin": 1, "col\r\nour": 2}]})", {"s.json", "action 0", "unknown key"});
+  bad(R"({"window": [4294967936, 800]})", {"s.json", "window"});
+  bad(R"({"window": [640, 18446744073709551615]})", {"s.json", "window"});
+  // A number beyond double's range is nlohmann's out_of_range, not a parse_error: it escaped.
+  bad(R"({"actions": [{"zoom": 1e999}]})", {"s.json", "not valid JSON"});
 }
 
 TEST(ComponentMap, CarriesEdgeValuesToTheirVertices) {

@@ -525,6 +525,16 @@ TEST(BvhRead, JointNamesKeepInnerBlanks) {
   EXPECT_EQ(m.jointIndex("Bip01 L Thigh"), 1);
 }
 
+// Fuzzing regression: a joint name keeps inner control characters (a carriage return before
+// other text), and it went into messages as it was, breaking the one-line rule.
+TEST(BvhError, JointNamesInMessagesStayOnOneLine) {
+  // Line 9 of kSmall is Chest's CHANNELS line; the unknown keyword error names the joint.
+  std::vector<std::string> lines = linesOf(kSmall);
+  lines.at(5) = "  JOINT Chest\rtop";
+  lines.at(8) = "    CHANNEL 3 Zrotation Xrotation Yrotation";
+  expectBvhError(joined(lines), 9, "in joint 'Chest?top' (line 6)");
+}
+
 TEST(BvhRead, LastLineWithoutLineEnd) {
   std::string text = kSmall;
   text.pop_back();

@@ -183,6 +183,23 @@ TEST(FitTargets, ParsesEveryKindAndRejectsBadEntries) {
                          {"missing.json", "cannot open"});
 }
 
+// Fuzzing regression: names from the file (keys, joints, parameters) went into the message as
+// they were, so a "\n" in a JSON string broke the one-line rule of panoman::Error.
+TEST(FitTargets, NamesFromTheFileInMessagesStayOnOneLine) {
+  const PanoManModel m = templateModel();
+  const fs::path dir = testfiles::freshScratch("fit_targets");
+  for (const std::string entry :
+       {R"({"joint": "wrist\nl", "position": [0, 0, 0]})",
+        R"({"vertex": 1, "position": [0, 0, 0], "colo\r\nur": 1})",
+        R"({"param": "alpha.\n1", "value": 1})", R"({"param": "beta.body.rl.9\n", "value": 1})",
+        R"({"param": "gamma\u0000.0", "value": 1})"}) {
+    SCOPED_TRACE(entry);
+    testfiles::writeFile(dir / "T.json", R"({"constraints": [)" + entry + "]}");
+    testfiles::expectError([&] { readFitTargets((dir / "T.json").string(), m); },
+                           {"T.json", "constraints[0]"});
+  }
+}
+
 TEST(Fit, MeetsPointAndParameterTargetsWithAFiniteUnfoldedMesh) {
   const PanoManModel m = templateModel();
   const Topology topo(m.faces, m.numVertices());

@@ -502,6 +502,29 @@ TEST(Npz, RejectsMalformedHeader) {
   EXPECT_TRUE(containsAll(readError(p), {"length.npz", "array 'a'", "header length"}));
 }
 
+// Fuzzing regression: header keys, descrs and entry names were copied into the message as
+// they were, so a line break in the file broke the one-line rule of panoman::Error.
+TEST(Npz, TextFromTheFileInMessagesStaysOnOneLine) {
+  const fs::path dir = testDir();
+  const std::string data = rawData<double>({1, 2, 3});
+  for (const std::string d :
+       {"{'descr': '<f8', 'fortran_order': False, 'sh\nape': (3,)}",
+        "{'descr': '<f8', 'fortran_order': False, 'shape\r\n' (3,)}",
+        "{'descr': '<f\n8', 'fortran_order': False, 'shape': (3,)}",
+        "{'descr': '>f\n8', 'fortran_order': False, 'shape': (3,)}"}) {
+    SCOPED_TRACE(d);
+    const std::string message = readError(oneEntryFile(dir, npyBytes(d, data), "text.npz"));
+    EXPECT_TRUE(containsAll(message, {"text.npz", "array 'a'"})) << message;
+    EXPECT_EQ(message.find_first_of("\r\n"), std::string::npos) << message;
+  }
+  const fs::path named = dir / "named.npz";
+  writeBytes(named, rawZip({{"a\nb.txt", npyBytes("{'descr': '<f8', 'fortran_order': False, "
+                                                   "'shape': (3,)}", data)}}));
+  const std::string message = readError(named);
+  EXPECT_TRUE(containsAll(message, {"named.npz", "a?b.txt"})) << message;
+  EXPECT_EQ(message.find_first_of("\r\n"), std::string::npos) << message;
+}
+
 TEST(Npz, RejectsBigEndianAndUnsupportedDescr) {
   const fs::path dir = testDir();
   const std::string data(16, '\0');
