@@ -19,6 +19,18 @@ if(PANOMAN_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# AddressSanitizer + UndefinedBehaviorSanitizer on everything this project builds (core, render,
+# app, the editor, the ImGui backends, the tests); scripts/sanitize.sh builds with it and runs the
+# whole suite. Any UB report is fatal (-fno-sanitize-recover), like ASan's. Use a
+# RelWithDebInfo-like build type (-O2 -g) with it: -O0 makes the suite several times slower.
+option(PANOMAN_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(PANOMAN_SANITIZE)
+  set(PANOMAN_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined)
+  add_compile_options(${PANOMAN_SANITIZE_FLAGS})
+  add_link_options(${PANOMAN_SANITIZE_FLAGS})
+endif()
+
 # Every dependency is a Debian package installed by scripts/install-deps.sh.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(libzip REQUIRED)
