@@ -146,7 +146,8 @@ class Parser {
   std::string describe(const Block& b) const {
     const BvhJoint& j = motion_.joints[b.joint];
     return b.endSite
-               ? "the End Site of joint '" + messageText(j.name) + "' (line " + std::to_string(b.line) + ")"
+               ? "the End Site of joint '" + messageText(j.name) + "' (line " +
+                     std::to_string(b.line) + ")"
                : "joint '" + messageText(j.name) + "' (line " + std::to_string(b.line) + ")";
   }
 
@@ -189,7 +190,8 @@ class Parser {
     const int index = static_cast<int>(motion_.joints.size()) - 1;
     const long long declared = line_;
     expectOpeningBrace(
-        std::string(parent < 0 ? "ROOT" : "JOINT") + " '" + messageText(motion_.joints.back().name) + "'",
+        std::string(parent < 0 ? "ROOT" : "JOINT") + " '" +
+            messageText(motion_.joints.back().name) + "'",
         declared);
     stack_.push_back(Block{index, false, declared, 0});
   }
@@ -287,7 +289,8 @@ class Parser {
         requireComplete(top, found);
         if (top.endSite) fail(line_, "an End Site cannot contain another (" + describe(top) + ")");
         if (joint.hasEndSite) {
-          fail(line_, "joint '" + messageText(joint.name) + "' has a second End Site (first at line " +
+          fail(line_, "joint '" + messageText(joint.name) +
+                          "' has a second End Site (first at line " +
                           std::to_string(endSiteLine[top.joint]) + ")");
         }
         const long long declared = line_;

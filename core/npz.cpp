@@ -48,7 +48,13 @@ std::string hex(std::uint32_t v) {
 }
 
 /// A name from the file (zip entry, array) for a one-line message (core/error.h messageText).
-std::string quoted(const std::string& name) { return "'" + messageText(name) + "'"; }
+std::string quoted(const std::string& name) {
+  // Appended, not "'" + messageText(name): g++ 12 warns (-Wrestrict, falsely) on that form.
+  std::string out(1, '\'');
+  out += messageText(name);
+  out += '\'';
+  return out;
+}
 
 std::string arrayContext(const std::string& file, const std::string& name) {
   return file + ": array " + quoted(name) + ": ";
@@ -450,8 +456,8 @@ class HeaderParser {
     }
     if (order == '>') {
       throw EntryError{"big-endian descr '" + messageText(d) +
-                       "' is not supported (save it as little-endian, e.g. a.astype('<" + code +
-                       "'))"};
+                       "' is not supported (save it as little-endian, e.g. a.astype('<" +
+                       messageText(code) + "'))"};
     }
     if (order != '<') throw EntryError{"unsupported descr '" + messageText(d) + "'" + supported};
     if (code == "f8") {
