@@ -115,6 +115,10 @@ struct DragSession::Impl {
   std::vector<double> rho;
   int first = 0, count = 0;
   bool converged = false;
+  // Where the line search goes on: 1 after a step, the next untried length when a call ran out of
+  // time while backtracking. Restarting at 1 would never get past a step length that fails when
+  // only one trial fits in a call (a slow or busy machine, a tiny budget, a big pull).
+  double resumeStep = 1;
   // Expected costs (ms) of one evaluation and of one direction (two-loop and solve with M): the
   // larger of a running average and the last one, so that a slower machine is noticed at once.
   double evalMs = 0, directionMs = 0, evalAverage = 0, directionAverage = 0;
@@ -179,6 +183,7 @@ struct DragSession::Impl {
   void clearHistory() {
     first = count = 0;
     converged = false;
+    resumeStep = 1;
   }
 
   /// z = -H g, H the L-BFGS inverse Hessian on top of M^-1 (two-loop recursion).
@@ -253,10 +258,14 @@ struct DragSession::Impl {
       if (!(slope < 0)) return Step::kNoDescent;
     }
     const double f = parts.total();
-    double a = 1;
-    for (int attempt = 0; attempt < 30; ++attempt, a *= 0.5) {
+    const double minStep = std::ldexp(1.0, -29);  // 30 halvings from 1
+    double a = resumeStep;
+    for (int attempt = 0; a >= minStep; ++attempt, a *= 0.5) {
       // The first trial was in the estimate that let this iteration start.
-      if (attempt > 0 && msSince(start) + margin * evalMs > budget_ms) return Step::kNoTime;
+      if (attempt > 0 && msSince(start) + margin * evalMs > budget_ms) {
+        resumeStep = a;  // the direction is the same at the next call unless something changes
+        return Step::kNoTime;
+      }
       trial = V + a * Eigen::Map<const Points>(z.data(), V.rows(), 3);
       const auto t = Clock::now();
       const ShellEnergyParts next = energy.gradient(trial, gTrial, &angleTrial);
@@ -271,9 +280,11 @@ struct DragSession::Impl {
       angleError.swap(angleTrial);
       parts = next;
       ++stats.iterations;
+      resumeStep = 1;
       if (f - next.total() <= options.relativeTolerance * f) converged = true;
       return Step::kTaken;
     }
+    resumeStep = 1;
     return Step::kNoDescent;
   }
 };

@@ -26,6 +26,14 @@
 #include "core/vertex_normals.h"
 #include "render/renderer.h"
 
+#if defined(__SANITIZE_ADDRESS__)
+#include <dlfcn.h>
+#include <link.h>
+
+#include <string_view>
+#include <vector>
+#endif
+
 using namespace panoman;
 using namespace panoman::editor;
 using Clock = std::chrono::steady_clock;
@@ -35,6 +43,27 @@ namespace {
 double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
+
+#if defined(__SANITIZE_ADDRESS__)
+/// Sanitizer build only (scripts/sanitize.sh). LeakSanitizer looks for leaks at exit, after
+/// glfwTerminate has let libGLX_mesa dlclose Mesa's DRI driver (swrast_dri.so, llvmpipe): the
+/// blocks the driver still reaches from its own globals then look leaked, with allocation stacks
+/// in an unmapped module that no suppression can name. Keeping the loaded DRI drivers mapped
+/// (RTLD_NODELETE) lets LeakSanitizer see those pointers; a block the driver really loses is
+/// still reported, with its stack.
+void keepGlDriversMapped() {
+  std::vector<std::string> drivers;
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, std::size_t, void* out) {
+        const std::string_view name = info->dlpi_name != nullptr ? info->dlpi_name : "";
+        if (name.find("/dri/") != std::string_view::npos && name.ends_with("_dri.so"))
+          static_cast<std::vector<std::string>*>(out)->emplace_back(name);
+        return 0;
+      },
+      &drivers);
+  for (const std::string& d : drivers) dlopen(d.c_str(), RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE);
+}
+#endif
 
 std::string defaultShaderDir() {
   if (const char* e = std::getenv("PANOMAN_SHADERS")) return e;
@@ -320,6 +349,9 @@ int main(int argc, char** argv) {
     return 2;
   }
   glfwMakeContextCurrent(window);
+#if defined(__SANITIZE_ADDRESS__)
+  keepGlDriversMapped();
+#endif
   glfwSwapInterval(scripted ? 0 : 1);
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();

@@ -273,6 +273,24 @@ TEST(DragSession, TwoHandlesPullingOneHandApart) {
   EXPECT_LT(s.energy().total(), first);
 }
 
+TEST(DragSession, OneTrialPerCallStillBacktracksToAStep) {
+  // With a 1 us budget each call that tries anything evaluates one trial step. Pulled 1 m apart,
+  // the full step fails the line search; the next call must go on with half of it, not start
+  // again from the full step (the sanitizer build, ~10x slower, never moved here in 10 calls of
+  // 30 ms).
+  const TemplateDrag t;
+  DragSession s = t.session();
+  const Eigen::Vector3d away(0, 0, 1.0);
+  s.setHandles(t.pins, {{t.hand, t.mesh.V.row(t.hand).transpose() + away},
+                        {t.wrist, t.mesh.V.row(t.wrist).transpose() - away}});
+  const double first = s.energy().total();
+  int steps = 0;
+  for (int i = 0; i < 600 && steps == 0; ++i) steps += (s.update(1e-3), s.lastStats().iterations);
+  EXPECT_GT(steps, 0);
+  EXPECT_LT(s.energy().total(), first);
+  t.expectSound(s);
+}
+
 TEST(DragSession, RejectsBadInput) {
   const Limb limb;
   DragSession s = limb.session(limb.guidance);
