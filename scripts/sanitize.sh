@@ -25,6 +25,9 @@ export ASAN_OPTIONS=$(join "${asan[@]}")
 export UBSAN_OPTIONS=$(join "${ubsan[@]}")
 export LSAN_OPTIONS=$(join "${lsan[@]}")
 
+# No PANOMAN_WERROR here: with -fsanitize, g++ 12 warns -Wmaybe-uninitialized inside libstdc++'s
+# <regex> (pulled in by CLI11), a known false positive of the instrumentation. ./test.sh builds
+# the same sources with -Werror.
 start=$(date +%s)
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPANOMAN_BUILD_TESTS=ON \
   -DPANOMAN_SANITIZE=ON
