@@ -23,7 +23,15 @@
 namespace panoman {
 namespace {
 
-constexpr double kBudgetMs = 20;  // per update; tests assert no timing
+// Time budgets buy work: the sanitizer build (scripts/sanitize.sh; ASan + UBSan, -O2) evaluates
+// the energy about 10x slower, so it gets 10x the budgets for the same work per update.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kSlowdown = 10;
+#else
+constexpr double kSlowdown = 1;
+#endif
+constexpr double kBudgetMs = 20 * kSlowdown;  // per update; tests assert no timing
+constexpr double kFrameMs = 30 * kSlowdown;   // an editor frame's budget
 
 /// A limb whose guidance is bent at its middle and twisted; pinned at its left end (x < 0, which
 /// bendAndTwist leaves in place), the handle at its right tip.
@@ -253,7 +261,7 @@ TEST(DragSession, HandPulledTwoMetresFromTheBody) {
   const Eigen::Vector3d target = t.mesh.V.row(t.hand).transpose() + Eigen::Vector3d(2.0, 0.5, 0);
   s.setHandles(t.pins, {{t.hand, target}});
   const double first = s.energy().total();
-  for (int i = 0; i < 10; ++i) s.update(30);
+  for (int i = 0; i < 10; ++i) s.update(kFrameMs);
   t.expectSound(s);
   EXPECT_LT(s.energy().total(), first);
   // The hand went towards the target.
@@ -268,7 +276,7 @@ TEST(DragSession, TwoHandlesPullingOneHandApart) {
   s.setHandles(t.pins, {{t.hand, t.mesh.V.row(t.hand).transpose() + away},
                         {t.wrist, t.mesh.V.row(t.wrist).transpose() - away}});
   const double first = s.energy().total();
-  for (int i = 0; i < 10; ++i) s.update(30);
+  for (int i = 0; i < 10; ++i) s.update(kFrameMs);
   t.expectSound(s);
   EXPECT_LT(s.energy().total(), first);
 }
