@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <cstdio>
 #include <sstream>
@@ -152,9 +153,16 @@ FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& m, con
 FitTargets readFitTargets(const std::string& path, const PanoManModel& m) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open the targets file");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(path + ": read error; check the disk and the file");
+  return parseFitTargetsText(text, m, path);
+}
+
+FitTargets parseFitTargetsText(std::string_view text, const PanoManModel& m,
+                               const std::string& path) {
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(in);
+    doc = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
     std::string msg = e.what();
     std::replace(msg.begin(), msg.end(), '\n', ' ');

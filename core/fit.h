@@ -26,6 +26,7 @@
 #include <memory>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 #include "core/ik.h"
 #include "core/model.h"
@@ -80,6 +81,9 @@ FitTargets parseFitTargets(const nlohmann::json& doc, const PanoManModel& model,
                            const std::string& what);
 /// Reads and parses the JSON file `path` (malformed JSON: Error naming the file and the place).
 FitTargets readFitTargets(const std::string& path, const PanoManModel& model);
+/// readFitTargets on the file's text already in memory; `source` names it in errors.
+FitTargets parseFitTargetsText(std::string_view text, const PanoManModel& model,
+                               const std::string& source);
 
 struct FitOptions {
   double lambda = 1e4;        ///< weight of the point constraints (1 / m^2)

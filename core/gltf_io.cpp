@@ -6,7 +6,9 @@
 #include <cstdint>
 #include <exception>
 #include <filesystem>
+#include <fstream>
 #include <initializer_list>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <system_error>
@@ -319,14 +321,28 @@ GlbMesh readGlb(const std::string& path) {
   if (!fs::exists(status)) fail(path, "file not found; check the path");
   if (!fs::is_regular_file(status)) fail(path, "is not a regular file; pass the path of a .glb");
   if (fs::file_size(path, ec) == 0 && !ec) fail(path, "is empty, not a binary glTF (.glb) file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot be opened for reading; check its permissions");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) fail(path, "read error; check the disk and the file");
+  return parseGlb(std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()),
+                  path);
+}
 
+GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& path) {
+  if (bytes.empty()) fail(path, "is empty, not a binary glTF (.glb) file");
+  // tinygltf takes an unsigned int length; the .glb header's own length field is 32-bit too.
+  if (bytes.size() > std::numeric_limits<unsigned int>::max())
+    fail(path, "is larger than 4 GiB, the most a binary glTF file can hold");
   tinygltf::Model model;
   std::string err, warn;
   bool loaded = false;
   try {
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(&skipImage, nullptr);
-    loaded = loader.LoadBinaryFromFile(&model, &err, &warn, path);
+    loaded = loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(),
+                                         static_cast<unsigned int>(bytes.size()),
+                                         fs::path(path).parent_path().string());
   } catch (const std::exception& e) {
     err = e.what();
   }

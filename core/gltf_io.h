@@ -3,6 +3,8 @@
 // libtinygltf-dev). glTF is Y-up in metres, like PanoMan's meshes, so positions are stored as
 // they are. The vertex order is kept: row i of V is vertex i of the file, in both directions.
 
+#include <cstdint>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -70,5 +72,10 @@ struct GlbMesh {
 /// not triangles, an accessor is of another type, out of its buffer or sparse, a position is
 /// not finite, or an index is outside the vertices.
 GlbMesh readGlb(const std::string& path);
+
+/// readGlb on a .glb file's bytes already in memory; `source` (a path or any label) names the
+/// input in errors, and buffers given by URI are looked for beside it, as readGlb looks for them
+/// beside the file. The same checks, the same result.
+GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& source);
 
 }  // namespace panoman

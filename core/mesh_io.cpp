@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <span>
 #include <limits>
 #include <string_view>
 #include <system_error>
@@ -711,6 +712,17 @@ TriMesh readMesh(const std::string& path) {
   }
   const std::string data = readFile(path);
   return format == Format::Obj ? readObj(path, data) : readPly(path, data);
+}
+
+TriMesh parseMesh(const std::string& bytes, const std::string& name) {
+  const Format format = formatOf(name);
+  if (format == Format::Glb) {
+    GlbMesh glb = parseGlb(std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()),
+                                     bytes.size()),
+                           name);
+    return TriMesh{std::move(glb.V), std::move(glb.F)};
+  }
+  return format == Format::Obj ? readObj(name, bytes) : readPly(name, bytes);
 }
 
 void writeMesh(const std::string& path, const TriMesh& mesh) {

@@ -41,6 +41,11 @@ namespace panoman {
 /// rejects.
 TriMesh readMesh(const std::string& path);
 
+/// readMesh on a file's bytes already in memory: `name` (a path or any label) picks the format
+/// by its extension, as in readMesh, and names the input in errors. The same checks, the same
+/// result.
+TriMesh parseMesh(const std::string& bytes, const std::string& name);
+
 /// Write a triangle mesh to a .obj, .ply or .glb file (extension compared case-insensitively).
 ///
 /// Inputs:

@@ -1038,6 +1038,13 @@ std::uintmax_t existingFileSize(const std::string& path, const char* kind, std::
 
 }  // namespace
 
+namespace {
+
+/// The entries of the open archive `z` (of `fileSize` bytes), named `path` in errors.
+NpzArchive readEntries(zip_t* zip, const std::string& path, std::uintmax_t fileSize);
+
+}  // namespace
+
 NpzArchive readNpz(const std::string& path) {
   std::error_code ec;
   const std::uintmax_t fileSize = existingFileSize(path, ".npz", ec);
@@ -1054,17 +1061,48 @@ NpzArchive readNpz(const std::string& path) {
     }
     throw Error(path + ": cannot open (" + zipErrorString(code) + ")");
   }
+  return readEntries(z.get(), path, fileSize);
+}
 
+NpzArchive parseNpz(std::span<const std::uint8_t> bytes, const std::string& source) {
+  if (bytes.size() < 22) throw Error(source + ": truncated or not a zip archive");
+  zip_error_t error;
+  zip_error_init(&error);
+  zip_source_t* src = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &error);
+  if (src == nullptr) {
+    const std::string why = zip_error_strerror(&error);
+    zip_error_fini(&error);
+    throw Error(source + ": cannot open (" + why + ")");
+  }
+  ZipPtr z(zip_open_from_source(src, ZIP_RDONLY, &error));
+  if (!z) {
+    zip_source_free(src);  // zip_open_from_source keeps it only on success
+    const int code = zip_error_code_zip(&error);
+    const std::string why = zip_error_strerror(&error);
+    zip_error_fini(&error);
+    if (code == ZIP_ER_NOZIP || code == ZIP_ER_INCONS || code == ZIP_ER_EOF ||
+        code == ZIP_ER_SEEK || code == ZIP_ER_MULTIDISK) {
+      throw Error(source + ": truncated or not a zip archive");
+    }
+    throw Error(source + ": cannot open (" + why + ")");
+  }
+  zip_error_fini(&error);
+  return readEntries(z.get(), source, bytes.size());
+}
+
+namespace {
+
+NpzArchive readEntries(zip_t* zip, const std::string& path, std::uintmax_t fileSize) {
   NpzArchive out;
-  const zip_int64_t entries = zip_get_num_entries(z.get(), 0);
+  const zip_int64_t entries = zip_get_num_entries(zip, 0);
   for (zip_int64_t i = 0; i < entries; ++i) {
     const auto index = static_cast<zip_uint64_t>(i);
     zip_stat_t st;
     zip_stat_init(&st);
-    if (zip_stat_index(z.get(), index, 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME) ||
+    if (zip_stat_index(zip, index, 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME) ||
         !(st.valid & ZIP_STAT_SIZE) || !(st.valid & ZIP_STAT_COMP_SIZE)) {
       throw Error(path + ": cannot read entry " + std::to_string(i) + " of the zip directory (" +
-                  zip_strerror(z.get()) + ")");
+                  zip_strerror(zip) + ")");
     }
     const std::string entryName = st.name;
     const std::string_view suffix = ".npy";
@@ -1079,9 +1117,9 @@ NpzArchive readNpz(const std::string& path) {
       throw Error(arrayContext(path, name) + "the zip directory claims " +
                   std::to_string(st.comp_size) + " compressed bytes, more than the file holds");
     }
-    ZipFilePtr f(zip_fopen_index(z.get(), index, 0));
+    ZipFilePtr f(zip_fopen_index(zip, index, 0));
     if (!f) {
-      throw Error(arrayContext(path, name) + "cannot open the entry (" + zip_strerror(z.get()) +
+      throw Error(arrayContext(path, name) + "cannot open the entry (" + zip_strerror(zip) +
                   ")");
     }
     try {
@@ -1094,6 +1132,8 @@ NpzArchive readNpz(const std::string& path) {
   }
   return out;
 }
+
+}  // namespace
 
 NpyArray readNpy(const std::string& path) {
   std::error_code ec;

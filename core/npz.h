@@ -142,6 +142,10 @@ void writeNpz(const std::string& path, const NpzArchive& arrays, bool compress =
 /// arrays are transposed to C order.
 NpzArchive readNpz(const std::string& path);
 
+/// readNpz on an .npz file's bytes already in memory (libzip reads them in place); `source`
+/// names the input in errors. The same checks, the same result.
+NpzArchive parseNpz(std::span<const std::uint8_t> bytes, const std::string& source);
+
 /// Reads a single .npy file (numpy.save's format) with the same checks as an .npz entry: magic,
 /// header, dtype, and a data size that matches the file exactly; memory grows with the bytes
 /// actually read. Throws panoman::Error naming `path` and the problem.

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <utility>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -89,9 +90,14 @@ SessionFile loadSession(const std::string& path, const PanoManModel& model) {
   if (!in) throw Error(path + ": cannot read the pose file");
   std::ostringstream text;
   text << in.rdbuf();
+  return parseSession(std::move(text).str(), path, model);
+}
+
+SessionFile parseSession(const std::string& text, const std::string& path,
+                         const PanoManModel& model) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(text.str());
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(path + ": not valid JSON (byte " + std::to_string(e.byte) + ")");
   } catch (const nlohmann::json::exception&) {  // out_of_range: a number such as 1e999

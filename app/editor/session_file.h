@@ -28,4 +28,8 @@ void saveSession(const std::string& path, const SessionFile& session, const Pano
 /// every number finite. Throws Error with one line naming `path` and the entry at fault.
 SessionFile loadSession(const std::string& path, const PanoManModel& model);
 
+/// loadSession on the file's text already in memory; `path` names it in errors.
+SessionFile parseSession(const std::string& text, const std::string& path,
+                         const PanoManModel& model);
+
 }  // namespace panoman::editor

@@ -9,6 +9,7 @@
 #include "core/model.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
+#include "tests/support/quick_model.h"
 
 using namespace panoman;
 namespace fs = std::filesystem;
@@ -44,7 +45,8 @@ TEST(CrashSafety, AModelWriteKilledOrOutOfSpaceLeavesThePreviousModel) {
   const fs::path dir = testfiles::freshScratch("crash_safety");
   const fs::path model = dir / "m.npz";
   const std::string build = "build-model --quick --out " + shellQuoted(model.string());
-  ASSERT_EQ(cli("", build, dir).exitCode, 0);
+  // The previous model: the shared --quick one (the same command built it).
+  fs::copy_file(testmodel::sharedQuickModel(), model);
   const std::string before = testfiles::readFile(model);
   ASSERT_GT(before.size(), 2000000u);
 

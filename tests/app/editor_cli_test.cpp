@@ -20,6 +20,7 @@
 #include "core/model.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
+#include "tests/support/quick_model.h"
 
 using namespace panoman;
 namespace fs = std::filesystem;
@@ -46,17 +47,9 @@ void expectOneLineError(const testproc::Result& r, const std::vector<std::string
   for (const auto& p : parts) EXPECT_NE(err.find(p), std::string::npos) << p << " in " << err;
 }
 
-/// The --quick model, built once per test binary run into a shared folder.
+/// The shared --quick model (tests/support/quick_model.h).
 const std::string& quickModel() {
-  static const std::string path = [] {
-    const fs::path dir = fs::path(PANOMAN_TEST_TMP) / "editor_cli_model";
-    fs::create_directories(dir);
-    const std::string model = (dir / "quick.npz").string();
-    const auto r = testproc::run(shellQuoted(PANOMAN_CLI) + " build-model --quick --out " +
-                                     shellQuoted(model), dir / "build");
-    EXPECT_EQ(r.exitCode, 0) << r.err;
-    return model;
-  }();
+  static const std::string path = testmodel::sharedQuickModel();
   return path;
 }
 

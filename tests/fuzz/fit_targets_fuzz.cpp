@@ -1,4 +1,4 @@
-// libFuzzer target: fit target files (readFitTargets, so parseFitTargets behind it) against the
+// libFuzzer target: fit target files (parseFitTargetsText, readFitTargets' parser) against the
 // small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
 #include <cmath>
 
@@ -7,11 +7,11 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace panoman;
-  static fuzz::InputFile file(".json");
   const PanoManModel& model = fuzz::fuzzModel();
-  const std::string& path = file.write(data, size);
+  const std::string path = "fuzz-targets.json";
   fuzz::expectOnlyError(path, [&] {
-    const FitTargets t = readFitTargets(path, model);
+    const FitTargets t =
+        parseFitTargetsText(std::string_view(reinterpret_cast<const char*>(data), size), model, path);
     // parseFitTargets' guarantees: entries in range, numbers finite, not empty.
     if (t.points.empty() && t.params.empty()) __builtin_trap();
     for (const FitPoint& p : t.points) {

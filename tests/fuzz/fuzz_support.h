@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -51,9 +50,10 @@ void expectOnlyError(std::string_view source, const Read& read) {
   }
 }
 
-/// One file per process that holds the current input, for readers that take a path. It lives
-/// in a folder of its own under $TMPDIR (scripts/fuzz.sh points it into build-fuzz/), removed
-/// at exit.
+/// A path in a folder of its own under $TMPDIR (scripts/fuzz.sh points it into build-fuzz/),
+/// removed at exit: the name of an input whose reader resolves references beside it (a .glb's
+/// buffer URIs), so that those resolve to an empty folder. The readers take the bytes from
+/// memory (parseNpz, parseMesh, parseGlb, ...); nothing is written per input.
 class InputFile {
  public:
   explicit InputFile(const std::string& extension) {
@@ -70,17 +70,6 @@ class InputFile {
   InputFile(const InputFile&) = delete;
   InputFile& operator=(const InputFile&) = delete;
 
-  /// Replaces the file's contents with `data`; returns its path.
-  const std::string& write(const std::uint8_t* data, std::size_t size) {
-    std::ofstream out(path_, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-    out.close();
-    if (!out) {
-      std::fprintf(stderr, "fuzz harness: cannot write %s\n", path_.c_str());
-      std::abort();
-    }
-    return path_;
-  }
   const std::string& path() const { return path_; }
 
  private:

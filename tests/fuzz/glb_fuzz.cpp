@@ -1,4 +1,5 @@
-// libFuzzer target: the binary glTF reader (readGlb; readMesh on a .glb is the same reader).
+// libFuzzer target: the binary glTF reader (parseGlb, readGlb's reader on the bytes in memory;
+// readMesh on a .glb is the same reader).
 #include <cmath>
 
 #include "core/gltf_io.h"
@@ -6,10 +7,11 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace panoman;
-  static fuzz::InputFile file(".glb");
-  const std::string& path = file.write(data, size);
+  // Named as a file in a folder of its own, so that a buffer URI resolves there (to nothing).
+  static const fuzz::InputFile file(".glb");
+  const std::string& path = file.path();
   fuzz::expectOnlyError(path, [&] {
-    const GlbMesh m = readGlb(path);
+    const GlbMesh m = parseGlb(std::span(data, size), path);
     // readGlb's guarantees: indices in range, finite positions, one name per target.
     if (m.F.size() > 0 && (m.F.minCoeff() < 0 || m.F.maxCoeff() >= m.V.rows())) __builtin_trap();
     if (!m.V.allFinite()) __builtin_trap();

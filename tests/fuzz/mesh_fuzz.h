@@ -1,6 +1,7 @@
 #pragma once
-// The body of obj_fuzz and ply_fuzz: readMesh on the input written as a file of `extension`,
-// then readMesh's guarantees: at least one face, indices in range, finite positions.
+// The body of obj_fuzz and ply_fuzz: parseMesh (readMesh's parser, on the bytes in memory) with
+// a name of `extension`, then readMesh's guarantees: at least one face, indices in range, finite
+// positions.
 #include <cstdint>
 
 #include "core/mesh_io.h"
@@ -9,10 +10,10 @@
 namespace panoman::fuzz {
 
 inline int fuzzMesh(const char* extension, const std::uint8_t* data, std::size_t size) {
-  static InputFile file(extension);
-  const std::string& path = file.write(data, size);
+  const std::string path = std::string("fuzz-input") + extension;
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
   expectOnlyError(path, [&] {
-    const TriMesh m = readMesh(path);
+    const TriMesh m = parseMesh(bytes, path);
     if (m.F.rows() == 0 || m.F.cols() != 3 || m.V.cols() != 3) __builtin_trap();
     if (m.F.minCoeff() < 0 || m.F.maxCoeff() >= m.V.rows()) __builtin_trap();
     if (!m.V.allFinite()) __builtin_trap();

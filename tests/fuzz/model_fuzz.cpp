@@ -1,5 +1,5 @@
 // libFuzzer target: the model loader. An input starting with a zip signature is a model file
-// (loadModel on it); any other input is fuzz_support.h's container of .npy records, parsed with
+// (loadModel's path in memory: parseNpz, then modelFromArchive); any other input is fuzz_support.h's container of .npy records, parsed with
 // parseNpy and checked with modelFromArchive, so mutations reach the model's own checks without
 // having to keep the zip's CRCs right. A model that loads is blended once (modelRla), which must
 // not fail: the loader's checks are what the evaluator relies on.
@@ -38,13 +38,12 @@ panoman::NpzArchive parseRecords(std::string_view text, const std::string& sourc
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace panoman;
-  static fuzz::InputFile file(".npz");
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   const bool zip = text.starts_with("PK");
-  const std::string source = zip ? file.write(data, size) : std::string("fuzz-model.npz");
+  const std::string source = "fuzz-model.npz";
   fuzz::expectOnlyError(source, [&] {
-    const PanoManModel model =
-        zip ? loadModel(source) : modelFromArchive(parseRecords(text, source), source);
+    const PanoManModel model = modelFromArchive(
+        zip ? parseNpz(std::span(data, size), source) : parseRecords(text, source), source);
     (void)modelRla(model, neutralParams(model));
   });
   return 0;

@@ -1,5 +1,5 @@
-// libFuzzer target: the .npz reader (readNpz, from a file) and the .npy parser (parseNpy, the
-// same bytes in memory). See fuzz_support.h for what counts as a bug.
+// libFuzzer target: the .npz reader (parseNpz, readNpz's reader on the bytes in memory) and the
+// .npy parser (parseNpy, on the same bytes). See fuzz_support.h for what counts as a bug.
 #include <cstdint>
 #include <span>
 
@@ -8,10 +8,9 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace panoman;
-  static fuzz::InputFile file(".npz");
-  const std::string& path = file.write(data, size);
+  const std::string path = "fuzz-input.npz";
   fuzz::expectOnlyError(path, [&] {
-    const NpzArchive archive = readNpz(path);
+    const NpzArchive archive = parseNpz(std::span(data, size), path);
     for (const auto& [name, a] : archive) {
       // readNpz's guarantee: bytes match shape and itemsize.
       if (a.bytes.size() != static_cast<std::size_t>(a.size()) * static_cast<std::size_t>(a.itemsize))

@@ -1,15 +1,15 @@
-// libFuzzer target: the editor's pose / session files (panoman::editor::loadSession) against the
-// small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
+// libFuzzer target: the editor's pose / session files (editor::parseSession, loadSession's
+// parser) against the small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
 #include "app/editor/session_file.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace panoman;
-  static fuzz::InputFile file(".json");
   const PanoManModel& model = fuzz::fuzzModel();
-  const std::string& path = file.write(data, size);
+  const std::string path = "fuzz-session.json";
   fuzz::expectOnlyError(path, [&] {
-    const editor::SessionFile s = editor::loadSession(path, model);
+    const editor::SessionFile s =
+        editor::parseSession(std::string(reinterpret_cast<const char*>(data), size), path, model);
     if (!s.doc.params.alpha.allFinite()) __builtin_trap();
     for (int k = 0; k < kModelKinds; ++k)
       for (int g = 0; g < kModelGroups; ++g)
