@@ -3,8 +3,11 @@
 # for SECONDS_PER_TARGET seconds (default 60) on a copy of its seed corpus, so the repository
 # stays clean. Prints one line per target (executions, final corpus); exits 1 if any target
 # found a crash, a leak, a hang or a sanitizer report (its log and the input that did it are in
-# build-fuzz/fuzz/<target>/). Total time: 9 targets x SECONDS_PER_TARGET plus the build.
-# Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]     (FUZZ_JOBS=N: build jobs, default nproc)
+# build-fuzz/fuzz/<target>/). Total time: 9 targets x SECONDS_PER_TARGET / FUZZ_PARALLEL plus
+# the build.
+# Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]
+#   FUZZ_JOBS=N      build jobs (default: the number of CPUs)
+#   FUZZ_PARALLEL=N  targets fuzzed at the same time (default: the number of CPUs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-60}"
@@ -13,6 +16,11 @@ if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]]; then
   exit 2
 fi
 jobs="${FUZZ_JOBS:-$(nproc)}"
+parallel="${FUZZ_PARALLEL:-$(nproc)}"
+if ! [[ "$parallel" =~ ^[1-9][0-9]*$ ]]; then
+  echo "error: FUZZ_PARALLEL must be a whole number > 0, not '$parallel'" >&2
+  exit 2
+fi
 
 scripts/install-deps.sh --fuzz
 mkdir -p build-fuzz
@@ -32,36 +40,55 @@ targets=(npz:16384 model:32768 obj:4096 ply:4096 glb:8192 fit_targets:4096 sessi
 # end of each input and at exit.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-failed=0
-echo "Fuzzing ${#targets[@]} targets for ${seconds} s each"
-for entry in "${targets[@]}"; do
-  name="${entry%%:*}"
-  max_len="${entry##*:}"
-  work="build-fuzz/fuzz/$name"
+
+# Runs one target (name:max_len) and writes its line and status to build-fuzz/fuzz/<name>/result.
+fuzz_one() {
+  local name="${1%%:*}" max_len="${1##*:}"
+  local work="build-fuzz/fuzz/$name"
   rm -rf "$work"
   mkdir -p "$work/corpus" "$work/artifacts" "$work/tmp"
   cp tests/fuzz/corpus/"$name"/* "$work/corpus/"
+  local seeds rc=0 start=$SECONDS
   seeds=$(find "$work/corpus" -type f | wc -l)
-  rc=0
-  start=$SECONDS
   TMPDIR="$work/tmp" "build-fuzz/bin/${name}_fuzz" "$work/corpus" \
     -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
     -timeout=10 -artifact_prefix="$work/artifacts/" >"$work/fuzz.log" 2>&1 || rc=$?
-  took=$((SECONDS - start))
+  local took=$((SECONDS - start)) execs files bytes status=ok
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/fuzz.log" | tail -n 1)
   files=$(find "$work/corpus" -type f | wc -l)
   bytes=$(find "$work/corpus" -type f -printf '%s\n' | awk '{s += $1} END {print s + 0}')
-  status=ok
   if [[ $rc -ne 0 ]] || grep -aqE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|==[0-9]+== ?ERROR|deadly signal|Timeout after' "$work/fuzz.log"; then
     status=FAILED
-    failed=1
   fi
   printf '%-14s %-6s %10s executions in %4s s, corpus %s -> %s files (%s bytes)\n' \
-    "$name" "$status" "${execs:-?}" "$took" "$seeds" "$files" "$bytes"
+    "$name" "$status" "${execs:-?}" "$took" "$seeds" "$files" "$bytes" >"$work/result"
   if [[ $status == FAILED ]]; then
-    grep -a -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >&2 || true
-    ls "$work/artifacts" | sed "s|^|  input: $work/artifacts/|" >&2
+    grep -a -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >>"$work/result" || true
+    ls "$work/artifacts" | sed "s|^|  input: $work/artifacts/|" >>"$work/result"
   fi
+}
+
+echo "Fuzzing ${#targets[@]} targets for ${seconds} s each, ${parallel} at a time"
+running=0
+for entry in "${targets[@]}"; do
+  if [[ $running -ge $parallel ]]; then
+    wait -n || true
+    running=$((running - 1))
+  fi
+  fuzz_one "$entry" &
+  running=$((running + 1))
+done
+wait
+failed=0
+for entry in "${targets[@]}"; do
+  result="build-fuzz/fuzz/${entry%%:*}/result"
+  if [[ ! -f $result ]]; then
+    echo "${entry%%:*}: no result (the fuzzer did not finish)" >&2
+    failed=1
+    continue
+  fi
+  cat "$result"
+  grep -q ' FAILED ' "$result" && failed=1
 done
 if [[ $failed -ne 0 ]]; then
   echo "error: fuzzing found bugs; see build-fuzz/fuzz/<target>/fuzz.log" >&2
