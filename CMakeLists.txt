@@ -24,7 +24,7 @@ if(PANOMAN_FUZZ)
   endif()
   # Every object is instrumented for coverage and the sanitizers; only the fuzz targets link
   # libFuzzer's main (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt). A sanitizer report aborts.
-  add_compile_options(-g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
+  add_compile_options(-fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
     -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()

@@ -29,7 +29,11 @@ export LSAN_OPTIONS=$(join "${lsan[@]}")
 # <regex> (pulled in by CLI11), a known false positive of the instrumentation. ./test.sh builds
 # the same sources with -Werror.
 start=$(date +%s)
+# -O2 with line tables only (-g1): reports get function names and file:line, and the build takes
+# a quarter less time than with full debug information (core/fit.cpp: 63 s of CPU against 85 s).
+optimise="-O2 -g1 -DNDEBUG"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPANOMAN_BUILD_TESTS=ON \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$optimise" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$optimise" \
   -DPANOMAN_SANITIZE=ON
 cmake --build build-asan -j"$jobs"
 built=$(date +%s)
