@@ -1,18 +1,29 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz (clang, ASan + UBSan) in build-fuzz/ and runs each
-# for SECONDS_PER_TARGET seconds (default 60) on a copy of its seed corpus, so the repository
-# stays clean. Prints one line per target (executions, final corpus); exits 1 if any target
-# found a crash, a leak, a hang or a sanitizer report (its log and the input that did it are in
-# build-fuzz/fuzz/<target>/). Total time: 9 targets x SECONDS_PER_TARGET / FUZZ_PARALLEL plus
-# the build.
-# Usage: scripts/fuzz.sh [SECONDS_PER_TARGET]
+# on a copy of its seed corpus (the repository stays clean) for SECONDS_PER_TARGET seconds
+# (default 60) or, with --runs N, until N executions or SECONDS_PER_TARGET, whichever comes
+# first. Prints one line per target (executions, final corpus; with --runs, whether it reached
+# N); exits 1 if any target found a crash, a leak, a hang or a sanitizer report (its log and the
+# input that did it are in build-fuzz/fuzz/<target>/). At most 9 targets x SECONDS_PER_TARGET /
+# FUZZ_PARALLEL plus the build.
+# Usage: scripts/fuzz.sh [--runs N] [SECONDS_PER_TARGET]
 #   FUZZ_JOBS=N      build jobs (default: the number of CPUs)
 #   FUZZ_PARALLEL=N  targets fuzzed at the same time (default: the number of CPUs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+usage="usage: scripts/fuzz.sh [--runs N] [SECONDS_PER_TARGET]  (whole numbers > 0)"
+runs=0
+if [[ "${1:-}" == --runs ]]; then
+  runs="${2:-}"
+  if ! [[ "$runs" =~ ^[1-9][0-9]*$ ]]; then
+    echo "$usage" >&2
+    exit 2
+  fi
+  shift 2
+fi
 seconds="${1:-60}"
-if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]]; then
-  echo "usage: scripts/fuzz.sh [SECONDS_PER_TARGET]  (a whole number of seconds > 0)" >&2
+if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]] || [[ $# -gt 1 ]]; then
+  echo "$usage" >&2
   exit 2
 fi
 jobs="${FUZZ_JOBS:-$(nproc)}"
@@ -55,7 +66,7 @@ fuzz_one() {
   local seeds rc=0 start=$SECONDS
   seeds=$(find "$work/corpus" -type f | wc -l)
   TMPDIR="$work/tmp" "build-fuzz/bin/${name}_fuzz" "$work/corpus" \
-    -max_total_time="$seconds" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
+    -max_total_time="$seconds" -runs="$((runs > 0 ? runs : -1))" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
     -timeout=10 -artifact_prefix="$work/artifacts/" >"$work/fuzz.log" 2>&1 || rc=$?
   local took=$((SECONDS - start)) execs files bytes status=ok
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/fuzz.log" | tail -n 1)
@@ -64,15 +75,23 @@ fuzz_one() {
   if [[ $rc -ne 0 ]] || grep -aqE 'ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|runtime error:|==[0-9]+== ?ERROR|deadly signal|Timeout after' "$work/fuzz.log"; then
     status=FAILED
   fi
-  printf '%-14s %-6s %10s executions in %4s s, corpus %s -> %s files (%s bytes)\n' \
-    "$name" "$status" "${execs:-?}" "$took" "$seeds" "$files" "$bytes" >"$work/result"
+  local reached=""
+  if [[ $runs -gt 0 && $status == ok ]]; then
+    if [[ ${execs:-0} -ge $runs ]]; then reached=", reached $runs"; else reached=", short of $runs"; fi
+  fi
+  printf '%-14s %-6s %10s executions in %4s s%s, corpus %s -> %s files (%s bytes)\n' \
+    "$name" "$status" "${execs:-?}" "$took" "$reached" "$seeds" "$files" "$bytes" >"$work/result"
   if [[ $status == FAILED ]]; then
     grep -a -m 3 -E 'ERROR|runtime error|deadly signal|Timeout|panoman::Error message' "$work/fuzz.log" >>"$work/result" || true
     ls "$work/artifacts" | sed "s|^|  input: $work/artifacts/|" >>"$work/result"
   fi
 }
 
-echo "Fuzzing ${#targets[@]} targets for ${seconds} s each, ${parallel} at a time"
+if [[ $runs -gt 0 ]]; then
+  echo "Fuzzing ${#targets[@]} targets to $runs executions or ${seconds} s each, ${parallel} at a time"
+else
+  echo "Fuzzing ${#targets[@]} targets for ${seconds} s each, ${parallel} at a time"
+fi
 running=0
 for entry in "${targets[@]}"; do
   if [[ $running -ge $parallel ]]; then
