@@ -1,8 +1,12 @@
 # editor_model: the editor's state, document, worker, files and script — GL-free, so the tests
 # link it. panoman-editor: the program (GLFW, Dear ImGui, OpenGL through render/).
 find_package(Threads REQUIRED)
-add_library(editor_model STATIC editor_doc.cpp session_file.cpp mesh_worker.cpp editor_script.cpp
-  editor_app.cpp)
+if(PANOMAN_FUZZ)  # the session and script readers only (core/CMakeLists.txt says why)
+  add_library(editor_model STATIC session_file.cpp editor_script.cpp)
+else()
+  add_library(editor_model STATIC editor_doc.cpp session_file.cpp mesh_worker.cpp
+    editor_script.cpp editor_app.cpp)
+endif()
 target_link_libraries(editor_model PUBLIC core render_math nlohmann_json::nlohmann_json
   Threads::Threads)
 if(PANOMAN_FUZZ)
