@@ -253,6 +253,13 @@ struct TemplateDrag {
     EXPECT_TRUE(invertedTriangles(s.shellEnergy(), s.mesh()).empty());
     EXPECT_EQ(invertedTriangleFraction(topo, mesh.V, s.mesh()), 0.0);
   }
+
+  /// Two handles pulling the hand and the wrist 1 m apart (contradictory: no mesh meets both).
+  void pullHandApart(DragSession& s) const {
+    const Eigen::Vector3d away(0, 0, 1.0);
+    s.setHandles(pins, {{hand, mesh.V.row(hand).transpose() + away},
+                        {wrist, mesh.V.row(wrist).transpose() - away}});
+  }
 };
 
 TEST(DragSession, HandPulledTwoMetresFromTheBody) {
@@ -272,9 +279,7 @@ TEST(DragSession, HandPulledTwoMetresFromTheBody) {
 TEST(DragSession, TwoHandlesPullingOneHandApart) {
   const TemplateDrag t;
   DragSession s = t.session();
-  const Eigen::Vector3d away(0, 0, 1.0);
-  s.setHandles(t.pins, {{t.hand, t.mesh.V.row(t.hand).transpose() + away},
-                        {t.wrist, t.mesh.V.row(t.wrist).transpose() - away}});
+  t.pullHandApart(s);
   const double first = s.energy().total();
   for (int i = 0; i < 10; ++i) s.update(kFrameMs);
   t.expectSound(s);
@@ -288,9 +293,7 @@ TEST(DragSession, OneTrialPerCallStillBacktracksToAStep) {
   // 30 ms).
   const TemplateDrag t;
   DragSession s = t.session();
-  const Eigen::Vector3d away(0, 0, 1.0);
-  s.setHandles(t.pins, {{t.hand, t.mesh.V.row(t.hand).transpose() + away},
-                        {t.wrist, t.mesh.V.row(t.wrist).transpose() - away}});
+  t.pullHandApart(s);
   const double first = s.energy().total();
   int steps = 0;
   for (int i = 0; i < 600 && steps == 0; ++i) steps += (s.update(1e-3), s.lastStats().iterations);
