@@ -37,7 +37,8 @@ endif()
 # AddressSanitizer + UndefinedBehaviorSanitizer on everything this project builds (core, render,
 # app, the editor, the ImGui backends, the tests); scripts/sanitize.sh builds with it and runs the
 # whole suite. Any UB report is fatal (-fno-sanitize-recover), like ASan's. Use a
-# RelWithDebInfo-like build type (-O2 -g) with it: -O0 makes the suite several times slower.
+# RelWithDebInfo-like build type with it (sanitize.sh: -O2 -g1): -O0 makes the suite several
+# times slower.
 option(PANOMAN_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 if(PANOMAN_SANITIZE)
   set(PANOMAN_SANITIZE_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer
