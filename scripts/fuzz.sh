@@ -4,8 +4,8 @@
 # (default 60) or, with --runs N, until N executions or SECONDS_PER_TARGET, whichever comes
 # first. Prints one line per target (executions, final corpus; with --runs, whether it reached
 # N); exits 1 if any target found a crash, a leak, a hang or a sanitizer report (its log and the
-# input that did it are in build-fuzz/fuzz/<target>/). At most 9 targets x SECONDS_PER_TARGET /
-# FUZZ_PARALLEL plus the build.
+# input that did it are in build-fuzz/fuzz/<target>/). At most 10 x SECONDS_PER_TARGET /
+# FUZZ_PARALLEL plus the build (9 targets; model gets twice the time).
 # Usage: scripts/fuzz.sh [--runs N] [SECONDS_PER_TARGET]
 #   FUZZ_JOBS=N      build jobs (default: the number of CPUs)
 #   FUZZ_PARALLEL=N  targets fuzzed at the same time (default: the number of CPUs)
@@ -48,17 +48,21 @@ if ! cmake --build build-fuzz -j"$jobs" >build-fuzz/build.log 2>&1; then
   exit 1
 fi
 
-# target:max_len. Inputs grow to max_len bytes; the seeds fit well inside.
-targets=(npz:16384 model:32768 obj:4096 ply:4096 glb:8192 fit_targets:4096 session:4096
-  editor_script:4096 bvh:8192)
+# target:max_len:time. Inputs grow to max_len bytes (the seeds fit well inside); a target gets
+# time x SECONDS_PER_TARGET. model gets twice the time: it runs at about a third of the others'
+# rate (its inputs are whole models, each checked and, when it loads, blended).
+targets=(npz:16384:1 model:32768:2 obj:4096:1 ply:4096:1 glb:8192:1 fit_targets:4096:1
+  session:4096:1 editor_script:4096:1 bvh:8192:1)
 # A sanitizer report aborts (the build passes -fno-sanitize-recover); leaks are checked at the
 # end of each input and at exit.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 
-# Runs one target (name:max_len) and writes its line and status to build-fuzz/fuzz/<name>/result.
+# Runs one target (name:max_len:time) and writes its line and status to
+# build-fuzz/fuzz/<name>/result.
 fuzz_one() {
-  local name="${1%%:*}" max_len="${1##*:}"
+  local name max_len factor
+  IFS=: read -r name max_len factor <<<"$1"
   local work="build-fuzz/fuzz/$name"
   rm -rf "$work"
   mkdir -p "$work/corpus" "$work/artifacts" "$work/tmp"
@@ -66,7 +70,8 @@ fuzz_one() {
   local seeds rc=0 start=$SECONDS
   seeds=$(find "$work/corpus" -type f | wc -l)
   TMPDIR="$work/tmp" "build-fuzz/bin/${name}_fuzz" "$work/corpus" \
-    -max_total_time="$seconds" -runs="$((runs > 0 ? runs : -1))" -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
+    -max_total_time="$((seconds * factor))" -runs="$((runs > 0 ? runs : -1))" \
+    -print_final_stats=1 -rss_limit_mb=2048 -max_len="$max_len" \
     -timeout=10 -artifact_prefix="$work/artifacts/" >"$work/fuzz.log" 2>&1 || rc=$?
   local took=$((SECONDS - start)) execs files bytes status=ok
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/fuzz.log" | tail -n 1)
