@@ -334,6 +334,25 @@ GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& path) {
   // tinygltf takes an unsigned int length; the .glb header's own length field is 32-bit too.
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
     fail(path, "is larger than 4 GiB, the most a binary glTF file can hold");
+  // tinygltf 2.8 checks a BIN chunk's length against the file without its 8-byte chunk header,
+  // so a length up to 8 bytes too long reads past the end (found by tests/fuzz/glb_fuzz). The
+  // container is checked here first: header (12 bytes), JSON chunk, then an optional BIN chunk.
+  auto u32 = [&](std::size_t at) {
+    return static_cast<std::uint64_t>(bytes[at]) | static_cast<std::uint64_t>(bytes[at + 1]) << 8 |
+           static_cast<std::uint64_t>(bytes[at + 2]) << 16 |
+           static_cast<std::uint64_t>(bytes[at + 3]) << 24;
+  };
+  if (bytes.size() >= 20) {
+    const std::uint64_t length = std::min<std::uint64_t>(u32(8), bytes.size());
+    const std::uint64_t jsonEnd = 20 + u32(12);
+    if (jsonEnd + 8 <= length) {
+      const std::uint64_t binLength = u32(static_cast<std::size_t>(jsonEnd));
+      if (jsonEnd + 8 + binLength > length)
+        fail(path, "its BIN chunk claims " + std::to_string(binLength) + " bytes, but only " +
+                       std::to_string(length - jsonEnd - 8) +
+                       " follow it; the file is truncated or damaged");
+    }
+  }
   tinygltf::Model model;
   std::string err, warn;
   bool loaded = false;

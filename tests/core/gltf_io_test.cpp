@@ -540,3 +540,31 @@ TEST(GlbIo, UnsupportedContentIsRejected) {
 }
 
 }  // namespace
+
+TEST(Glb, ABinChunkLongerThanTheFileIsRejectedBeforeTinygltfReadsIt) {
+  // tinygltf 2.8 compares a BIN chunk's length with the file without the chunk's 8-byte header,
+  // so a length 4 or 8 bytes too long read past the end of the buffer (tests/fuzz/glb_fuzz).
+  const fs::path dir = panoman::testfiles::freshScratch("gltf_io");
+  const panoman::TriMesh mesh = panoman::testmesh::icosphere(0);
+  const fs::path good = dir / "good.glb";
+  panoman::writeGlb(good.string(), mesh.V, mesh.F);
+  const std::string bytes = panoman::testfiles::readFile(good);
+  auto u32 = [&](std::size_t at) {
+    return static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at])) |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 1])) << 8 |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 2])) << 16 |
+           static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 3])) << 24;
+  };
+  const std::size_t binHeader = 20 + u32(12);
+  ASSERT_LT(binHeader + 8, bytes.size());
+  for (const std::uint32_t extra : {4U, 8U}) {
+    std::string bad = bytes;
+    const std::uint32_t claimed = u32(binHeader) + extra;
+    for (int b = 0; b < 4; ++b)
+      bad[binHeader + static_cast<std::size_t>(b)] = static_cast<char>((claimed >> (8 * b)) & 0xFF);
+    const fs::path path = dir / ("long-bin-" + std::to_string(extra) + ".glb");
+    panoman::testfiles::writeFile(path, bad);
+    panoman::testfiles::expectError([&] { (void)panoman::readGlb(path.string()); },
+                                    {path.string(), "BIN chunk", std::to_string(claimed)});
+  }
+}
