@@ -31,6 +31,10 @@ CLI::App* addFitCommand(CLI::App& app, FitArgs& a) {
   c->add_option("--report", a.report, "Write the fit report (JSON) here");
   c->add_option("--lambda", a.lambda, "Weight of the point constraints (1e4)")
       ->check(CLI::PositiveNumber);
+  c->add_option("--unobserved-prior", a.unobservedPrior,
+                "Weight holding parts no target observes (the feet, from the 127 feature points) "
+                "where IK's skeleton carries them (0.3; 0: not held)")
+      ->check(CLI::Range(0.0, 1e6));
   c->add_flag("--json", a.json, "Print the report on stdout");
   return c;
 }
@@ -44,6 +48,7 @@ void runFit(const FitArgs& a) {
     throw Error(a.report + ": is a folder, not a report file");
   FitOptions o;
   o.lambda = a.lambda;
+  o.unobservedPriorWeight = a.unobservedPrior;
   ProgressBar bar;
   if (!a.json) o.progress = std::ref(bar);
   Fitter fitter(model);
@@ -70,7 +75,7 @@ void runFit(const FitArgs& a) {
 }
 
 void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
-                std::uint64_t seed, int threads) {
+                std::uint64_t seed, int threads, const FitOptions& options) {
   const std::string path = modelPathOrBuiltin(model);
   const PanoManModel m = loadModel(path);
   const TemplateRig rig = buildTemplateRig(templatePath, defaultAssetsDir());
@@ -80,7 +85,7 @@ void runEvalFit(const std::string& model, const std::string& templatePath, bool 
   o.threads = threads;
   ProgressBar bar;
   o.progress = std::ref(bar);
-  const FitEvalReport r = evaluateFits(m, rig, o, FitOptions{});
+  const FitEvalReport r = evaluateFits(m, rig, o, options);
   nlohmann::json j = toJson(r);
   j["model"] = path;
   if (json) {
@@ -96,6 +101,10 @@ void runEvalFit(const std::string& model, const std::string& templatePath, bool 
                 e->featureMeanMm, e->featureRegionMeanMm[kGroupBody],
                 e->featureRegionMeanMm[kGroupFace], e->featureRegionMeanMm[kGroupHand],
                 e->vertexMeanMm, e->secondsMean);
+  std::printf("vertex error by body part (share of the mean / mean over the part's vertices):\n");
+  for (int k = 0; k < kFitPartCount && k < static_cast<int>(r.all.partShareMm.size()); ++k)
+    std::printf("  %-10s %8.3f %9.3f\n", kFitParts[k], r.all.partShareMm[static_cast<std::size_t>(k)],
+                r.all.partMeanMm[static_cast<std::size_t>(k)]);
   std::printf("forearm twist 150 deg fitted: min section area %.3f (PanoMan), %.3f (LBS)\n",
               r.twist150AreaRatio, r.twist150AreaRatioLbs);
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include "core/fit.h"
 
 #include "core/template_mesh.h"
 
@@ -20,6 +21,7 @@ struct FitArgs {
   std::string out;      ///< fitted mesh (.obj, .ply, .glb)
   std::string report;   ///< R.json, or empty
   double lambda = 1e4;
+  double unobservedPrior = FitOptions{}.unobservedPriorWeight;  ///< FitOptions::unobservedPriorWeight
   bool json = false;    ///< print the report on stdout
 };
 
@@ -29,7 +31,7 @@ void runFit(const FitArgs& args);
 
 /// `panoman eval --fit`: fits held-out poses from the 127 feature points (core/fit_eval.h).
 void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
-                std::uint64_t seed, int threads);
+                std::uint64_t seed, int threads, const FitOptions& options = {});
 
 /// The fitting benchmark: median seconds of fitting `runs` held-out composite poses from their
 /// 127 feature points on the model. {"fit_s", "fit_stage_s": {...}} or {"fit_s": null,

@@ -107,6 +107,8 @@ void runBuildModel(const BuildModelArgs& a) {
   if (a.mlpEpochs >= 0) options.mlpEpochs = a.mlpEpochs;
   if (a.mlpHidden >= 0) options.mlpHidden = a.mlpHidden;
   if (a.mlpClip >= 0) options.mlpClip = a.mlpClip;
+  if (!a.mlpLoss.empty()) options.mlpVertexLoss = a.mlpLoss == "vertex";
+  if (a.mlpVertexRidge >= 0) options.mlpVertexRidge = a.mlpVertexRidge;
   if (!a.thetaMlpHidden.empty()) options.thetaMlpHidden = a.thetaMlpHidden;
   if (a.thetaMlpEpochs >= 0) options.thetaMlpEpochs = a.thetaMlpEpochs;
   if (a.thetaMlpMirror >= 0) options.thetaMlpMirror = a.thetaMlpMirror != 0;
@@ -173,6 +175,12 @@ void runBuildModel(const BuildModelArgs& a) {
         "with the MLP %.4g (head floor %.4g) in %.1f s\n",
         m.inputs, m.hidden, m.coefficients, m.outputs, m.bestEpoch, m.epochs,
         m.validationResidual, m.validationWithMlp, m.validationProjected, m.seconds);
+  if (m.hidden > 0)
+    std::printf(
+        "mlp loss %s: the head's share of the validation residual moves vertices by %.3f mm rms "
+        "(linearised at rest), the MLP's error in it by %.3f mm\n",
+        m.vertexLoss ? "vertex" : "rla", 1e3 * std::sqrt(m.validationVertexHead),
+        1e3 * std::sqrt(m.validationVertexWithMlp));
   const ThetaMlpReport& t = report.thetaMlp;
   const ThetaMlpVertexFigures& tv = t.validationBodyVertices;
   if (t.trained) {

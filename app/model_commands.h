@@ -21,6 +21,8 @@ struct BuildModelArgs {
   int mlpCoefficients = -1;     ///< -1: the default
   int mlpEpochs = -1, mlpHidden = -1;
   double mlpClip = -1;
+  std::string mlpLoss;         ///< "vertex" or "rla"; empty: the default (vertex)
+  double mlpVertexRidge = -1;
   std::string mlpFrom;  ///< retrain only the MLP of this model
   std::string thetaMlpFrom;         ///< retrain only the theta -> beta MLP of this model
   int thetaMlpEpochs = -1;          ///< -1: the default

@@ -367,6 +367,12 @@ int main(int argc, char** argv) {
   build->add_option("--mlp-clip", buildArgs.mlpClip,
                     "Clip MLP targets at this many Huber thresholds (1; 0: no clipping)")
       ->check(CLI::Range(0.0, 1000.0));
+  build->add_option("--mlp-loss", buildArgs.mlpLoss,
+                    "MLP loss: vertex (squared vertex displacement through g, linearised) or rla")
+      ->check(CLI::IsMember({"vertex", "rla"}));
+  build->add_option("--mlp-vertex-ridge", buildArgs.mlpVertexRidge,
+                    "With the vertex loss: ridge as a fraction of the metric's mean diagonal (0.05)")
+      ->check(CLI::Range(0.0, 1000.0));
   build->add_option("--mlp-from", buildArgs.mlpFrom,
                     "Keep this model's shape and components, retrain only its MLP");
   build->add_option("--theta-mlp-from", buildArgs.thetaMlpFrom,
@@ -415,6 +421,10 @@ int main(int argc, char** argv) {
   auto* fit = app::addFitCommand(app, fitArgs);
   bool evalFit = false;
   eval->add_flag("--fit", evalFit, "Fit held-out poses from 127 feature points instead");
+  FitOptions evalFitOptions;
+  eval->add_option("--unobserved-prior", evalFitOptions.unobservedPriorWeight,
+                   "With --fit: as fit's --unobserved-prior (0.3)")
+      ->check(CLI::Range(0.0, 1e6));
   app::ComponentCurveArgs curveArgs;
   auto* curve = app::addComponentCurveCommand(app, curveArgs);
 
@@ -442,7 +452,7 @@ int main(int argc, char** argv) {
       evalArgs.templatePath = templatePath;
       if (evalFit)
         app::runEvalFit(evalArgs.model, templatePath, evalArgs.json, evalArgs.quick, evalArgs.seed,
-                        evalArgs.threads);
+                        evalArgs.threads, evalFitOptions);
       else
         app::runEval(evalArgs);
     }

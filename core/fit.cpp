@@ -169,10 +169,10 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   auto t0 = Clock::now();
   ModelParams p = neutralParams(m);
   IkResult ik;
+  std::vector<IkTarget> ikTargets;
   if (!t.points.empty()) {
-    std::vector<IkTarget> it;
-    for (const FitPoint& q : t.points) it.push_back({q.joint, q.vertex, q.position, q.weight});
-    ik = solveIk(m, it, o.ik);
+    for (const FitPoint& q : t.points) ikTargets.push_back({q.joint, q.vertex, q.position, q.weight});
+    ik = solveIk(m, ikTargets, o.ik);
     p.alpha = ik.alpha;
     rep.ikRms_mm = 1e3 * ik.rmsError_m;
     rep.stages.push_back({"ik", ik.iterations, secondsSince(t0)});
@@ -212,7 +212,8 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   for (const FitParam& q : t.params)
     if (!q.alpha) p.beta[q.kind][q.group][q.index] = q.value;
   Points V = s.evaluator.evaluate(p);
-  const std::vector<PointConstraint> cons = s.constraints(t);
+  std::vector<PointConstraint> cons = s.constraints(t);
+  const std::size_t pointTargets = cons.size();  // the rest are the weak priors below
   if (!cons.empty()) {
     // Rigid placement of the model's mesh on the targets.
     Eigen::Matrix3Xd src(3, static_cast<Index>(cons.size())), dst(3, static_cast<Index>(cons.size()));
@@ -231,15 +232,27 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
     if (T.allFinite())
       V = ((V * T.block<3, 3>(0, 0).transpose()).rowwise() + T.block<3, 1>(0, 3).transpose()).eval();
   }
+  // Parts no target observes stay where IK's skeleton carries them, weakly (FitOptions).
+  if (!ikTargets.empty() && o.unobservedPriorWeight > 0)
+    for (const IkTarget& q : unobservedPartTargets(m, ik, ikTargets, o.unobservedPriorPoints)) {
+      PointConstraint pc;
+      pc.coefficients = {{q.vertex, 1.0}};
+      pc.target = q.position;
+      pc.weight = o.unobservedPriorWeight;
+      pc.name = "unobserved part prior, vertex " + std::to_string(q.vertex);
+      cons.push_back(std::move(pc));
+    }
+  rep.unobservedPriorPoints = static_cast<int>(cons.size() - pointTargets);
   rep.stages.push_back({"g", 0, secondsSince(t0)});
-  if (o.trace && !cons.empty()) {
+  if (o.trace && pointTargets > 0) {
     double sum = 0;
-    for (const PointConstraint& c : cons) {
+    for (std::size_t k = 0; k < pointTargets; ++k) {
+      const PointConstraint& c = cons[k];
       Eigen::Vector3d q = -c.target;
       for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
       sum += q.norm();
     }
-    o.trace("start: point targets missed by " + std::to_string(1e3 * sum / static_cast<double>(cons.size())) +
+    o.trace("start: point targets missed by " + std::to_string(1e3 * sum / static_cast<double>(pointTargets)) +
             " mm on average; IK rms " + std::to_string(rep.ikRms_mm) + " mm");
   }
 
@@ -256,12 +269,12 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   Points G = V;
   auto meanMiss = [&] {
     double sum = 0;
-    for (const PointConstraint& c : cons) {
-      Eigen::Vector3d q = -c.target;
-      for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
+    for (std::size_t k = 0; k < pointTargets; ++k) {
+      Eigen::Vector3d q = -cons[k].target;
+      for (const auto& [v, w] : cons[k].coefficients) q += w * V.row(v).transpose();
       sum += q.norm();
     }
-    return cons.empty() ? 0.0 : 1e3 * sum / static_cast<double>(cons.size());
+    return pointTargets == 0 ? 0.0 : 1e3 * sum / static_cast<double>(pointTargets);
   };
   const int groups[3] = {kGroupFace, kGroupBody, kGroupHand};
   const int iterations[3] = {o.faceIterations, o.bodyIterations, o.handIterations};
@@ -321,7 +334,8 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   }
 
   rep.energy = s.energy.energy(V);
-  for (const PointConstraint& c : cons) {
+  for (std::size_t k = 0; k < pointTargets; ++k) {
+    const PointConstraint& c = cons[k];
     Eigen::Vector3d q = Eigen::Vector3d::Zero();
     for (const auto& [v, w] : c.coefficients) q += w * V.row(v).transpose();
     rep.pointResidual_mm.push_back(1e3 * (q - c.target).norm());
@@ -356,6 +370,7 @@ nlohmann::json toJson(const FitReport& r, const FitTargets& t) {
   j["energy"] = {{"stretch", r.energy.stretch}, {"bend", r.energy.bend}, {"constraint", r.energy.constraint}};
   j["theta_mlp"] = r.thetaMlpUsed;
   j["ik_rms_mm"] = r.ikRms_mm;
+  j["unobserved_prior_points"] = r.unobservedPriorPoints;
   j["alpha"] = std::vector<double>(r.params.alpha.data(), r.params.alpha.data() + r.params.alpha.size());
   nlohmann::json beta;
   for (int k = 0; k < kModelKinds; ++k)

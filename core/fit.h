@@ -94,6 +94,11 @@ struct FitOptions {
   int arapIterations = 20;    ///< local/global steps per iteration
   int shellIterations = 1;    ///< Gauss-Newton steps on Eq. 6 at the end
   bool useThetaMlp = true;    ///< initialise beta from theta when the model can
+  /// Parts no point target observes (unobservedPartTargets: the feet, for the 127 feature
+  /// points) are held weakly where IK's skeleton carries them, by this many vertices per joint
+  /// with this weight each (a point target's is its own, usually 1); 0 points: not held.
+  int unobservedPriorPoints = 24;
+  double unobservedPriorWeight = 0.3;
   IkOptions ik;
   /// Called as stages advance: stage, iterations done, iterations in the stage.
   std::function<void(const std::string&, int, int)> progress;
@@ -116,6 +121,7 @@ struct FitReport {
   ShellEnergyParts energy;               ///< of Eq. 6 at the end (constraints with lambda)
   bool thetaMlpUsed = false;
   double ikRms_mm = 0;  ///< how well IK's skeleton met the point targets
+  int unobservedPriorPoints = 0;  ///< vertices held by the unobserved-part prior
   double seconds = 0;
 };
 

@@ -29,11 +29,27 @@ FitTargets targetsFor(const std::vector<FeaturePoint>& features, const Points& p
   return t;
 }
 
+/// Each vertex's part (kFitParts) by its largest skinning weight.
+std::vector<int> vertexParts(const SkinningRig& skin) {
+  std::vector<int> jointPart(skin.joints.names.size());
+  for (std::size_t j = 0; j < jointPart.size(); ++j) jointPart[j] = fitPartOfJoint(skin.joints.names[j]);
+  std::vector<int> part(static_cast<std::size_t>(skin.weights.rows()), 1);
+  for (int v = 0; v < skin.weights.outerSize(); ++v) {
+    double best = -1;
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skin.weights, v); it; ++it)
+      if (it.value() > best) {
+        best = it.value();
+        part[static_cast<std::size_t>(v)] = jointPart[static_cast<std::size_t>(it.col())];
+      }
+  }
+  return part;
+}
+
 /// Adds one fit's errors into `e` (sums; finish() divides).
 void accumulate(FitSubsetErrors& e, const std::vector<FeaturePoint>& features,
                 const Points& targets, const Points& fitted, const Points& truth, const Points& V,
                 const std::vector<char>& face, const std::vector<char>& hand,
-                const FitReport& r) {
+                const std::vector<int>& parts, const FitReport& r) {
   double fsum = 0;
   double rsum[kModelGroups] = {}, rn[kModelGroups] = {};
   for (std::size_t i = 0; i < features.size(); ++i) {
@@ -48,7 +64,19 @@ void accumulate(FitSubsetErrors& e, const std::vector<FeaturePoint>& features,
     if (rn[g] > 0) e.featureRegionMeanMm[g] += rsum[g] / rn[g];
   const Eigen::VectorXd d = 1e3 * (V - truth).rowwise().norm();
   e.vertexMeanMm += d.mean();
+  e.vertexMeanPerFitMm.push_back(d.mean());
   e.vertexMaxMm = std::max(e.vertexMaxMm, d.maxCoeff());
+  e.partShareMm.resize(kFitPartCount, 0.0);
+  e.partMeanMm.resize(kFitPartCount, 0.0);
+  std::vector<double> sum(kFitPartCount, 0.0), count(kFitPartCount, 0.0);
+  for (Eigen::Index v = 0; v < d.size(); ++v) {
+    sum[static_cast<std::size_t>(parts[static_cast<std::size_t>(v)])] += d[v];
+    count[static_cast<std::size_t>(parts[static_cast<std::size_t>(v)])] += 1;
+  }
+  for (std::size_t k = 0; k < sum.size(); ++k) {
+    e.partShareMm[k] += sum[k] / static_cast<double>(d.size());
+    e.partMeanMm[k] += count[k] > 0 ? sum[k] / count[k] : 0.0;
+  }
   double fs = 0, hs = 0, fn = 0, hn = 0;
   for (Eigen::Index v = 0; v < d.size(); ++v) {
     if (face[static_cast<std::size_t>(v)]) { fs += d[v]; fn += 1; }
@@ -77,6 +105,8 @@ void finish(FitSubsetErrors& e) {
   e.vertexFaceMeanMm /= n;
   e.vertexHandMeanMm /= n;
   e.secondsMean /= n;
+  for (double& x : e.partShareMm) x /= n;
+  for (double& x : e.partMeanMm) x /= n;
   for (double& x : e.stageSecondsMean) x /= n;
   for (double& x : e.stageIterationsMean) x /= n;
 }
@@ -87,6 +117,10 @@ nlohmann::json subsetJson(const FitSubsetErrors& e) {
     stages[kStages[k]] = e.stageSecondsMean[static_cast<std::size_t>(k)];
     iterations[kStages[k]] = e.stageIterationsMean[static_cast<std::size_t>(k)];
   }
+  nlohmann::json parts;
+  for (int k = 0; k < kFitPartCount && k < static_cast<int>(e.partShareMm.size()); ++k)
+    parts[kFitParts[k]] = {{"share_mm", e.partShareMm[static_cast<std::size_t>(k)]},
+                           {"mean_mm", e.partMeanMm[static_cast<std::size_t>(k)]}};
   return {{"name", e.name},
           {"fits", e.fits},
           {"feature_mean_mm", e.featureMeanMm},
@@ -98,6 +132,8 @@ nlohmann::json subsetJson(const FitSubsetErrors& e) {
           {"vertex_max_mm", e.vertexMaxMm},
           {"vertex_face_mean_mm", e.vertexFaceMeanMm},
           {"vertex_hand_mean_mm", e.vertexHandMeanMm},
+          {"vertex_parts", parts},
+          {"vertex_mean_mm_per_fit", e.vertexMeanPerFitMm},
           {"seconds_mean", e.secondsMean},
           {"seconds_max", e.secondsMax},
           {"stage_seconds_mean", stages},
@@ -105,6 +141,20 @@ nlohmann::json subsetJson(const FitSubsetErrors& e) {
 }
 
 }  // namespace
+
+int fitPartOfJoint(const std::string& n) {
+  auto starts = [&](const char* p) { return n.rfind(p, 0) == 0; };
+  if (starts("neck") || starts("head") || starts("jaw") || starts("eye")) return 0;
+  if (starts("shoulder")) return 2;
+  if (starts("elbow")) return 3;
+  if (starts("wrist") || starts("thumb") || starts("index") || starts("middle") || starts("ring") ||
+      starts("pinky"))
+    return 4;
+  if (starts("hip")) return 5;
+  if (starts("knee")) return 6;
+  if (starts("ankle") || starts("toes")) return 7;
+  return 1;  // pelvis, spine, clavicles and any other joint
+}
 
 FitEvalReport evaluateFits(const PanoManModel& model, const TemplateRig& rig,
                            const HeldOutOptions& o, const FitOptions& fo, int fitsPerSubset) {
@@ -114,6 +164,7 @@ FitEvalReport evaluateFits(const PanoManModel& model, const TemplateRig& rig,
   const std::vector<FeaturePoint> features =
       totalCaptureFeatures(model, readFaceLandmarks(assets + "/face_landmarks.json"));
   Fitter fitter(model);
+  const std::vector<int> parts = vertexParts(rig.skin);
   FitEvalReport rep;
   rep.featurePoints = static_cast<int>(features.size());
   rep.all.name = "all";
@@ -131,8 +182,8 @@ FitEvalReport evaluateFits(const PanoManModel& model, const TemplateRig& rig,
       const Points targets = featurePositions(model, features, truth);
       const FitReport r = fitter.fit(targetsFor(features, targets), fo);
       const Points fitted = featurePositions(model, features, r.V);
-      accumulate(e, features, targets, fitted, truth, r.V, data.faceRegion, data.handRegion, r);
-      accumulate(rep.all, features, targets, fitted, truth, r.V, data.faceRegion, data.handRegion, r);
+      accumulate(e, features, targets, fitted, truth, r.V, data.faceRegion, data.handRegion, parts, r);
+      accumulate(rep.all, features, targets, fitted, truth, r.V, data.faceRegion, data.handRegion, parts, r);
       if (o.progress) o.progress("fit held-out", ++done, total);
     }
     finish(e);
@@ -186,6 +237,7 @@ nlohmann::json toJson(const FitEvalReport& r) {
                       {"fit_eval_seconds", r.seconds}};
   j["fit_stage_seconds_mean"] = subsetJson(a)["stage_seconds_mean"];
   j["fit_stage_iterations_mean"] = subsetJson(a)["stage_iterations_mean"];
+  j["fit_vertex_parts"] = subsetJson(a)["vertex_parts"];
   nlohmann::json subsets = nlohmann::json::array();
   for (const FitSubsetErrors& e : r.subsets) subsets.push_back(subsetJson(e));
   j["fit_subsets"] = subsets;

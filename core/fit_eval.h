@@ -27,10 +27,24 @@ struct FitSubsetErrors {
   double featureRegionMeanMm[kModelGroups] = {};  ///< body, face, hand feature points
   double vertexMeanMm = 0, vertexMaxMm = 0;
   double vertexFaceMeanMm = 0, vertexHandMeanMm = 0;  ///< over the face / hand regions
+  /// Per body part (kFitParts): the part's share of vertexMeanMm (the parts' errors summed over
+  /// their vertices and divided by all vertices, so the shares add up to the mean) and the
+  /// mean over the part's own vertices.
+  std::vector<double> partShareMm, partMeanMm;
+  std::vector<double> vertexMeanPerFitMm;  ///< each fit's mean vertex error, in fit order
   double secondsMean = 0, secondsMax = 0;
   std::vector<double> stageSecondsMean;  ///< ik, g, face, body, hand
   std::vector<double> stageIterationsMean;
 };
+
+/// Body parts of the per-part vertex errors: every vertex belongs to the part of the joint with
+/// its largest skinning weight.
+inline constexpr const char* kFitParts[] = {"head", "torso", "upper_arms", "forearms", "hands",
+                                            "thighs", "shins", "feet"};
+inline constexpr int kFitPartCount = 8;
+
+/// The part (index into kFitParts) of a joint, by the rig's joint names.
+int fitPartOfJoint(const std::string& jointName);
 
 struct FitEvalReport {
   std::vector<FitSubsetErrors> subsets;
@@ -50,7 +64,7 @@ FitEvalReport evaluateFits(const PanoManModel& model, const TemplateRig& rig,
 ///  "fit_vertex_mean_mm", "fit_vertex_max_mm", "fit_vertex_face/hand_mean_mm",
 ///  "fit_seconds_mean", "fit_seconds_max", "fit_stage_seconds_mean": {"ik", ...},
 ///  "fit_twist150_area_ratio", "fit_twist150_area_ratio_lbs", "fit_feature_points",
-///  "fit_subsets": [...]}
+///  "fit_vertex_parts": {part: {"share_mm", "mean_mm"}}, "fit_subsets": [...]}
 nlohmann::json toJson(const FitEvalReport& report);
 
 }  // namespace panoman

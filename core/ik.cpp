@@ -344,4 +344,61 @@ Points ikPositions(const PanoManModel& model, const IkResult& r, const std::vect
   return posed(P, s, R, t);
 }
 
+std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkResult& result,
+                                            const std::vector<IkTarget>& targets, int perJoint) {
+  checkTargets(model, targets);
+  if (perJoint <= 0) return {};
+  Problem P(model, targets);
+  attachOnMeanShape(P);
+  const int nj = P.nj;
+  std::vector<char> observed(static_cast<std::size_t>(nj), 0);
+  auto markFrom = [&](int j) {
+    for (; j >= 0; j = model.jointParents[static_cast<std::size_t>(j)]) observed[static_cast<std::size_t>(j)] = 1;
+  };
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const int k = P.attach[i];
+    if (k < 0) continue;
+    if (targets[i].vertex >= 0)
+      markFrom(k);  // rides bone k: moves with k's rotation and its ancestors'
+    else
+      markFrom(model.jointParents[static_cast<std::size_t>(k)]);  // a joint moves with its ancestors
+  }
+  std::vector<int> joints;
+  for (int j = 0; j < nj; ++j)
+    if (!observed[static_cast<std::size_t>(j)] && !P.fixed[static_cast<std::size_t>(j)]) joints.push_back(j);
+  if (joints.empty()) return {};
+
+  // Every vertex on its bone, as IK would attach it.
+  const int nv = model.numVertices();
+  std::vector<IkTarget> all(static_cast<std::size_t>(nv));
+  for (int v = 0; v < nv; ++v) all[static_cast<std::size_t>(v)].vertex = v;
+  Problem A(model, all);
+  attachOnMeanShape(A);
+  const Points rest = modelRestShape(model, VectorXd::Zero(kModelShapeComponents));
+  std::vector<IkTarget> out;
+  for (int j : joints) {
+    std::vector<int> verts;
+    for (int v = 0; v < nv; ++v)
+      if (A.attach[static_cast<std::size_t>(v)] == j) verts.push_back(v);
+    if (verts.empty()) continue;
+    // Farthest-point sampling from the vertex nearest the joint.
+    std::vector<double> dist(verts.size(), std::numeric_limits<double>::infinity());
+    const Vec3 c = (model.jointRegressor * rest).row(j).transpose();
+    std::size_t pick = 0;
+    for (std::size_t i = 0; i < verts.size(); ++i)
+      if ((rest.row(verts[i]).transpose() - c).norm() < (rest.row(verts[pick]).transpose() - c).norm()) pick = i;
+    for (int k = 0; k < perJoint && k < static_cast<int>(verts.size()); ++k) {
+      out.push_back({-1, verts[pick], Vec3::Zero(), 1.0});
+      const Vec3 x = rest.row(verts[pick]).transpose();
+      for (std::size_t i = 0; i < verts.size(); ++i)
+        dist[i] = std::min(dist[i], (rest.row(verts[i]).transpose() - x).norm());
+      pick = static_cast<std::size_t>(std::max_element(dist.begin(), dist.end()) - dist.begin());
+    }
+  }
+  if (out.empty()) return out;
+  const Points at = ikPositions(model, result, out);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i].position = at.row(static_cast<Index>(i)).transpose();
+  return out;
+}
+
 }  // namespace panoman

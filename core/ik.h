@@ -61,4 +61,14 @@ IkResult solveIk(const PanoManModel& model, const std::vector<IkTarget>& targets
 Points ikPositions(const PanoManModel& model, const IkResult& result,
                    const std::vector<IkTarget>& targets);
 
+/// Where the targets leave parts of the body unobserved: the vertices of every joint whose
+/// rotation no target sees (no vertex target riding its bone or a bone below it, no joint
+/// target below it; the face rig's joints aside), up to `perJoint` per joint spread by
+/// farthest-point sampling on the mean shape, as vertex targets at the positions `result`
+/// carries them to. With the 127 feature points these are the feet: the body joints end at the
+/// ankles. IK leaves such joints at the rest rotation its prior pulls them to; the fit holds
+/// the parts there weakly, where the guidance mesh would otherwise put them anywhere.
+std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkResult& result,
+                                            const std::vector<IkTarget>& targets, int perJoint);
+
 }  // namespace panoman

@@ -1,12 +1,16 @@
 #include "core/train.h"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ctime>
 #include <limits>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
@@ -17,6 +21,7 @@
 #include "core/face_rig.h"
 #include "core/model_eval.h"
 #include "core/parallel.h"
+#include "core/reconstruct.h"
 #include "core/rla.h"
 #include "core/shape_pca.h"
 #include "core/skeleton.h"
@@ -74,26 +79,79 @@ std::string isoDateNow() {
   return buf;
 }
 
+/// Orthonormalises the columns of Y in place: Cholesky QR in double, twice (stable while the
+/// columns are far from dependent, as they are between the products of a subspace iteration);
+/// Householder QR when the Gram matrix is singular.
+void orthonormalise(MatrixXf& Y) {
+  for (int pass = 0; pass < 2; ++pass) {
+    const MatrixXd Yd = Y.cast<double>();
+    const MatrixXd G = Yd.transpose() * Yd;
+    const Eigen::LLT<MatrixXd> llt(G);
+    if (llt.info() != Eigen::Success) {
+      const Eigen::HouseholderQR<MatrixXd> qr(Yd);
+      Y = (qr.householderQ() * MatrixXd::Identity(Y.rows(), Y.cols())).cast<float>();
+      return;
+    }
+    // Y = Q L^T, so Q = Y L^-T.
+    Y = llt.matrixL().solve(Yd.transpose()).transpose().cast<float>();
+  }
+}
+
+}  // namespace
+
 /// Orthonormal basis (P rows) of the principal directions of the columns of R (d by N, already
-/// centred), through the N by N Gram matrix.
-MatrixXf residualBasis(const MatrixXf& R, int P) {
-  const Index N = R.cols();
-  MatrixXf G(N, N);
-  gemm(true, false, 1.0f, R, R, 0.0f, G);
-  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(G.cast<double>());
-  const Index p = std::min<Index>(P, N);
-  MatrixXf U(N, p);
-  for (Index i = 0; i < p; ++i) U.col(i) = eig.eigenvectors().col(N - 1 - i).cast<float>();
-  MatrixXf B(p, R.rows());  // B = U^T R^T, rows then normalised
-  MatrixXf Bt(R.rows(), p);
-  gemm(false, false, 1.0f, R, U, 0.0f, Bt);
-  B = Bt.transpose();
+/// centred): the leading left singular vectors. For few columns through the N by N Gram
+/// matrix; otherwise by a randomised subspace iteration (Halko, Martinsson & Tropp 2011,
+/// Alg. 4.4: P + 32 random directions, three power iterations), which needs eight products with
+/// R instead of the Gram matrix and its full eigendecomposition (minutes for 6000 columns).
+MatrixXf residualBasis(const MatrixXf& R, int P, std::uint64_t seed) {
+  const Index N = R.cols(), d = R.rows();
+  const Index p = std::min<Index>({P, N, d});
+  constexpr Index kOversample = 32;
+  constexpr int kPowerIterations = 3;
+  const Index k = p + kOversample;
+  MatrixXf B(p, d);
+  if (N <= 2 * k || d <= 2 * k) {
+    MatrixXf G(N, N);
+    gemm(true, false, 1.0f, R, R, 0.0f, G);
+    const Eigen::SelfAdjointEigenSolver<MatrixXd> eig(G.cast<double>());
+    MatrixXf U(N, p);
+    for (Index i = 0; i < p; ++i) U.col(i) = eig.eigenvectors().col(N - 1 - i).cast<float>();
+    MatrixXf Bt(d, p);  // B = U^T R^T, rows then normalised
+    gemm(false, false, 1.0f, R, U, 0.0f, Bt);
+    B = Bt.transpose();
+  } else {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<float> normal(0.0f, 1.0f);
+    const MatrixXf omega = MatrixXf(N, k).unaryExpr([&](float) { return normal(rng); });
+    MatrixXf Y(d, k), Z(N, k);
+    gemm(false, false, 1.0f, R, omega, 0.0f, Y);
+    orthonormalise(Y);
+    for (int q = 0; q < kPowerIterations; ++q) {
+      gemm(true, false, 1.0f, R, Y, 0.0f, Z);
+      orthonormalise(Z);
+      gemm(false, false, 1.0f, R, Z, 0.0f, Y);
+      orthonormalise(Y);
+    }
+    // R ~ Y (Y^T R): the leading left singular vectors of Y^T R (k by N), through its k by k
+    // Gram matrix, mapped back by Y.
+    gemm(true, false, 1.0f, R, Y, 0.0f, Z);  // Z = R^T Y = (Y^T R)^T
+    const MatrixXd Zd = Z.cast<double>();
+    const Eigen::SelfAdjointEigenSolver<MatrixXd> eig(Zd.transpose() * Zd);
+    MatrixXf W(k, p);
+    for (Index i = 0; i < p; ++i) W.col(i) = eig.eigenvectors().col(k - 1 - i).cast<float>();
+    MatrixXf Bt(d, p);
+    gemm(false, false, 1.0f, Y, W, 0.0f, Bt);
+    B = Bt.transpose();
+  }
   for (Index i = 0; i < p; ++i) {
     const float n = B.row(i).norm();
     if (n > 0) B.row(i) /= n;
   }
   return B;
 }
+
+namespace {
 
 /// Adam state of one parameter array.
 struct AdamSlot {
@@ -313,10 +371,44 @@ int bodyRlaForMlp(const DatasetSubset& s, const Topology& topo, const Points& te
   return s.samples;
 }
 
+/// The vertex metric of a residual head: M (P by P) with c^T M c the mean squared vertex
+/// displacement that RL, RA = basis^T c cause through g at `rest` (no pose), after rigid
+/// alignment, to first order. Column i of the Jacobian is a central difference of g along row i
+/// of the basis; the basis rows have unit norm and a step of kMetricStep keeps every entry well
+/// inside g's linear range.
+MatrixXd vertexMetric(const Topology& topo, const Points& rest, const MatrixXf& basis,
+                      const TrainOptions& o) {
+  constexpr double kMetricStep = 0.02;
+  const Index P = basis.rows(), E = topo.numEdges(), nv = rest.rows();
+  MatrixXd D(3 * nv, P);
+  std::mutex mutex;
+  std::vector<std::unique_ptr<Reconstructor>> pool;
+  parallelFor(static_cast<int>(P), o.threads, "mlp vertex metric", o.progress, [&](int i) {
+    std::unique_ptr<Reconstructor> g;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!pool.empty()) {
+        g = std::move(pool.back());
+        pool.pop_back();
+      }
+    }
+    if (!g) g = std::make_unique<Reconstructor>(topo, rest);
+    const VectorXd b = basis.row(i).transpose().cast<double>();
+    const VectorXd rl = kMetricStep * b.head(E), ra = kMetricStep * b.tail(E);
+    const Points plus = rigidlyAligned(g->reconstruct(rl, ra), rest);
+    const Points minus = rigidlyAligned(g->reconstruct(-rl, -ra), rest);
+    const Points d = (plus - minus) / (2 * kMetricStep);
+    D.col(i) = Eigen::Map<const VectorXd>(d.data(), d.size());
+    std::lock_guard<std::mutex> lock(mutex);
+    pool.push_back(std::move(g));
+  });
+  return D.transpose() * D / static_cast<double>(nv);
+}
+
 /// Trains the MLP correction of `m` (components already in place) on the body subset's RL / RA
 /// (samples by #E each); bodyRla is released on the way.
-void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int originals,
-                     const TrainOptions& o, MlpReport& mr) {
+void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[kModelKinds],
+                     int originals, const TrainOptions& o, MlpReport& mr) {
   // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
   // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
   // what the components miss, clipped to the Huber thresholds so that creases no component can
@@ -366,7 +458,7 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
               .cwiseMin(static_cast<float>(kMlpInputLimit));
     const int fitCols = nTrain + nMirror + nRest;
     if (o.progress) o.progress("mlp basis", 0, 1);
-    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients);
+    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients, o.seed * 7919 + 23);
     if (o.progress) o.progress("mlp basis", 1, 1);
     const Index P = basis.rows();
     MatrixXf C(P, cols);
@@ -378,10 +470,44 @@ void trainCorrection(PanoManModel& m, MatrixXd (&bodyRla)[kModelKinds], int orig
       floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
     }
     R.resize(0, 0);
-    const MlpFit fit =
-        trainMlp(Xin.leftCols(fitCols), C.leftCols(fitCols), Xin.rightCols(nVal), C.rightCols(nVal),
+    // The loss's metric: the network learns U c (U upper triangular, U^T U the metric), and
+    // its output layer is mapped back to c afterwards.
+    const auto tm = Clock::now();
+    const MatrixXd M = vertexMetric(topo, m.shapeMean, basis, o);
+    mr.metricSeconds = secondsSince(tm);
+    MatrixXf U = MatrixXf::Identity(P, P);
+    if (o.mlpVertexLoss) {
+      MatrixXd Mr = M;
+      Mr.diagonal().array() += o.mlpVertexRidge * std::max(1e-300, M.diagonal().mean());
+      const Eigen::LLT<MatrixXd> llt(Mr);
+      if (llt.info() != Eigen::Success) throw Error("training: the MLP's vertex metric is not positive definite");
+      U = MatrixXd(llt.matrixU()).cast<float>();
+    }
+    MatrixXf UC(P, cols);
+    gemm(false, false, 1.0f, U, C, 0.0f, UC);
+    MlpFit fit =
+        trainMlp(Xin.leftCols(fitCols), UC.leftCols(fitCols), Xin.rightCols(nVal), UC.rightCols(nVal),
                  MlpSettings{{o.mlpHidden}, o.mlpEpochs, o.mlpBatch, o.mlpLearningRate,
                              o.mlpWeightDecay, o.seed * 7919 + 17, "mlp", o.progress});
+    UC.resize(0, 0);
+    if (o.mlpVertexLoss) {
+      const auto Ut = U.triangularView<Eigen::Upper>();
+      fit.net.w.back() = Ut.solve(fit.net.w.back());
+      fit.net.b.back() = Ut.solve(fit.net.b.back());
+    }
+    {
+      // Validation figures in both metrics, from the network's coefficients.
+      std::vector<MatrixXf> Z, A;
+      MatrixXf Y;
+      fit.net.forward(Xin.rightCols(nVal), Z, A, Y);
+      const MatrixXd err = (Y - C.rightCols(nVal)).cast<double>();
+      const MatrixXd truth = C.rightCols(nVal).cast<double>();
+      const double n = std::max(1, nVal);
+      fit.bestValidation = err.squaredNorm() / n;
+      mr.validationVertexHead = (truth.transpose() * M * truth).trace() / n;
+      mr.validationVertexWithMlp = (err.transpose() * M * err).trace() / n;
+    }
+    mr.vertexLoss = o.mlpVertexLoss;
     ModelMlp& mlp = m.mlp;
     mlp.w1 = fit.net.w[0].cast<double>();
     mlp.b1 = fit.net.b[0].col(0).cast<double>();
@@ -829,7 +955,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, templateV, o, bodyRla);
     rep.rlaSeconds += secondsSince(t);
   }
-  trainCorrection(m, bodyRla, originals, o, rep.mlp);
+  trainCorrection(m, topo, bodyRla, originals, o, rep.mlp);
 
   m.jointNames = skeleton.names;
   m.jointParents = skeleton.parents;
@@ -868,7 +994,7 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
   MatrixXd bodyRla[kModelKinds];
   const int originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, m.shapeMean, o, bodyRla);
   rep.rlaSeconds = secondsSince(start);
-  trainCorrection(m, bodyRla, originals, o, rep.mlp);
+  trainCorrection(m, topo, bodyRla, originals, o, rep.mlp);
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);
@@ -956,6 +1082,10 @@ nlohmann::json toJson(const TrainReport& r) {
             {"validation_residual", m.validationResidual},
             {"validation_projected", m.validationProjected},
             {"validation_with_mlp", m.validationWithMlp},
+            {"loss", m.vertexLoss ? "vertex" : "rla"},
+            {"validation_vertex_rms_mm_head", 1e3 * std::sqrt(m.validationVertexHead)},
+            {"validation_vertex_rms_mm_with_mlp", 1e3 * std::sqrt(m.validationVertexWithMlp)},
+            {"metric_seconds", m.metricSeconds},
             {"seconds", m.seconds}}},
           {"theta_mlp", thetaJson},
           {"rla_seconds", r.rlaSeconds},

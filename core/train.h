@@ -59,6 +59,15 @@ struct TrainOptions {
   /// Also train on the body samples mirrored through x = 0 (left and right swapped), when the
   /// template is mirror symmetric: twice the poses for the MLP at no synthesis cost.
   bool mlpMirror = true;
+  /// The MLP's loss. false: the squared error of the head's coefficients, which is the squared
+  /// error of RL and RA (the basis is orthonormal). true: the mean squared vertex displacement
+  /// the coefficients' error causes through g, linearised at the mean shape's rest pose (a P by P
+  /// metric, from 2 P evaluations of g), plus mlpVertexRidge times its mean diagonal, so that
+  /// directions g barely shows are still learned a little. Errors that bend a limb at a joint
+  /// move every vertex beyond it; errors along a crease move few: the RL / RA loss weighs them
+  /// alike, the vertex loss by what they do to the mesh.
+  bool mlpVertexLoss = true;
+  double mlpVertexRidge = 0.05;
   /// The theta -> beta MLP (ThetaMlp): the widths of its two hidden ReLU layers (the paper's 400
   /// and 600); empty or holding a 0: no theta MLP.
   std::vector<int> thetaMlpHidden = {400, 600};
@@ -97,6 +106,11 @@ struct MlpReport {
   /// Mean squared residual (2 #E entries summed) on the validation split: of the components
   /// alone, after the basis projection of the true residual (the head's floor), and with the MLP.
   double validationResidual = 0, validationProjected = 0, validationWithMlp = 0;
+  /// The same in the linearised vertex metric (mean squared vertex displacement, m^2): of the
+  /// head's share of the true residual, and of the MLP's error in it.
+  double validationVertexHead = 0, validationVertexWithMlp = 0;
+  bool vertexLoss = false;  ///< which loss trained it (TrainOptions::mlpVertexLoss)
+  double metricSeconds = 0;  ///< computing the vertex metric
   double seconds = 0;
 };
 
@@ -151,6 +165,11 @@ struct TrainReport {
 PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points& templateV,
                         const Skeleton& skeleton, const TrainOptions& options,
                         TrainReport* report = nullptr);
+
+/// Orthonormal basis (min(P, rows, cols) rows) of the leading left singular vectors of R
+/// (d by N): the MLP head's basis of the residuals. Exact for few columns, otherwise by a
+/// randomised subspace iteration seeded by `seed`.
+Eigen::MatrixXf residualBasis(const Eigen::MatrixXf& R, int P, std::uint64_t seed);
 
 /// Replaces the MLP correction of `model` by one trained on `data`'s body subset with `options`
 /// (its shape basis and components stay): for trying correction settings without decomposing

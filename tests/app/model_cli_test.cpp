@@ -173,6 +173,16 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
     EXPECT_TRUE(std::isfinite(fj.at(key).get<double>())) << key;
     EXPECT_GT(fj.at(key).get<double>(), 0.0) << key;
   }
+  // The body parts' shares of the vertex error partition it.
+  double shares = 0;
+  for (const auto& [part, err] : fj.at("fit_vertex_parts").items()) {
+    EXPECT_GE(err.at("share_mm").get<double>(), 0.0) << part;
+    EXPECT_GE(err.at("mean_mm").get<double>(), err.at("share_mm").get<double>()) << part;
+    shares += err.at("share_mm").get<double>();
+  }
+  EXPECT_EQ(fj.at("fit_vertex_parts").size(), 8u);
+  EXPECT_NEAR(shares, fj.at("fit_vertex_mean_mm").get<double>(),
+              1e-9 * fj.at("fit_vertex_mean_mm").get<double>());
 
   // --theta-mlp-from retrains only the theta MLP, on a dataset of the same template.
   const std::string data = (dir / "data").string(), re = (dir / "re.npz").string();

@@ -399,3 +399,57 @@ TEST(Fit, RecoversAPoseOfATrainedModelFromItsFeaturePoints) {
   EXPECT_LT(fitError, 0.5 * neutralError);
   EXPECT_LT(invertedTriangleFraction(rig.topo, rig.mesh.V, r.V), 1e-3);
 }
+
+// The 127 feature points leave only the feet unobserved (the body joints end at the ankles):
+// the prior's vertices ride the ankles and toes, at the positions IK's skeleton gives them; a
+// vertex target on a foot makes its ankle observed, and its prior points go.
+TEST(Ik, UnobservedPartsOfTheFeaturePointsAreTheFeet) {
+  const PanoManModel m = templateModel();
+  const std::vector<FeaturePoint> f =
+      totalCaptureFeatures(m, readFaceLandmarks(defaultAssetsDir() + "/face_landmarks.json"));
+  const Points tp = featurePositions(m, f, m.shapeMean);
+  std::vector<IkTarget> targets;
+  for (std::size_t k = 0; k < f.size(); ++k)
+    targets.push_back({f[k].joint, f[k].vertex, tp.row(static_cast<Eigen::Index>(k)).transpose(), 1.0});
+  const IkResult ik = solveIk(m, targets);
+  const int perJoint = 7;
+  const std::vector<IkTarget> prior = unobservedPartTargets(m, ik, targets, perJoint);
+  ASSERT_FALSE(prior.empty());
+  const Points J = m.jointRegressor * m.shapeMean;
+  const int ankles[2] = {joint(m, "ankle_l"), joint(m, "ankle_r")};
+  const int toes[2] = {joint(m, "toes_l"), joint(m, "toes_r")};
+  int left = 0;
+  const Points at = ikPositions(m, ik, prior);
+  std::vector<int> seen;
+  for (std::size_t i = 0; i < prior.size(); ++i) {
+    const IkTarget& q = prior[i];
+    ASSERT_GE(q.vertex, 0);
+    EXPECT_LT(q.joint, 0);
+    EXPECT_EQ(std::count(seen.begin(), seen.end(), q.vertex), 0) << "vertex " << q.vertex << " twice";
+    seen.push_back(q.vertex);
+    // On a foot: below its ankle, nearer an ankle or toe joint than the knee.
+    const Eigen::RowVector3d x = m.shapeMean.row(q.vertex);
+    const int side = x.x() * J(ankles[0], 0) > 0 ? 0 : 1;
+    left += side == 0;
+    EXPECT_LT(x.y(), J(ankles[side], 1) + 0.03) << "vertex " << q.vertex;
+    EXPECT_LT(std::min((x - J.row(ankles[side])).norm(), (x - J.row(toes[side])).norm()),
+              (x - J.row(joint(m, side == 0 ? "knee_l" : "knee_r"))).norm());
+    EXPECT_LT((q.position - at.row(static_cast<Eigen::Index>(i)).transpose()).norm(), 1e-12);
+  }
+  EXPECT_EQ(left, static_cast<int>(prior.size()) - left);  // both feet alike
+  EXPECT_LE(prior.size(), static_cast<std::size_t>(4 * perJoint));  // two joints per foot
+  // At the rest pose IK's skeleton puts every prior point where the mesh has it.
+  for (const IkTarget& q : prior)
+    EXPECT_LT((q.position - m.shapeMean.row(q.vertex).transpose()).norm(), 0.01) << q.vertex;
+
+  // A target on one foot: fewer of its vertices are unobserved, the other foot's stay.
+  const int first = m.shapeMean(prior.front().vertex, 0) * J(ankles[0], 0) > 0 ? 0 : 1;
+  std::vector<IkTarget> more = targets;
+  more.push_back({-1, prior.front().vertex, prior.front().position, 1.0});
+  int onFirst = 0, onOther = 0;
+  for (const IkTarget& q : unobservedPartTargets(m, ik, more, perJoint))
+    ++((m.shapeMean(q.vertex, 0) * J(ankles[0], 0) > 0 ? 0 : 1) == first ? onFirst : onOther);
+  EXPECT_LT(onFirst, first == 0 ? left : static_cast<int>(prior.size()) - left);
+  EXPECT_EQ(onOther, first == 0 ? static_cast<int>(prior.size()) - left : left);
+  EXPECT_TRUE(unobservedPartTargets(m, ik, targets, 0).empty());
+}

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -251,4 +254,46 @@ TEST(HeldOut, RigidAlignmentRemovesRigidMotionOnly) {
   std::vector<char> region(static_cast<std::size_t>(mesh.V.rows()), 0);
   region[5] = 1;
   EXPECT_LT(rigidAlignedError(moved, bumped, region).regionMean, bump.max);
+}
+
+namespace {
+
+/// R = U diag(s) V^T with random orthonormal U (d by r), V (N by r) and s_i = 0.9^i.
+Eigen::MatrixXf decayingMatrix(Eigen::Index d, Eigen::Index N, Eigen::Index r, Eigen::MatrixXd& U) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  auto orthonormal = [&](Eigen::Index rows) {
+    const Eigen::MatrixXd G = Eigen::MatrixXd(rows, r).unaryExpr([&](double) { return normal(rng); });
+    return Eigen::MatrixXd(Eigen::HouseholderQR<Eigen::MatrixXd>(G).householderQ() *
+                           Eigen::MatrixXd::Identity(rows, r));
+  };
+  U = orthonormal(d);
+  const Eigen::MatrixXd V = orthonormal(N);
+  Eigen::VectorXd s(r);
+  for (Eigen::Index i = 0; i < r; ++i) s[i] = std::pow(0.9, static_cast<double>(i));
+  return (U * s.asDiagonal() * V.transpose()).cast<float>();
+}
+
+}  // namespace
+
+// Both of residualBasis's paths (the Gram matrix for few columns, the randomised subspace
+// iteration for many) give orthonormal rows spanning the leading left singular subspace.
+TEST(ResidualBasis, SpansTheLeadingSingularSubspaceOnBothPaths) {
+  for (const Eigen::Index N : {Eigen::Index{60}, Eigen::Index{900}}) {
+    Eigen::MatrixXd U;
+    const Eigen::MatrixXf R = decayingMatrix(2000, N, 50, U);
+    const int P = 12;
+    const Eigen::MatrixXd B = residualBasis(R, P, 3).cast<double>();
+    ASSERT_EQ(B.rows(), P) << N;
+    ASSERT_EQ(B.cols(), R.rows()) << N;
+    EXPECT_LT((B * B.transpose() - Eigen::MatrixXd::Identity(P, P)).cwiseAbs().maxCoeff(), 1e-4) << N;
+    // Cosines of the principal angles between span(B^T) and the leading P columns of U.
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(B * U.leftCols(P));
+    EXPECT_GT(svd.singularValues().minCoeff(), 1 - 1e-3) << N;
+    // Ordered by singular value: row i is (up to sign) the i-th singular vector.
+    for (int i = 0; i < 3; ++i)
+      EXPECT_GT(std::abs(B.row(i).dot(U.col(i))), 0.99) << N << " row " << i;
+  }
+  Eigen::MatrixXd U;
+  EXPECT_EQ(residualBasis(decayingMatrix(30, 20, 10, U), 25, 1).rows(), 20);  // at most N rows
 }
