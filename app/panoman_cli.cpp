@@ -360,18 +360,18 @@ int main(int argc, char** argv) {
   build->add_option("--mlp-coefficients", buildArgs.mlpCoefficients,
                     "Size of the MLP's compressed output head (256)")
       ->check(CLI::Range(1, 100000));
-  build->add_option("--mlp-epochs", buildArgs.mlpEpochs, "MLP training epochs (120)")
+  build->add_option("--mlp-epochs", buildArgs.mlpEpochs, "MLP training epochs (400)")
       ->check(CLI::Range(0, 100000));
   build->add_option("--mlp-hidden", buildArgs.mlpHidden, "MLP hidden units (1500; 0: no MLP)")
       ->check(CLI::Range(0, 100000));
   build->add_option("--mlp-clip", buildArgs.mlpClip,
-                    "Clip MLP targets at this many Huber thresholds (1; 0: no clipping)")
+                    "Clip MLP targets at this many Huber thresholds (2; 0: no clipping)")
       ->check(CLI::Range(0.0, 1000.0));
   build->add_option("--mlp-loss", buildArgs.mlpLoss,
                     "MLP loss: vertex (squared vertex displacement through g, linearised) or rla")
       ->check(CLI::IsMember({"vertex", "rla"}));
   build->add_option("--mlp-vertex-ridge", buildArgs.mlpVertexRidge,
-                    "With the vertex loss: ridge as a fraction of the metric's mean diagonal (0.05)")
+                    "With the vertex loss: ridge as a fraction of the metric's mean diagonal (0.01)")
       ->check(CLI::Range(0.0, 1000.0));
   build->add_option("--mlp-from", buildArgs.mlpFrom,
                     "Keep this model's shape and components, retrain only its MLP");

@@ -48,14 +48,14 @@ struct TrainOptions {
   int mlpHidden = 1500;       ///< H; 0 trains no MLP
   /// P, coefficients of the compressed head (an uncentred PCA basis of the body residuals), >= 1.
   int mlpCoefficients = 256;
-  int mlpEpochs = 120;            ///< at most; the best epoch on the validation split is kept
+  int mlpEpochs = 400;            ///< at most; the best epoch on the validation split is kept
   int mlpBatch = 64;
   double mlpLearningRate = 1e-3;  ///< Adam, decayed by cosine to 5 % over the epochs
   double mlpWeightDecay = 1e-4;   ///< decoupled (AdamW)
   double mlpValidation = 0.1;     ///< fraction of body samples held out for early stopping
   /// Residual targets are clipped at mlpClip times the robust fit's Huber thresholds (crease
   /// edges no component can make would otherwise dominate the loss); 0: no clipping.
-  double mlpClip = 1.0;
+  double mlpClip = 2.0;
   /// Also train on the body samples mirrored through x = 0 (left and right swapped), when the
   /// template is mirror symmetric: twice the poses for the MLP at no synthesis cost.
   bool mlpMirror = true;
@@ -67,7 +67,7 @@ struct TrainOptions {
   /// move every vertex beyond it; errors along a crease move few: the RL / RA loss weighs them
   /// alike, the vertex loss by what they do to the mesh.
   bool mlpVertexLoss = true;
-  double mlpVertexRidge = 0.05;
+  double mlpVertexRidge = 0.01;
   /// The theta -> beta MLP (ThetaMlp): the widths of its two hidden ReLU layers (the paper's 400
   /// and 600); empty or holding a 0: no theta MLP.
   std::vector<int> thetaMlpHidden = {400, 600};
