@@ -495,7 +495,7 @@ Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha) {
 
 ReconstructorOptions modelReconstructorOptions() {
   ReconstructorOptions o;
-  o.frameTolerance = 1e-5;
+  o.frameTolerance = 1e-4;
   return o;
 }
 

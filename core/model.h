@@ -216,10 +216,11 @@ struct ModelTimings {
   ReconstructTimings g;      ///< the Reconstructor's own parts of this call
 };
 
-/// The options of g for model evaluation: the frame solve stops at a gradient of 1e-5 rather
-/// than g's default 1e-9. Blended components are never exactly realisable, so g iterates; on
-/// projected held-out poses the looser stop moves vertices by about 1 micrometre at most and
-/// saves up to half the iterations.
+/// The options of g for model evaluation: the frame solve stops at a gradient of 1e-4 rather
+/// than g's default 1e-9. Blended components are never exactly realisable, so g iterates; on 10
+/// projected held-out composite poses the looser stop moves vertices by 0.4 micrometres on
+/// average and 7 at most (against a 1e-10 solve), with 2.5 frame iterations per pose where 1e-5
+/// takes 3.3 — a thousandth of the model's own error for a quarter of g's time.
 ReconstructorOptions modelReconstructorOptions();
 
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest
