@@ -476,9 +476,12 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
     const MatrixXd M = vertexMetric(topo, m.shapeMean, basis, o);
     mr.metricSeconds = secondsSince(tm);
     MatrixXf U = MatrixXf::Identity(P, P);
-    if (o.mlpVertexLoss) {
+    // A metric without scale (residuals g does not show at all) would make U vanish in float:
+    // then the plain coefficient loss.
+    const bool vertexLoss = o.mlpVertexLoss && M.diagonal().mean() > 1e-20;
+    if (vertexLoss) {
       MatrixXd Mr = M;
-      Mr.diagonal().array() += o.mlpVertexRidge * std::max(1e-300, M.diagonal().mean());
+      Mr.diagonal().array() += o.mlpVertexRidge * M.diagonal().mean();
       const Eigen::LLT<MatrixXd> llt(Mr);
       if (llt.info() != Eigen::Success) throw Error("training: the MLP's vertex metric is not positive definite");
       U = MatrixXd(llt.matrixU()).cast<float>();
@@ -490,7 +493,7 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
                  MlpSettings{{o.mlpHidden}, o.mlpEpochs, o.mlpBatch, o.mlpLearningRate,
                              o.mlpWeightDecay, o.seed * 7919 + 17, "mlp", o.progress});
     UC.resize(0, 0);
-    if (o.mlpVertexLoss) {
+    if (vertexLoss) {
       const auto Ut = U.triangularView<Eigen::Upper>();
       fit.net.w.back() = Ut.solve(fit.net.w.back());
       fit.net.b.back() = Ut.solve(fit.net.b.back());
@@ -507,7 +510,7 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
       mr.validationVertexHead = (truth.transpose() * M * truth).trace() / n;
       mr.validationVertexWithMlp = (err.transpose() * M * err).trace() / n;
     }
-    mr.vertexLoss = o.mlpVertexLoss;
+    mr.vertexLoss = vertexLoss;
     ModelMlp& mlp = m.mlp;
     mlp.w1 = fit.net.w[0].cast<double>();
     mlp.b1 = fit.net.b[0].col(0).cast<double>();
