@@ -35,6 +35,14 @@ CLI::App* addFitCommand(CLI::App& app, FitArgs& a) {
                 "Weight holding parts no target observes (the feet, from the 127 feature points) "
                 "where IK's skeleton carries them (0.3; 0: not held)")
       ->check(CLI::Range(0.0, 1e6));
+  c->add_option("--pose-prior", a.posePrior,
+                "Neighbours of the pose prior that turns joints no target sees (the feet) as the "
+                "training poses do for the observed joints (96; 0: IK's rest)")
+      ->check(CLI::Range(0, 100000));
+  c->add_option("--pose-prior-shrink", a.posePriorShrink,
+                "How strongly the pose prior falls back to the rest where the neighbours' "
+                "rotations disagree (100; 0: their plain weighted mean)")
+      ->check(CLI::Range(0.0, 1e6));
   c->add_flag("--json", a.json, "Print the report on stdout");
   return c;
 }
@@ -49,6 +57,8 @@ void runFit(const FitArgs& a) {
   FitOptions o;
   o.lambda = a.lambda;
   o.unobservedPriorWeight = a.unobservedPrior;
+  o.posePrior.neighbours = a.posePrior;
+  o.posePrior.shrink = a.posePriorShrink;
   ProgressBar bar;
   if (!a.json) o.progress = std::ref(bar);
   Fitter fitter(model);

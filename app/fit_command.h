@@ -22,6 +22,8 @@ struct FitArgs {
   std::string report;   ///< R.json, or empty
   double lambda = 1e4;
   double unobservedPrior = FitOptions{}.unobservedPriorWeight;  ///< FitOptions::unobservedPriorWeight
+  int posePrior = FitOptions{}.posePrior.neighbours;  ///< PosePriorOptions::neighbours
+  double posePriorShrink = FitOptions{}.posePrior.shrink;  ///< PosePriorOptions::shrink
   bool json = false;    ///< print the report on stdout
 };
 

@@ -109,6 +109,7 @@ void runBuildModel(const BuildModelArgs& a) {
   if (a.mlpClip >= 0) options.mlpClip = a.mlpClip;
   if (!a.mlpLoss.empty()) options.mlpVertexLoss = a.mlpLoss == "vertex";
   if (a.mlpVertexRidge >= 0) options.mlpVertexRidge = a.mlpVertexRidge;
+  if (a.mlpHeadPool >= 0) options.mlpHeadPool = a.mlpHeadPool;
   if (!a.thetaMlpHidden.empty()) options.thetaMlpHidden = a.thetaMlpHidden;
   if (a.thetaMlpEpochs >= 0) options.thetaMlpEpochs = a.thetaMlpEpochs;
   if (a.thetaMlpMirror >= 0) options.thetaMlpMirror = a.thetaMlpMirror != 0;
@@ -181,6 +182,10 @@ void runBuildModel(const BuildModelArgs& a) {
         "(linearised at rest), the MLP's error in it by %.3f mm\n",
         m.vertexLoss ? "vertex" : "rla", 1e3 * std::sqrt(m.validationVertexHead),
         1e3 * std::sqrt(m.validationVertexWithMlp));
+  if (m.hidden > 0 && m.headPool > 0)
+    std::printf("mlp head: chosen in the vertex metric from %d RL/RA directions, which move "
+                "vertices by %.3f mm rms\n",
+                m.headPool, 1e3 * std::sqrt(m.validationVertexPool));
   const ThetaMlpReport& t = report.thetaMlp;
   const ThetaMlpVertexFigures& tv = t.validationBodyVertices;
   if (t.trained) {

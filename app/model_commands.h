@@ -23,6 +23,7 @@ struct BuildModelArgs {
   double mlpClip = -1;
   std::string mlpLoss;         ///< "vertex" or "rla"; empty: the default (vertex)
   double mlpVertexRidge = -1;
+  int mlpHeadPool = -1;        ///< -1: the default
   std::string mlpFrom;  ///< retrain only the MLP of this model
   std::string thetaMlpFrom;         ///< retrain only the theta -> beta MLP of this model
   int thetaMlpEpochs = -1;          ///< -1: the default

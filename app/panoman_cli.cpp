@@ -373,6 +373,10 @@ int main(int argc, char** argv) {
   build->add_option("--mlp-vertex-ridge", buildArgs.mlpVertexRidge,
                     "With the vertex loss: ridge as a fraction of the metric's mean diagonal (0.01)")
       ->check(CLI::Range(0.0, 1000.0));
+  build->add_option("--mlp-head-pool", buildArgs.mlpHeadPool,
+                    "With the vertex loss: choose the head in the vertex metric from this many RL/RA "
+                    "PCA directions (512; at most the coefficient count: the plain PCA head)")
+      ->check(CLI::Range(0, 100000));
   build->add_option("--mlp-from", buildArgs.mlpFrom,
                     "Keep this model's shape and components, retrain only its MLP");
   build->add_option("--theta-mlp-from", buildArgs.thetaMlpFrom,
@@ -424,6 +428,12 @@ int main(int argc, char** argv) {
   FitOptions evalFitOptions;
   eval->add_option("--unobserved-prior", evalFitOptions.unobservedPriorWeight,
                    "With --fit: as fit's --unobserved-prior (0.3)")
+      ->check(CLI::Range(0.0, 1e6));
+  eval->add_option("--pose-prior", evalFitOptions.posePrior.neighbours,
+                   "With --fit: as fit's --pose-prior (96)")
+      ->check(CLI::Range(0, 100000));
+  eval->add_option("--pose-prior-shrink", evalFitOptions.posePrior.shrink,
+                   "With --fit: as fit's --pose-prior-shrink (100)")
       ->check(CLI::Range(0.0, 1e6));
   app::ComponentCurveArgs curveArgs;
   auto* curve = app::addComponentCurveCommand(app, curveArgs);

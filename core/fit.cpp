@@ -173,6 +173,15 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
   if (!t.points.empty()) {
     for (const FitPoint& q : t.points) ikTargets.push_back({q.joint, q.vertex, q.position, q.weight});
     ik = solveIk(m, ikTargets, o.ik);
+    // Joints no target sees, as the pose prior has them for what the joint targets show of
+    // the body (the finger joints' directions say nothing of the legs).
+    std::vector<int> observed = {0};
+    for (const IkTarget& q : ikTargets)
+      if (q.joint > 0 && !s.finger[static_cast<std::size_t>(q.joint)]) observed.push_back(q.joint);
+    std::sort(observed.begin(), observed.end());
+    observed.erase(std::unique(observed.begin(), observed.end()), observed.end());
+    rep.posePriorJoints =
+        applyPosePrior(m, observed, unobservedJoints(m, ikTargets), ik, o.posePrior);
     p.alpha = ik.alpha;
     rep.ikRms_mm = 1e3 * ik.rmsError_m;
     rep.stages.push_back({"ik", ik.iterations, secondsSince(t0)});
@@ -371,6 +380,7 @@ nlohmann::json toJson(const FitReport& r, const FitTargets& t) {
   j["theta_mlp"] = r.thetaMlpUsed;
   j["ik_rms_mm"] = r.ikRms_mm;
   j["unobserved_prior_points"] = r.unobservedPriorPoints;
+  j["pose_prior_joints"] = r.posePriorJoints;
   j["alpha"] = std::vector<double>(r.params.alpha.data(), r.params.alpha.data() + r.params.alpha.size());
   nlohmann::json beta;
   for (int k = 0; k < kModelKinds; ++k)

@@ -30,6 +30,7 @@
 #include <vector>
 #include "core/ik.h"
 #include "core/model.h"
+#include "core/pose_prior.h"
 #include "core/shell_energy.h"
 
 namespace panoman {
@@ -99,6 +100,9 @@ struct FitOptions {
   /// with this weight each (a point target's is its own, usually 1); 0 points: not held.
   int unobservedPriorPoints = 24;
   double unobservedPriorWeight = 0.3;
+  /// Those parts' joints are first turned as the model's pose prior estimates from the joints
+  /// the targets do observe (core/pose_prior.h; models without one, or 0 neighbours: the rest).
+  PosePriorOptions posePrior;
   IkOptions ik;
   /// Called as stages advance: stage, iterations done, iterations in the stage.
   std::function<void(const std::string&, int, int)> progress;
@@ -122,6 +126,7 @@ struct FitReport {
   bool thetaMlpUsed = false;
   double ikRms_mm = 0;  ///< how well IK's skeleton met the point targets
   int unobservedPriorPoints = 0;  ///< vertices held by the unobserved-part prior
+  int posePriorJoints = 0;        ///< joints the pose prior turned
   double seconds = 0;
 };
 

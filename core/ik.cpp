@@ -344,10 +344,8 @@ Points ikPositions(const PanoManModel& model, const IkResult& r, const std::vect
   return posed(P, s, R, t);
 }
 
-std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkResult& result,
-                                            const std::vector<IkTarget>& targets, int perJoint) {
+std::vector<int> unobservedJoints(const PanoManModel& model, const std::vector<IkTarget>& targets) {
   checkTargets(model, targets);
-  if (perJoint <= 0) return {};
   Problem P(model, targets);
   attachOnMeanShape(P);
   const int nj = P.nj;
@@ -366,6 +364,16 @@ std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkR
   std::vector<int> joints;
   for (int j = 0; j < nj; ++j)
     if (!observed[static_cast<std::size_t>(j)] && !P.fixed[static_cast<std::size_t>(j)]) joints.push_back(j);
+  return joints;
+}
+
+std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkResult& result,
+                                            const std::vector<IkTarget>& targets, int perJoint) {
+  if (perJoint <= 0) {
+    checkTargets(model, targets);
+    return {};
+  }
+  const std::vector<int> joints = unobservedJoints(model, targets);
   if (joints.empty()) return {};
 
   // Every vertex on its bone, as IK would attach it.

@@ -68,6 +68,10 @@ Points ikPositions(const PanoManModel& model, const IkResult& result,
 /// carries them to. With the 127 feature points these are the feet: the body joints end at the
 /// ankles. IK leaves such joints at the rest rotation its prior pulls them to; the fit holds
 /// the parts there weakly, where the guidance mesh would otherwise put them anywhere.
+/// The joints whose rotation no target sees (no vertex target riding its bone or a bone below
+/// it, no joint target below it), the face rig's joints aside, in increasing order.
+std::vector<int> unobservedJoints(const PanoManModel& model, const std::vector<IkTarget>& targets);
+
 std::vector<IkTarget> unobservedPartTargets(const PanoManModel& model, const IkResult& result,
                                             const std::vector<IkTarget>& targets, int perJoint);
 

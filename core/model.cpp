@@ -220,6 +220,7 @@ NpzArchive toArchive(const PanoManModel& m) {
     a["theta_mlp_w3"] = floatMatrix(t.w3);
     a["theta_mlp_b3"] = vec(t.b3);
   }
+  if (m.posePriorTheta.size() > 0) a["pose_prior_theta"] = floatMatrix(m.posePriorTheta);
   a["info_training_data"] = NpyArray::scalarString(m.trainingData);
   a["info_date"] = NpyArray::scalarString(m.date);
   return a;
@@ -374,6 +375,14 @@ PanoManModel fromArchive(const NpzArchive& a, const std::string& file) {
       t.w3 = r.matrix("theta_mlp_w3", outputs, h2);
       t.b3 = r.vector("theta_mlp_b3", outputs);
     }
+  }
+
+  // Optional pose prior: N >= 1 body poses of 3 #J angles.
+  if (r.has("pose_prior_theta")) {
+    const std::int64_t cols = 3 * static_cast<std::int64_t>(m.numJoints());
+    const std::int64_t n = r.extent("pose_prior_theta", DType::Float32, {-1, cols}, 0);
+    if (n < 1) r.fail("pose_prior_theta", "has no rows (poses)");
+    m.posePriorTheta = r.matrix("pose_prior_theta", n, cols);
   }
 
   m.trainingData = r.string("info_training_data");
@@ -644,6 +653,7 @@ ModelInfo describeModel(const PanoManModel& model, const std::string& path) {
     info.thetaMlpOutputs = t.numOutputs();
     info.thetaMlpExpressions = t.expressions;
   }
+  info.posePriorPoses = static_cast<int>(model.posePriorTheta.rows());
   info.hasBetaNeutral = model.betaNeutral.has_value();
   info.trainingData = model.trainingData;
   info.date = model.date;
@@ -676,6 +686,7 @@ nlohmann::json toJson(const ModelInfo& info) {
                     {"hidden", info.thetaMlpHidden},
                     {"outputs", info.thetaMlpOutputs},
                     {"expressions", info.thetaMlpExpressions}};
+  j["pose_prior_poses"] = info.posePriorPoses;
   j["beta_neutral"] = info.hasBetaNeutral;
   j["training_data"] = info.trainingData;
   j["date"] = info.date;

@@ -110,6 +110,10 @@ struct PanoManModel {
   std::array<std::array<ModelComponents, kModelGroups>, kModelKinds> components;
   ModelMlp mlp;                         ///< the correction R
   ThetaMlp thetaMlp;                    ///< theta -> beta (core/theta_mlp.h); empty: none
+  /// The body training poses (N by 3 #J: local axis-angle, joint-major, as the dataset's theta
+  /// labels), the pose prior fitting draws on for joints no target sees (core/pose_prior.h);
+  /// empty: none.
+  Eigen::MatrixXd posePriorTheta;
   std::vector<std::string> jointNames;  ///< #J joint names (UTF-8), unique, non-empty
   std::vector<int> jointParents;        ///< #J: -1 for joint 0, parents[j] in [0, j) otherwise
   /// #J by #V joint regressor (CSC): joints = regressor * V.
@@ -150,6 +154,7 @@ struct PanoManModel {
 ///   theta_mlp_w1, theta_mlp_b1     float32 H1 x D, H1    D = 10 + 3 (#J - 1) + #X and
 ///   theta_mlp_w2, theta_mlp_b2     float32 H2 x H1, H2   S = sum of K_g over both kinds and
 ///   theta_mlp_w3, theta_mlp_b3     float32 S x H2, S     all groups, rl_body first
+///   pose_prior_theta               float32 N x 3 #J      (only when model.posePriorTheta is set)
 ///   info_training_data, info_date  Unicode scalars
 /// Doubles are rounded to float32. The archive is validated exactly as loadModel does before
 /// anything is written, so a model that could not be loaded back is never written.
@@ -283,6 +288,7 @@ struct ModelInfo {
   int mlpInputs = 0, mlpHidden = 0, mlpCoefficients = 0, mlpOutputs = 0;  ///< 2K_body, H, P, 2#E
   /// The theta MLP: D, {H1, H2} (empty when there is none), sum K_g, #X.
   int thetaMlpInputs = 0, thetaMlpOutputs = 0, thetaMlpExpressions = 0;
+  int posePriorPoses = 0;  ///< rows of pose_prior_theta (0: no pose prior)
   std::vector<int> thetaMlpHidden;
   bool hasBetaNeutral = false;
   std::string trainingData, date;

@@ -51,12 +51,14 @@ double secondsSince(Clock::time_point t) {
 }
 
 /// C = alpha op(A) op(B) + beta C on column-major matrices; C must have its final size.
-void gemm(bool ta, bool tb, float alpha, const MatrixXf& A, const MatrixXf& B, float beta,
+/// A and B may be column blocks of larger matrices (no copy).
+using ConstMatRef = Eigen::Ref<const MatrixXf>;
+void gemm(bool ta, bool tb, float alpha, const ConstMatRef& A, const ConstMatRef& B, float beta,
           MatrixXf& C) {
   const int m = static_cast<int>(C.rows()), n = static_cast<int>(C.cols());
   const int k = static_cast<int>(ta ? A.rows() : A.cols());
-  const int lda = static_cast<int>(std::max<Index>(1, A.rows()));
-  const int ldb = static_cast<int>(std::max<Index>(1, B.rows()));
+  const int lda = static_cast<int>(std::max<Index>(1, A.outerStride()));
+  const int ldb = static_cast<int>(std::max<Index>(1, B.outerStride()));
   const int ldc = static_cast<int>(std::max<Index>(1, C.rows()));
   if (m == 0 || n == 0) return;
   const char a = ta ? 'T' : 'N', b = tb ? 'T' : 'N';
@@ -104,7 +106,7 @@ void orthonormalise(MatrixXf& Y) {
 /// matrix; otherwise by a randomised subspace iteration (Halko, Martinsson & Tropp 2011,
 /// Alg. 4.4: P + 32 random directions, three power iterations), which needs eight products with
 /// R instead of the Gram matrix and its full eigendecomposition (minutes for 6000 columns).
-MatrixXf residualBasis(const MatrixXf& R, int P, std::uint64_t seed) {
+MatrixXf residualBasis(const Eigen::Ref<const MatrixXf>& R, int P, std::uint64_t seed) {
   const Index N = R.cols(), d = R.rows();
   const Index p = std::min<Index>({P, N, d});
   constexpr Index kOversample = 32;
@@ -149,6 +151,31 @@ MatrixXf residualBasis(const MatrixXf& R, int P, std::uint64_t seed) {
     if (n > 0) B.row(i) /= n;
   }
   return B;
+}
+
+MetricHead metricHead(const MatrixXf& pool, const Eigen::Ref<const MatrixXf>& coefficients,
+                      const MatrixXd& metric,
+                      double ridge, int P) {
+  const Index P0 = pool.rows();
+  MatrixXd Mr = metric;
+  Mr.diagonal().array() += ridge * metric.diagonal().mean();
+  const Eigen::LLT<MatrixXd> llt(Mr);
+  if (llt.info() != Eigen::Success)
+    throw Error("training: the MLP's vertex metric is not positive definite");
+  const MatrixXd U = llt.matrixU();
+  const MatrixXd Y = U * coefficients.cast<double>();
+  const Eigen::SelfAdjointEigenSolver<MatrixXd> eig(Y * Y.transpose());
+  const Index keep = std::min<Index>(std::max(P, 0), P0);
+  const MatrixXd W = eig.eigenvectors().rightCols(keep).rowwise().reverse();  // leading first
+  const MatrixXd T = U.triangularView<Eigen::Upper>().solve(W);                // c = T z
+  const MatrixXd G = U.transpose() * W;                                        // z = G^T c
+  MetricHead h;
+  h.basis.resize(keep, pool.cols());
+  h.analysis.resize(keep, pool.cols());
+  gemm(true, false, 1.0f, T.cast<float>(), pool, 0.0f, h.basis);
+  gemm(true, false, 1.0f, G.cast<float>(), pool, 0.0f, h.analysis);
+  h.metric = T.transpose() * metric * T;
+  return h;
 }
 
 namespace {
@@ -457,24 +484,49 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
     Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
               .cwiseMin(static_cast<float>(kMlpInputLimit));
     const int fitCols = nTrain + nMirror + nRest;
+    // The head: an RL / RA PCA basis (of the pool's size when the head is then chosen in the
+    // vertex metric). Coefficients C = analysis R; the head's residual is basis^T c.
+    const int want = o.mlpCoefficients;
+    const bool pooled = o.mlpVertexLoss && o.mlpHeadPool > want;
     if (o.progress) o.progress("mlp basis", 0, 1);
-    const MatrixXf basis = residualBasis(R.leftCols(fitCols), o.mlpCoefficients, o.seed * 7919 + 23);
+    MatrixXf basis =
+        residualBasis(R.leftCols(fitCols), pooled ? o.mlpHeadPool : want, o.seed * 7919 + 23);
     if (o.progress) o.progress("mlp basis", 1, 1);
+    const auto tm = Clock::now();
+    MatrixXd M = vertexMetric(topo, m.shapeMean, basis, o);
+    MatrixXf analysis = basis;  // c = analysis r; orthonormal rows: analysis = basis
+    mr.headPool = 0;
+    if (pooled && basis.rows() > want && M.diagonal().mean() > 1e-20) {
+      const Index P0 = basis.rows();
+      MatrixXf C0(P0, cols);  // all columns: a block of R would be copied
+      gemm(false, false, 1.0f, basis, R, 0.0f, C0);
+      MetricHead head = metricHead(basis, C0.leftCols(fitCols), M, o.mlpVertexRidge, want);
+      basis = std::move(head.basis);
+      analysis = std::move(head.analysis);
+      // The pool's share of the validation residual, in the metric.
+      const MatrixXd cv = C0.rightCols(nVal).cast<double>();
+      mr.validationVertexPool =
+          (cv.transpose() * M * cv).trace() / static_cast<double>(std::max(1, nVal));
+      M = std::move(head.metric);
+      mr.headPool = static_cast<int>(P0);
+    }
+    mr.metricSeconds = secondsSince(tm);
     const Index P = basis.rows();
     MatrixXf C(P, cols);
-    gemm(false, false, 1.0f, basis, R, 0.0f, C);
-    // Validation floors: the residual alone, and what is left after projecting on the basis.
+    gemm(false, false, 1.0f, analysis, R, 0.0f, C);
+    // Validation floors: the residual alone, and what is left after the head's reconstruction.
     double resid = 0, floor = 0;
-    for (Index j = fitCols; j < cols; ++j) {
-      resid += R.col(j).squaredNorm();
-      floor += R.col(j).squaredNorm() - C.col(j).squaredNorm();
+    {
+      MatrixXf back(R.rows(), nVal);
+      gemm(true, false, 1.0f, basis, C.rightCols(nVal), 0.0f, back);
+      resid = R.rightCols(nVal).squaredNorm();
+      floor = (R.rightCols(nVal) - back).squaredNorm();
     }
+    analysis.resize(0, 0);
+    MatrixXf Rv = R.rightCols(nVal);  // for the validation figure with the MLP
     R.resize(0, 0);
     // The loss's metric: the network learns U c (U upper triangular, U^T U the metric), and
     // its output layer is mapped back to c afterwards.
-    const auto tm = Clock::now();
-    const MatrixXd M = vertexMetric(topo, m.shapeMean, basis, o);
-    mr.metricSeconds = secondsSince(tm);
     MatrixXf U = MatrixXf::Identity(P, P);
     // A metric without scale (residuals g does not show at all) would make U vanish in float:
     // then the plain coefficient loss.
@@ -506,7 +558,11 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
       const MatrixXd err = (Y - C.rightCols(nVal)).cast<double>();
       const MatrixXd truth = C.rightCols(nVal).cast<double>();
       const double n = std::max(1, nVal);
-      fit.bestValidation = err.squaredNorm() / n;
+      // In RL / RA, against the true residual (the head's rows need not be orthonormal: a
+      // head chosen in the metric is an oblique projection).
+      gemm(true, false, -1.0f, basis, Y, 1.0f, Rv);
+      fit.bestValidation = Rv.cast<double>().squaredNorm() / n;
+      Rv.resize(0, 0);
       mr.validationVertexHead = (truth.transpose() * M * truth).trace() / n;
       mr.validationVertexWithMlp = (err.transpose() * M * err).trace() / n;
     }
@@ -530,7 +586,7 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
     const double nv_ = std::max(1, nVal);
     mr.validationResidual = resid / nv_;
     mr.validationProjected = std::max(0.0, floor) / nv_;
-    mr.validationWithMlp = mr.validationProjected + fit.bestValidation;
+    mr.validationWithMlp = fit.bestValidation;
     mr.seconds = secondsSince(t);
   } else {
     clearMlp(m);
@@ -539,6 +595,52 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
 }
 
 // ---- the theta -> beta MLP ------------------------------------------------------------------
+
+/// Each joint's left / right partner by name (a trailing _l <-> _r; itself otherwise); empty when
+/// some partner is missing.
+std::vector<int> mirrorJoints(const std::vector<std::string>& names) {
+  std::vector<int> partner;
+  for (const std::string& name : names) {
+    std::string p = name;
+    const std::size_t n = name.size();
+    if (n > 2 && name[n - 2] == '_' && (name[n - 1] == 'l' || name[n - 1] == 'r'))
+      p[n - 1] = name[n - 1] == 'l' ? 'r' : 'l';
+    const auto it = std::find(names.begin(), names.end(), p);
+    if (it == names.end()) return {};
+    partner.push_back(static_cast<int>(it - names.begin()));
+  }
+  return partner;
+}
+
+/// The pose prior (PanoManModel::posePriorTheta): the body subset's distinct theta labels (the
+/// joints' 3 #J columns) and, when every joint has a left / right partner by name, their mirror
+/// images. Leaves m as it is when the body subset has no theta labels of that width.
+void setPosePrior(PanoManModel& m, const Dataset& data) {
+  const DatasetSubset& body = data.subsets[kGroupBody];
+  const int nj = m.numJoints(), cols = 3 * nj;
+  if (nj < 1 || body.thetaColumns < cols || body.theta.empty()) return;
+  const std::vector<int> partner = mirrorJoints(m.jointNames);
+  std::vector<std::vector<float>> rows;
+  for (int i = 0; i < body.samples; ++i) {
+    const float* t = body.theta.data() + static_cast<std::size_t>(i) * static_cast<std::size_t>(body.thetaColumns);
+    rows.emplace_back(t, t + cols);
+    if (partner.empty()) continue;
+    // Reflected through x = 0: each joint takes its partner's (wx, -wy, -wz).
+    std::vector<float> r(static_cast<std::size_t>(cols));
+    for (int j = 0; j < nj; ++j) {
+      const std::size_t q = 3 * static_cast<std::size_t>(partner[static_cast<std::size_t>(j)]);
+      r[3 * static_cast<std::size_t>(j)] = t[q];
+      r[3 * static_cast<std::size_t>(j) + 1] = -t[q + 1];
+      r[3 * static_cast<std::size_t>(j) + 2] = -t[q + 2];
+    }
+    rows.push_back(std::move(r));
+  }
+  std::sort(rows.begin(), rows.end());
+  rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+  m.posePriorTheta.resize(static_cast<Index>(rows.size()), cols);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (int c = 0; c < cols; ++c) m.posePriorTheta(static_cast<Index>(i), c) = rows[i][static_cast<std::size_t>(c)];
+}
 
 /// Whether `o` asks for a theta MLP (two positive widths; checkTrainable rejects other counts).
 bool thetaMlpAsked(const TrainOptions& o) {
@@ -605,15 +707,8 @@ ThetaMirror thetaMirror(const PanoManModel& m) {
   if (m.thetaMlp.expressions != static_cast<int>(expressionNames().size())) return {};
   for (int k = 0; k < m.thetaMlp.expressions; ++k)
     mirror.expressions.push_back(mirrorExpression(k));
-  for (const std::string& name : m.jointNames) {
-    std::string partner = name;
-    const std::size_t n = name.size();
-    if (n > 2 && name[n - 2] == '_' && (name[n - 1] == 'l' || name[n - 1] == 'r'))
-      partner[n - 1] = name[n - 1] == 'l' ? 'r' : 'l';
-    const auto it = std::find(m.jointNames.begin(), m.jointNames.end(), partner);
-    if (it == m.jointNames.end()) return {};
-    mirror.joints.push_back(static_cast<int>(it - m.jointNames.begin()));
-  }
+  mirror.joints = mirrorJoints(m.jointNames);
+  if (mirror.joints.empty()) return {};
   try {
     mirror.vertices = mirrorMap(m.shapeMean);
   } catch (const Error&) {
@@ -820,6 +915,7 @@ TrainOptions quickTrainOptions() {
   o.splocIterations = 3;
   o.mlpHidden = 32;
   o.mlpCoefficients = 8;
+  o.mlpHeadPool = 16;
   o.mlpEpochs = 20;
   o.mlpBatch = 8;
   o.thetaMlpHidden = {32, 48};
@@ -964,6 +1060,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   m.jointParents = skeleton.parents;
   m.jointRegressor = Eigen::SparseMatrix<double>(skeleton.regressor);
   m.jointRegressor.makeCompressed();
+  setPosePrior(m, data);
   if (!thetaMlpAsked(o)) {
     rep.thetaMlp.note = "not asked for (no hidden widths)";
   } else if (const std::string problem = thetaDataProblem(m, data); !problem.empty()) {
@@ -998,6 +1095,7 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
   const int originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, m.shapeMean, o, bodyRla);
   rep.rlaSeconds = secondsSince(start);
   trainCorrection(m, topo, bodyRla, originals, o, rep.mlp);
+  setPosePrior(m, data);
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);
@@ -1023,6 +1121,7 @@ void retrainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
   checkThetaMlpTrainable(m, data, topo, o);
   TrainReport rep;
   trainThetaMlp(m, data, topo, o, rep.thetaMlp);
+  setPosePrior(m, data);
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);
@@ -1089,6 +1188,8 @@ nlohmann::json toJson(const TrainReport& r) {
             {"validation_vertex_rms_mm_head", 1e3 * std::sqrt(m.validationVertexHead)},
             {"validation_vertex_rms_mm_with_mlp", 1e3 * std::sqrt(m.validationVertexWithMlp)},
             {"metric_seconds", m.metricSeconds},
+            {"head_pool", m.headPool},
+            {"validation_vertex_rms_mm_pool", 1e3 * std::sqrt(m.validationVertexPool)},
             {"seconds", m.seconds}}},
           {"theta_mlp", thetaJson},
           {"rla_seconds", r.rlaSeconds},

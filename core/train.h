@@ -68,6 +68,11 @@ struct TrainOptions {
   /// alike, the vertex loss by what they do to the mesh.
   bool mlpVertexLoss = true;
   double mlpVertexRidge = 0.01;
+  /// With the vertex loss, the head is chosen in the vertex metric: a PCA basis of mlpHeadPool
+  /// RL / RA directions first, then within it the P directions that carry the most vertex
+  /// displacement (PCA of the residuals' coefficients in the metric). <= P: the head is the
+  /// plain RL / RA PCA basis. Costs 2 mlpHeadPool evaluations of g instead of 2 P.
+  int mlpHeadPool = 512;
   /// The theta -> beta MLP (ThetaMlp): the widths of its two hidden ReLU layers (the paper's 400
   /// and 600); empty or holding a 0: no theta MLP.
   std::vector<int> thetaMlpHidden = {400, 600};
@@ -109,6 +114,10 @@ struct MlpReport {
   /// The same in the linearised vertex metric (mean squared vertex displacement, m^2): of the
   /// head's share of the true residual, and of the MLP's error in it.
   double validationVertexHead = 0, validationVertexWithMlp = 0;
+  /// The RL / RA pool the head was chosen from (0: none, the head is the RL / RA PCA basis),
+  /// and the pool's share of the validation residual in the vertex metric (m^2).
+  int headPool = 0;
+  double validationVertexPool = 0;
   bool vertexLoss = false;  ///< which loss trained it (TrainOptions::mlpVertexLoss)
   double metricSeconds = 0;  ///< computing the vertex metric
   double seconds = 0;
@@ -169,7 +178,25 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
 /// Orthonormal basis (min(P, rows, cols) rows) of the leading left singular vectors of R
 /// (d by N): the MLP head's basis of the residuals. Exact for few columns, otherwise by a
 /// randomised subspace iteration seeded by `seed`.
-Eigen::MatrixXf residualBasis(const Eigen::MatrixXf& R, int P, std::uint64_t seed);
+Eigen::MatrixXf residualBasis(const Eigen::Ref<const Eigen::MatrixXf>& R, int P,
+                              std::uint64_t seed);
+
+/// A head chosen in a metric: residuals r ~ basis^T z with z = analysis r.
+struct MetricHead {
+  Eigen::MatrixXf basis;     ///< P by d
+  Eigen::MatrixXf analysis;  ///< P by d; analysis basis^T = I
+  Eigen::MatrixXd metric;    ///< P by P: the pool's metric in z's coordinates
+};
+
+/// The P-dimensional head that best approximates the residuals in a metric, within a pool:
+/// `pool` (P0 by d, orthonormal rows), the residuals' coefficients on it `coefficients` (P0 by
+/// N) and the metric on them `metric` (P0 by P0, positive semi-definite). With U^T U = metric
+/// plus ridge times its mean diagonal, the head keeps the P leading principal directions W of
+/// U c over the N columns: z = W^T U c and c ~ U^-1 W z (the truncated eigendecomposition,
+/// optimal in the ridged metric). Throws Error when the ridged metric is not positive definite.
+MetricHead metricHead(const Eigen::MatrixXf& pool,
+                      const Eigen::Ref<const Eigen::MatrixXf>& coefficients,
+                      const Eigen::MatrixXd& metric, double ridge, int P);
 
 /// Replaces the MLP correction of `model` by one trained on `data`'s body subset with `options`
 /// (its shape basis and components stay): for trying correction settings without decomposing

@@ -16,6 +16,7 @@
 #include "core/face_landmarks.h"
 #include "core/feature_points.h"
 #include "core/ik.h"
+#include "core/pose_prior.h"
 #include "core/mesh_image.h"
 #include "core/mesh_measure.h"
 #include "core/model_eval.h"
@@ -452,4 +453,123 @@ TEST(Ik, UnobservedPartsOfTheFeaturePointsAreTheFeet) {
   EXPECT_LT(onFirst, first == 0 ? left : static_cast<int>(prior.size()) - left);
   EXPECT_EQ(onOther, first == 0 ? static_cast<int>(prior.size()) - left : left);
   EXPECT_TRUE(unobservedPartTargets(m, ik, targets, 0).empty());
+}
+
+namespace {
+
+Eigen::Matrix3d aboutX(double a) { return Eigen::Matrix3d(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX())); }
+
+/// An IK result on the model's mean skeleton with both knees bent by `knee` (rad).
+IkResult kneesBent(const PanoManModel& m, double knee) {
+  IkResult r;
+  r.alpha = Eigen::VectorXd::Zero(kModelShapeComponents);
+  r.joints.names = m.jointNames;
+  r.joints.parents = m.jointParents;
+  r.joints.rest = m.jointRegressor * m.shapeMean;
+  r.pose.local.assign(static_cast<std::size_t>(m.numJoints()), Eigen::Matrix3d::Identity());
+  r.theta = Eigen::VectorXd::Zero(3 * m.numJoints());
+  for (const char* k : {"knee_l", "knee_r"}) {
+    r.pose.local[static_cast<std::size_t>(joint(m, k))] = aboutX(knee);
+    r.theta[3 * joint(m, k)] = knee;
+  }
+  return r;
+}
+
+}  // namespace
+
+// The description is made of unit bone directions in the root's frame: turning the whole body
+// or scaling its bones leaves it as it is, bending a knee changes it.
+TEST(PosePrior, DescriptionIgnoresHeadingAndProportionsNotPose) {
+  const PanoManModel m = templateModel();
+  const std::vector<int> observed = {0, joint(m, "neck"), joint(m, "hip_l"), joint(m, "knee_l"),
+                                     joint(m, "ankle_l"), joint(m, "shoulder_r"), joint(m, "wrist_r")};
+  IkResult r = kneesBent(m, 0.7);
+  const Eigen::VectorXd d = poseDescription(r.joints, r.pose, observed);
+  ASSERT_EQ(d.size(), 3 * static_cast<Eigen::Index>(observed.size() - 1));
+  for (Eigen::Index i = 0; i + 2 < d.size(); i += 3) EXPECT_NEAR(d.segment<3>(i).norm(), 1.0, 1e-12) << i;
+  SkeletonPose turned = r.pose;
+  turned.local[0] = Eigen::Matrix3d(Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.2, 1.0, -0.3).normalized()));
+  turned.rootTranslation = Eigen::Vector3d(0.3, -0.2, 2.0);
+  EXPECT_LT((poseDescription(r.joints, turned, observed) - d).norm(), 1e-12);
+  Joints scaled = r.joints;
+  scaled.rest *= 1.3;
+  EXPECT_LT((poseDescription(scaled, r.pose, observed) - d).norm(), 1e-12);
+  const IkResult straight = kneesBent(m, 0.0);
+  EXPECT_GT((poseDescription(straight.joints, straight.pose, observed) - d).norm(), 0.3);
+  // The first joint must be an ancestor of the others.
+  EXPECT_THROW(poseDescription(r.joints, r.pose, {joint(m, "knee_l"), joint(m, "neck")}), Error);
+}
+
+// Training poses where the feet follow the knees (bent: ankles +0.4 rad, straight: -0.4) turn
+// the unobserved ankles of a fitted pose as its knees say; training poses whose ankles do not
+// depend on the rest of the body leave them near the rest. Observed joints stay as IK had them.
+TEST(PosePrior, TurnsUnobservedJointsAsTheNearestTrainingPosesAgree) {
+  PanoManModel m = templateModel();
+  const int nj = m.numJoints();
+  const std::vector<int> observed = {0,
+                                     joint(m, "neck"),
+                                     joint(m, "hip_l"),
+                                     joint(m, "hip_r"),
+                                     joint(m, "knee_l"),
+                                     joint(m, "knee_r"),
+                                     joint(m, "ankle_l"),
+                                     joint(m, "ankle_r")};
+  const std::vector<int> unobserved = {joint(m, "ankle_l"), joint(m, "ankle_r"), joint(m, "toes_l"),
+                                       joint(m, "toes_r")};
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  std::uniform_real_distribution<double> wide(-0.5, 0.5);
+  auto rows = [&](bool coupled) {
+    Eigen::MatrixXd theta = Eigen::MatrixXd::Zero(400, 3 * nj);
+    for (Eigen::Index i = 0; i < theta.rows(); ++i) {
+      const bool bent = i % 2 == 0;
+      for (const char* k : {"knee_l", "knee_r"}) theta(i, 3 * joint(m, k)) = (bent ? 1.0 : 0.0) + noise(rng);
+      theta(i, 3 * joint(m, "spine2")) = noise(rng);
+      for (const char* a : {"ankle_l", "ankle_r"})
+        for (int c = 0; c < 3; ++c)
+          theta(i, 3 * joint(m, a) + c) = coupled ? (c == 0 ? (bent ? 0.4 : -0.4) + noise(rng) : noise(rng))
+                                                  : wide(rng);
+    }
+    return theta;
+  };
+  auto ankleAboutX = [&](const IkResult& r, const char* a) {
+    return Eigen::AngleAxisd(r.pose.local[static_cast<std::size_t>(joint(m, a))]).angle() *
+           Eigen::AngleAxisd(r.pose.local[static_cast<std::size_t>(joint(m, a))]).axis().x();
+  };
+
+  // No prior in the model: nothing changes.
+  IkResult none = kneesBent(m, 0.9);
+  EXPECT_EQ(applyPosePrior(m, observed, unobserved, none), 0);
+  EXPECT_TRUE(none.pose.local[static_cast<std::size_t>(joint(m, "ankle_l"))].isIdentity());
+
+  m.posePriorTheta = rows(true);
+  for (const double knee : {0.9, 0.1}) {
+    IkResult r = kneesBent(m, knee);
+    const IkResult before = r;
+    ASSERT_EQ(applyPosePrior(m, observed, unobserved, r), 4);
+    const double want = knee > 0.5 ? 0.4 : -0.4;
+    for (const char* a : {"ankle_l", "ankle_r"}) {
+      EXPECT_NEAR(ankleAboutX(r, a), want, 0.03) << a << " knee " << knee;
+      const Eigen::Vector3d w = r.theta.segment<3>(3 * joint(m, a));
+      const Eigen::AngleAxisd aa(r.pose.local[static_cast<std::size_t>(joint(m, a))]);
+      EXPECT_LT((w - aa.angle() * aa.axis()).norm(), 1e-9) << "theta and pose agree, " << a;
+    }
+    for (const char* t : {"toes_l", "toes_r"})  // the training poses keep them at rest
+      EXPECT_LT(Eigen::AngleAxisd(r.pose.local[static_cast<std::size_t>(joint(m, t))]).angle(), 0.03) << t;
+    for (int j = 0; j < nj; ++j) {
+      if (std::find(unobserved.begin(), unobserved.end(), j) != unobserved.end()) continue;
+      EXPECT_TRUE(r.pose.local[static_cast<std::size_t>(j)].isApprox(before.pose.local[static_cast<std::size_t>(j)]))
+          << m.jointNames[static_cast<std::size_t>(j)];
+    }
+  }
+  // Ankles independent of the knees: the neighbours disagree, the estimate stays near the rest.
+  m.posePriorTheta = rows(false);
+  IkResult r = kneesBent(m, 0.9);
+  applyPosePrior(m, observed, unobserved, r);
+  for (const char* a : {"ankle_l", "ankle_r"})
+    EXPECT_LT(Eigen::AngleAxisd(r.pose.local[static_cast<std::size_t>(joint(m, a))]).angle(), 0.1) << a;
+  // No neighbours asked, or nothing observed but the root: no change.
+  IkResult off = kneesBent(m, 0.9);
+  EXPECT_EQ(applyPosePrior(m, observed, unobserved, off, PosePriorOptions{0, 100.0}), 0);
+  EXPECT_EQ(applyPosePrior(m, {0}, unobserved, off), 0);
 }

@@ -387,6 +387,41 @@ TEST(ModelFile, RejectsDamagedFiles) {
   }
 }
 
+// The pose prior is one optional array: a model saves and loads it bit-exactly, loads without
+// it, and rejects it when its width is not 3 #J, it has no rows or a value is not finite.
+TEST(ModelFile, PosePriorIsOptionalAndChecked) {
+  const fs::path dir = testDir();
+  PanoManModel m = syntheticModel(testmesh::icosphere(2), {}, 5);
+  std::mt19937 rng(2);
+  m.posePriorTheta = testmodel::randomDense(7, 3 * m.numJoints(), 0.5, rng);
+  const std::string path = (dir / "prior.npz").string();
+  saveModel(path, m);
+  const PanoManModel l = loadModel(path);
+  EXPECT_EQ(l.posePriorTheta, m.posePriorTheta);
+  EXPECT_EQ(toJson(describeModel(l, path))["pose_prior_poses"], 7);
+  const NpzArchive good = readNpz(path);
+  ASSERT_EQ(good.count("pose_prior_theta"), 1u);
+  {
+    NpzArchive a = good;
+    a.erase("pose_prior_theta");
+    const std::string p = (dir / "without.npz").string();
+    writeNpz(p, a);
+    EXPECT_EQ(loadModel(p).posePriorTheta.size(), 0);
+  }
+  const std::int64_t cols = 3 * m.numJoints();
+  auto with = [](std::vector<float> values, std::vector<std::int64_t> shape) {
+    return [=](NpzArchive& a) { a["pose_prior_theta"] = NpyArray::fromFloats(values, shape); };
+  };
+  expectRejected(dir, good, with(std::vector<float>(7 * (cols + 1), 0.1f), {7, cols + 1}),
+                 "pose_prior_theta", "width not 3 #J");
+  expectRejected(dir, good, with(std::vector<float>(cols, 0.1f), {cols}), "pose_prior_theta",
+                 "one-dimensional");
+  expectRejected(dir, good, with({}, {0, cols}), "pose_prior_theta", "no rows");
+  std::vector<float> nan(static_cast<std::size_t>(2 * cols), 0.1f);
+  nan[3] = std::numeric_limits<float>::quiet_NaN();
+  expectRejected(dir, good, with(nan, {2, cols}), "pose_prior_theta", "NaN");
+}
+
 TEST(ModelFile, SaveRejectsInconsistentModel) {
   const fs::path dir = testDir();
   PanoManModel m = syntheticModel(testmesh::icosphere(1), {}, 4);

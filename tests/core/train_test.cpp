@@ -137,6 +137,38 @@ TEST(Train, QuickModelKeepsTheInvariants) {
     for (int g = 0; g < kModelGroups; ++g)
       EXPECT_EQ(again.components[k][g].comp.toDense(), m.components[k][g].comp.toDense());
 
+  // The pose prior: every body sample's joint rotations (theta labels) and their mirror images
+  // (each joint takes its left / right partner's axis-angle reflected through x = 0).
+  {
+    const int nj = m.numJoints();
+    const Eigen::MatrixXd& prior = m.posePriorTheta;
+    ASSERT_EQ(prior.cols(), 3 * nj);
+    const DatasetSubset& body = data.subsets[kGroupBody];
+    EXPECT_GE(prior.rows(), 1);
+    EXPECT_LE(prior.rows(), 2 * body.samples);
+    auto has = [&](const Eigen::RowVectorXd& r) {
+      for (Eigen::Index i = 0; i < prior.rows(); ++i)
+        if ((prior.row(i) - r).cwiseAbs().maxCoeff() < 1e-6) return true;
+      return false;
+    };
+    auto partner = [&](int j) {
+      std::string n = m.jointNames[static_cast<std::size_t>(j)];
+      if (n.size() > 2 && n[n.size() - 2] == '_') n.back() = n.back() == 'l' ? 'r' : 'l';
+      return static_cast<int>(std::find(m.jointNames.begin(), m.jointNames.end(), n) - m.jointNames.begin());
+    };
+    for (int i = 0; i < body.samples; ++i) {
+      Eigen::RowVectorXd r(3 * nj), mirrored(3 * nj);
+      for (int c = 0; c < 3 * nj; ++c)
+        r[c] = body.theta[static_cast<std::size_t>(i) * static_cast<std::size_t>(body.thetaColumns) + static_cast<std::size_t>(c)];
+      for (int j = 0; j < nj; ++j) {
+        const int q = partner(j);
+        mirrored.segment<3>(3 * j) << r[3 * q], -r[3 * q + 1], -r[3 * q + 2];
+      }
+      EXPECT_TRUE(has(r)) << "sample " << i;
+      EXPECT_TRUE(has(mirrored)) << "mirror of sample " << i;
+    }
+  }
+
   // Counts as asked, six decompositions reported.
   ASSERT_EQ(report.decompositions.size(), 6u);
   for (int g = 0; g < kModelGroups; ++g)
@@ -296,4 +328,83 @@ TEST(ResidualBasis, SpansTheLeadingSingularSubspaceOnBothPaths) {
   }
   Eigen::MatrixXd U;
   EXPECT_EQ(residualBasis(decayingMatrix(30, 20, 10, U), 25, 1).rows(), 20);  // at most N rows
+}
+
+namespace {
+
+/// Squared error, summed over the columns of c (pool coefficients), of a head's reconstruction
+/// c ~ B0 basis^T analysis B0^T c, in the metric Mr.
+double headErrorInMetric(const Eigen::MatrixXd& B0, const Eigen::MatrixXd& basis,
+                         const Eigen::MatrixXd& analysis, const Eigen::MatrixXd& c,
+                         const Eigen::MatrixXd& Mr) {
+  const Eigen::MatrixXd r = B0.transpose() * c;
+  const Eigen::MatrixXd back = B0 * (basis.transpose() * (analysis * r));
+  const Eigen::MatrixXd e = c - back;
+  return (e.transpose() * Mr * e).trace();
+}
+
+}  // namespace
+
+TEST(MetricHead, IsBiorthogonalCarriesTheMetricAndBeatsThePlainPcaHeadInIt) {
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  auto gaussian = [&](Eigen::Index rows, Eigen::Index cols) {
+    return Eigen::MatrixXd(rows, cols).unaryExpr([&](double) { return normal(rng); }).eval();
+  };
+  const Eigen::Index d = 150, P0 = 20, N = 400;
+  const int P = 6;
+  Eigen::MatrixXd B0 = Eigen::HouseholderQR<Eigen::MatrixXd>(gaussian(d, P0)).householderQ() *
+                       Eigen::MatrixXd::Identity(d, P0);
+  B0.transposeInPlace();  // P0 by d, orthonormal rows
+  // Coefficients whose variance falls along the pool, and a metric that weighs the small-variance
+  // directions most: the plain PCA head keeps the wrong directions for this metric.
+  Eigen::VectorXd scale(P0), weight(P0);
+  for (Eigen::Index i = 0; i < P0; ++i) {
+    scale[i] = std::pow(0.8, static_cast<double>(i));
+    weight[i] = std::pow(1.25, static_cast<double>(i));
+  }
+  const Eigen::MatrixXd c = scale.asDiagonal() * gaussian(P0, N);
+  const Eigen::MatrixXd A = gaussian(P0, P0) * 0.2 + Eigen::MatrixXd::Identity(P0, P0);
+  const Eigen::MatrixXd M = A.transpose() * weight.cwiseAbs2().asDiagonal() * A;
+  const double ridge = 0.01;
+  Eigen::MatrixXd Mr = M;
+  Mr.diagonal().array() += ridge * M.diagonal().mean();
+
+  const MetricHead h = metricHead(B0.cast<float>(), c.cast<float>(), M, ridge, P);
+  ASSERT_EQ(h.basis.rows(), P);
+  ASSERT_EQ(h.analysis.rows(), P);
+  ASSERT_EQ(h.basis.cols(), d);
+  ASSERT_EQ(h.metric.rows(), P);
+  const Eigen::MatrixXd basis = h.basis.cast<double>(), analysis = h.analysis.cast<double>();
+  // z = analysis (basis^T z): the head's coefficients come back.
+  EXPECT_LT((analysis * basis.transpose() - Eigen::MatrixXd::Identity(P, P)).cwiseAbs().maxCoeff(),
+            1e-4);
+  // z^T metric z is the pool metric of the residual basis^T z.
+  const Eigen::MatrixXd z = gaussian(P, 5);
+  const Eigen::MatrixXd cz = B0 * (basis.transpose() * z);
+  const double viaPool = (cz.transpose() * M * cz).trace(), viaHead = (z.transpose() * h.metric * z).trace();
+  EXPECT_NEAR(viaHead, viaPool, 1e-4 * viaPool);
+  // In the ridged metric it approximates the residuals better than the plain PCA head (the
+  // leading P left singular vectors of the residuals, orthogonal projection) by a clear margin.
+  const Eigen::MatrixXd r = B0.transpose() * c;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeThinU);
+  const Eigen::MatrixXd pca = svd.matrixU().leftCols(P).transpose();
+  const double metricError = headErrorInMetric(B0, basis, analysis, c, Mr);
+  const double pcaError = headErrorInMetric(B0, pca, pca, c, Mr);
+  EXPECT_LT(metricError, 0.8 * pcaError);
+  // And better than any small rotation of its own subspace mixed with the rest of the pool.
+  for (int trial = 0; trial < 3; ++trial) {
+    const Eigen::MatrixXd mixed = basis + 0.05 * gaussian(P, P0) * B0;
+    const Eigen::MatrixXd T = mixed.transpose();  // residuals r ~ T y, y the Mr-optimal fit
+    const Eigen::MatrixXd Tc = B0 * T;             // in pool coordinates
+    const Eigen::MatrixXd gram = Tc.transpose() * Mr * Tc;
+    const Eigen::MatrixXd best = gram.ldlt().solve(Tc.transpose() * Mr);  // y = best c
+    const Eigen::MatrixXd e = c - Tc * (best * c);
+    EXPECT_LE(metricError, (e.transpose() * Mr * e).trace() * (1 + 1e-6)) << trial;
+  }
+  // With the identity metric and no ridge, it is the plain PCA head's subspace.
+  const MetricHead id =
+      metricHead(B0.cast<float>(), c.cast<float>(), Eigen::MatrixXd::Identity(P0, P0), 0.0, P);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> angles(id.basis.cast<double>() * pca.transpose());
+  EXPECT_GT(angles.singularValues().minCoeff(), 1 - 1e-3);
 }
