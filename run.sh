@@ -9,7 +9,7 @@ cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPANOMAN_BUILD_TESTS=OFF
 cmake --build build -j"$(nproc)"
 mkdir -p out
 build/bin/panoman template --out out/template.obj
-# The built-in model (synthesis + training, ~9.5 minutes on 2 cores, 7 GB), once.
+# The built-in model (synthesis + training, ~12 minutes on 2 cores, 7 GB), once.
 if [[ ! -f build/share/panoman/panoman-model.npz ]]; then
   build/bin/panoman build-model
 fi
