@@ -36,9 +36,13 @@ struct Sizes {
   int mocapStride, sampledPoses;     // every k-th motion-capture frame; poses within limits
 };
 
+// Half the body samples take a sampled pose from a pool as large as the subset, so nearly every
+// one is a pose of its own: the MLP correction generalises to new poses by their number (with 700
+// pooled poses it improved held-out poses by 22-33 % over the components, with 3000 by 27-40 %;
+// README, held-out evaluation).
 Sizes sizesFor(bool quick) {
   if (quick) return {24, 40, 30, 30, 8, 6, 8, 300, 20};
-  return {300, 3000, 2000, 2000, 150, 60, 120, 12, 700};
+  return {300, 3000, 2000, 2000, 150, 60, 120, 12, 3000};
 }
 
 /// An independent random stream for (purpose, index, attempt): results do not depend on the

@@ -341,7 +341,6 @@ MlpFit trainMlp(const MatrixXf& X, const MatrixXf& T0, const MatrixXf& Xv, const
   return fit;
 }
 
-/// RL and RA (samples by #E) of every sample of a subset against its identity's rest shape.
 /// The mesh mirrored through x = 0 with left and right swapped: vertex v takes the reflected
 /// position of its partner map[v], so the triangles stay the same and keep their orientation.
 Points mirrored(const Points& V, const std::vector<int>& map) {
@@ -353,49 +352,28 @@ Points mirrored(const Points& V, const std::vector<int>& map) {
   return M;
 }
 
-/// RL and RA of a subset's samples against their identity's rest, written into rows
-/// [first, first + samples) of RL and RA (already sized); with a mirror map, of the mirrored
-/// samples against the mirrored rest.
-void subsetRlaInto(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
-                   const std::vector<int>& mirror, Index first, MatrixXd& RL, MatrixXd& RA) {
-  const std::string stage = s.name + (mirror.empty() ? " rla" : " mirrored");
-  parallelFor(s.samples, o.threads, stage, o.progress, [&](int i) {
-    const Rla r = mirror.empty()
-                      ? computeRla(topo, s.restOf(i, nv), s.sample(i, nv))
-                      : computeRla(topo, mirrored(s.restOf(i, nv), mirror),
-                                   mirrored(s.sample(i, nv), mirror));
-    RL.row(first + i) = r.rl.transpose();
-    RA.row(first + i) = r.ra.transpose();
-  });
-}
-
+/// RL and RA (samples by #E) of a subset's samples against their identity's rest.
 void subsetRla(const DatasetSubset& s, const Topology& topo, int nv, const TrainOptions& o,
                MatrixXd& RL, MatrixXd& RA) {
   const Index E = topo.numEdges();
   RL.resize(s.samples, E);
   RA.resize(s.samples, E);
-  subsetRlaInto(s, topo, nv, o, {}, 0, RL, RA);
+  parallelFor(s.samples, o.threads, s.name + " rla", o.progress, [&](int i) {
+    const Rla r = computeRla(topo, s.restOf(i, nv), s.sample(i, nv));
+    RL.row(i) = r.rl.transpose();
+    RA.row(i) = r.ra.transpose();
+  });
 }
 
-/// The body subset's RL / RA for the MLP: the samples, then (when the template is mirror
-/// symmetric and options.mlpMirror is set) the same samples mirrored, a second set of valid poses
-/// for free. Returns the number of original samples.
-int bodyRlaForMlp(const DatasetSubset& s, const Topology& topo, const Points& templateV,
-                  const TrainOptions& o, MatrixXd (&X)[kModelKinds]) {
-  std::vector<int> map;
-  if (o.mlpMirror) {
-    try {
-      map = mirrorMap(templateV);
-    } catch (const Error&) {
-      map.clear();  // not symmetric: no mirrored samples
-    }
+/// The vertex map that mirrors the body samples for the MLP (core/train.h, mlpMirror): empty when
+/// the option is off or the template is not mirror symmetric.
+std::vector<int> mlpMirrorMap(const Points& templateV, const TrainOptions& o) {
+  if (!o.mlpMirror) return {};
+  try {
+    return mirrorMap(templateV);
+  } catch (const Error&) {
+    return {};  // not symmetric: no mirrored samples
   }
-  const Index rows = static_cast<Index>(s.samples) * (map.empty() ? 1 : 2);
-  for (auto& x : X) x.resize(rows, topo.numEdges());
-  subsetRlaInto(s, topo, topo.numVertices(), o, {}, 0, X[kKindRl], X[kKindRa]);
-  if (!map.empty())
-    subsetRlaInto(s, topo, topo.numVertices(), o, map, s.samples, X[kKindRl], X[kKindRa]);
-  return s.samples;
 }
 
 /// The vertex metric of a residual head: M (P by P) with c^T M c the mean squared vertex
@@ -432,10 +410,11 @@ MatrixXd vertexMetric(const Topology& topo, const Points& rest, const MatrixXf& 
   return D.transpose() * D / static_cast<double>(nv);
 }
 
-/// Trains the MLP correction of `m` (components already in place) on the body subset's RL / RA
-/// (samples by #E each); bodyRla is released on the way.
-void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[kModelKinds],
-                     int originals, const TrainOptions& o, MlpReport& mr) {
+/// Trains the MLP correction of `m` (components already in place) on the body subset, and on its
+/// samples mirrored through `mirror` (a vertex map; empty: none). Each sample's RL / RA are
+/// computed where its residual is, so only the float residuals are held (2 #E by the columns).
+void trainCorrection(PanoManModel& m, const Topology& topo, const DatasetSubset& body,
+                     const std::vector<int>& mirror, const TrainOptions& o, MlpReport& mr) {
   // The MLP correction on the body residuals. Each body sample's beta is fitted as evaluation
   // and posing fit it (robust fit on all groups' components, core/beta_fit.h); its residual is
   // what the components miss, clipped to the Huber thresholds so that creases no component can
@@ -444,8 +423,9 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
   m.mlp.basisMean = VectorXd::Zero(2 * static_cast<Index>(m.numEdges()));
   if (o.mlpHidden > 0) {
     const auto t = Clock::now();
-    const int N = originals;
-    const bool withMirror = bodyRla[kKindRl].rows() == 2 * static_cast<Index>(N);
+    const int N = body.samples;
+    const int nv = topo.numVertices();
+    const bool withMirror = !mirror.empty();
     const Index E = m.numEdges();
     const Index K = m.numComponents(kKindRl, kGroupBody);
     const BetaFitter fitRl(m, kKindRl), fitRa(m, kKindRa);
@@ -466,13 +446,16 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
     MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
     parallelFor(N + nMirror, o.threads, "mlp data", o.progress, [&](int j) {
       // j < nTrain: training sample j; then validation; then the mirrored training samples.
-      const bool mirror = j >= N;
-      const int k = mirror ? j - N : j;
-      const int i = order[static_cast<std::size_t>(k)] + (mirror ? N : 0);
-      const int col = mirror ? nTrain + k : (k < nTrain ? k : k + nMirror + nRest);
+      const bool mirrored = j >= N;
+      const int k = mirrored ? j - N : j;
+      const int i = order[static_cast<std::size_t>(k)];
+      const int col = mirrored ? nTrain + k : (k < nTrain ? k : k + nMirror + nRest);
+      const Rla r = mirrored ? computeRla(topo, panoman::mirrored(body.restOf(i, nv), mirror),
+                                          panoman::mirrored(body.sample(i, nv), mirror))
+                             : computeRla(topo, body.restOf(i, nv), body.sample(i, nv));
+      const VectorXd& rl = r.rl;
+      const VectorXd& ra = r.ra;
       ModelParams p = neutralParams(m);
-      const VectorXd rl = bodyRla[kKindRl].row(i).transpose();
-      const VectorXd ra = bodyRla[kKindRa].row(i).transpose();
       fitRl.fit(rl, p, true);
       fitRa.fit(ra, p, true);
       Xin.col(col).head(K) = p.beta[kKindRl][kGroupBody].cast<float>();
@@ -480,7 +463,6 @@ void trainCorrection(PanoManModel& m, const Topology& topo, MatrixXd (&bodyRla)[
       R.col(col).head(E) = (rl - fitRl.blend(p)).cwiseMax(-clipRl).cwiseMin(clipRl).cast<float>();
       R.col(col).tail(E) = (ra - fitRa.blend(p)).cwiseMax(-clipRa).cwiseMin(clipRa).cast<float>();
     });
-    for (auto& x : bodyRla) x.resize(0, 0);
     Xin = Xin.cwiseMax(static_cast<float>(-kMlpInputLimit))
               .cwiseMin(static_cast<float>(kMlpInputLimit));
     const int fitCols = nTrain + nMirror + nRest;
@@ -999,7 +981,6 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   }
 
   const EdgeGeodesicDistance distance(topo, templateV);
-  MatrixXd bodyRla[kModelKinds];
   for (int g = 0; g < kModelGroups; ++g) {
     const auto& go = o.groups[static_cast<std::size_t>(g)];
     const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
@@ -1048,13 +1029,7 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     }
   }
 
-  int originals = 0;
-  if (o.mlpHidden > 0) {
-    const auto t = Clock::now();
-    originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, templateV, o, bodyRla);
-    rep.rlaSeconds += secondsSince(t);
-  }
-  trainCorrection(m, topo, bodyRla, originals, o, rep.mlp);
+  trainCorrection(m, topo, data.subsets[kGroupBody], mlpMirrorMap(templateV, o), o, rep.mlp);
 
   m.jointNames = skeleton.names;
   m.jointParents = skeleton.parents;
@@ -1091,10 +1066,7 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
   if (m.numVertices() != topo.numVertices() || m.numEdges() != topo.numEdges())
     throw Error(data.dir + ": the model's mesh differs from the dataset's topology");
   TrainReport rep;
-  MatrixXd bodyRla[kModelKinds];
-  const int originals = bodyRlaForMlp(data.subsets[kGroupBody], topo, m.shapeMean, o, bodyRla);
-  rep.rlaSeconds = secondsSince(start);
-  trainCorrection(m, topo, bodyRla, originals, o, rep.mlp);
+  trainCorrection(m, topo, data.subsets[kGroupBody], mlpMirrorMap(m.shapeMean, o), o, rep.mlp);
   setPosePrior(m, data);
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
