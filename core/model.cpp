@@ -505,6 +505,7 @@ Points modelRestShape(const PanoManModel& model, const Eigen::VectorXd& alpha) {
 ReconstructorOptions modelReconstructorOptions() {
   ReconstructorOptions o;
   o.frameTolerance = 1e-4;
+  o.threads = 2;
   return o;
 }
 

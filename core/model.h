@@ -225,7 +225,9 @@ struct ModelTimings {
 /// than g's default 1e-9. Blended components are never exactly realisable, so g iterates; on 10
 /// projected held-out composite poses the looser stop moves vertices by 0.4 micrometres on
 /// average and 7 at most (against a 1e-10 solve), with 2.5 frame iterations per pose where 1e-5
-/// takes 3.3 — a thousandth of the model's own error for a quarter of g's time.
+/// takes 3.3 — a thousandth of the model's own error for a quarter of g's time. Two threads: the
+/// evaluator is the interactive path (sliders, drags, fits); callers that already run one
+/// evaluator per core should set threads to 1.
 ReconstructorOptions modelReconstructorOptions();
 
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest

@@ -5,9 +5,17 @@
 #include <Eigen/SVD>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -58,6 +66,115 @@ Mat3 nearestRotation(const Mat3& M) {
 
 using Frames = std::vector<Mat3, Eigen::aligned_allocator<Mat3>>;
 
+/// A CHOLMOD factorisation whose solves reuse their workspace (cholmod_solve2): g solves with
+/// the face-graph Laplacian six or more times per call, and a fresh 0.6 MB result per solve costs
+/// page faults that took longer than the solve.
+class ReusedCholmod : public Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<double>> {
+ public:
+  ReusedCholmod() = default;
+  ReusedCholmod(const ReusedCholmod&) = delete;
+  ReusedCholmod& operator=(const ReusedCholmod&) = delete;
+  ~ReusedCholmod() {
+    for (cholmod_dense** d : {&x_, &y_, &e_})
+      if (*d) cholmod_free_dense(d, &cholmod());
+  }
+  /// x = A^-1 b for b (n by 3, column-major); x is resized only when its shape differs.
+  void solveInto(const Eigen::Matrix<double, Eigen::Dynamic, 3>& b,
+                 Eigen::Matrix<double, Eigen::Dynamic, 3>& x) {
+    cholmod_dense B;
+    B.nrow = static_cast<size_t>(b.rows());
+    B.ncol = 3;
+    B.nzmax = B.d = B.nrow;
+    B.nzmax *= 3;
+    B.x = const_cast<double*>(b.data());
+    B.z = nullptr;
+    B.xtype = CHOLMOD_REAL;
+    B.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_solve2(CHOLMOD_A, m_cholmodFactor, &B, nullptr, &x_, nullptr, &y_, &e_, &cholmod()))
+      throw Error("reconstruction: the CHOLMOD solve failed");
+    x = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3>>(static_cast<const double*>(x_->x),
+                                                                  b.rows(), 3);
+  }
+
+ private:
+  cholmod_dense *x_ = nullptr, *y_ = nullptr, *e_ = nullptr;
+};
+
+/// One helper thread that runs part 1 of a two-part job while the caller runs part 0. g posts a
+/// few dozen jobs of 0.2-1 ms per call, so the helper spins a little (about 0.1 ms) for the next
+/// one before it sleeps, and the caller spins for the helper's part.
+class LoopHelper {
+ public:
+  LoopHelper() : thread_([this] { loop(); }) {}
+  ~LoopHelper() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+      posted_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  LoopHelper(const LoopHelper&) = delete;
+  LoopHelper& operator=(const LoopHelper&) = delete;
+
+  /// fn(1) on the helper, fn(0) here; returns when both are done, rethrowing the helper's
+  /// exception if it threw.
+  void run(const std::function<void(int)>& fn) {
+    job_ = &fn;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      posted_.fetch_add(1, std::memory_order_release);
+    }
+    wake_.notify_one();
+    std::exception_ptr mine;
+    try {
+      fn(0);
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    const unsigned want = posted_.load(std::memory_order_relaxed);
+    for (int spin = 0; finished_.load(std::memory_order_acquire) != want; ++spin)
+      if (spin > 2000) std::this_thread::yield();
+    job_ = nullptr;
+    if (mine) std::rethrow_exception(mine);
+    if (failure_) std::rethrow_exception(std::exchange(failure_, nullptr));
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::atomic<unsigned> posted_{0}, finished_{0};
+  const std::function<void(int)>* job_ = nullptr;
+  std::exception_ptr failure_;
+  bool stop_ = false;
+  std::thread thread_;
+
+  void loop() {
+    unsigned seen = 0;
+    for (;;) {
+      bool ready = false;
+      for (int spin = 0; spin < 20000 && !ready; ++spin)
+        ready = posted_.load(std::memory_order_acquire) != seen;
+      if (!ready) {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [&] { return posted_.load(std::memory_order_acquire) != seen; });
+      }
+      seen = posted_.load(std::memory_order_acquire);
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (stop_) return;
+      }
+      try {
+        (*job_)(1);
+      } catch (...) {
+        failure_ = std::current_exception();
+      }
+      finished_.store(seen, std::memory_order_release);
+    }
+  }
+};
+
 }  // namespace
 
 struct Reconstructor::Impl {
@@ -73,14 +190,20 @@ struct Reconstructor::Impl {
 
   // Scalar face-graph Laplacian without the root face (unknown index f - 1), and the vertex-graph
   // Laplacian weighted by faces per edge without the anchor vertex. Both depend only on topology.
-  Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<double>> faceSolver, vertexSolver;
+  ReusedCholmod faceSolver, vertexSolver;
   std::vector<int> vertexUnknown;  // vertex -> unknown index, -1 for the anchor
+
+  std::unique_ptr<LoopHelper> helper;  // options.threads == 2
+  // faceEdges(f, k) enters f's gradient with +1 when f is edgeFaces(e, 0), -1 otherwise.
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> faceEdgeSign;
 
   // Scratch reused across calls.
   Eigen::VectorXd length, angle;
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> edgeTorque;  // per edge: c_e
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> localTri;  // per face: |ab|, cx, cy
   Frames Q, R, trial, trial2;
   Eigen::Matrix<double, Eigen::Dynamic, 3> grad, precGrad, prevGrad, prevPrec, dir;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> solveIn, solveOut;  // right-hand sides and solutions
   ReconstructTimings timings;
 
   Impl(const Topology& t, const Points& x, const ReconstructorOptions& o, const std::string& what)
@@ -90,6 +213,14 @@ struct Reconstructor::Impl {
     buildTree();
     factorLaplacians();
     const int nf = topo.numFaces();
+    if (options.threads < 1 || options.threads > 2)
+      throw Error("reconstruction: threads must be 1 or 2, not " + std::to_string(options.threads));
+    if (options.threads == 2) helper = std::make_unique<LoopHelper>();
+    faceEdgeSign.resize(nf, 3);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k)
+        faceEdgeSign(f, k) = topo.edgeFaces()(topo.faceEdges()(f, k), 0) == f ? 1.0 : -1.0;
+    edgeTorque.resize(topo.numEdges(), 3);
     localTri.resize(nf, 3);
     Q.resize(topo.numEdges());
     trial.resize(nf);
@@ -172,6 +303,19 @@ struct Reconstructor::Impl {
       throw Error("vertex-graph Laplacian: factorisation failed");
   }
 
+  /// body(lo, hi, part) over [0, n) in two parts split at n / 2, on two threads with the helper;
+  /// the split is the same with one thread, so sums over parts round alike.
+  template <class Body>
+  void forRange(int n, const Body& body) {
+    const int mid = n / 2;
+    if (!helper) {
+      body(0, mid, 0);
+      body(mid, n, 1);
+      return;
+    }
+    helper->run([&](int part) { part ? body(mid, n, 1) : body(0, mid, 0); });
+  }
+
   void checkInput(const Eigen::VectorXd& v, const char* name) const {
     if (v.size() != topo.numEdges())
       throw Error(std::string(name) + " has " + std::to_string(v.size()) +
@@ -185,14 +329,16 @@ struct Reconstructor::Impl {
   void computeConnectionMaps() {
     const auto& F = topo.faces();
     const auto& FE = topo.faceEdges();
-    for (int f = 0; f < topo.numFaces(); ++f) {
-      const double lab = length[FE(f, 0)], lbc = length[FE(f, 1)], lca = length[FE(f, 2)];
-      const double cx = (lab * lab + lca * lca - lbc * lbc) / (2.0 * lab);
-      // Impossible triangles (noise) are flattened, never degenerate: keep a sliver of height.
-      const double floorH = 1e-6 * std::max({lab, lbc, lca});
-      const double cy = std::sqrt(std::max(lca * lca - cx * cx, floorH * floorH));
-      localTri.row(f) << lab, cx, cy;
-    }
+    forRange(topo.numFaces(), [&](int lo, int hi, int) {
+      for (int f = lo; f < hi; ++f) {
+        const double lab = length[FE(f, 0)], lbc = length[FE(f, 1)], lca = length[FE(f, 2)];
+        const double cx = (lab * lab + lca * lca - lbc * lbc) / (2.0 * lab);
+        // Impossible triangles (noise) are flattened, never degenerate: keep a sliver of height.
+        const double floorH = 1e-6 * std::max({lab, lbc, lca});
+        const double cy = std::sqrt(std::max(lca * lca - cx * cx, floorH * floorH));
+        localTri.row(f) << lab, cx, cy;
+      }
+    });
     auto corner = [&](int f, int v) -> Vec3 {
       const int k = F(f, 0) == v ? 0 : (F(f, 1) == v ? 1 : 2);
       if (k == 0) return Vec3::Zero();
@@ -202,52 +348,69 @@ struct Reconstructor::Impl {
     const auto& E = topo.edges();
     const auto& EF = topo.edgeFaces();
     const Vec3 zAxis = Vec3::UnitZ();
-    for (int e = 0; e < topo.numEdges(); ++e) {
-      const int f0 = EF(e, 0), f1 = EF(e, 1), v0 = E(e, 0), v1 = E(e, 1);
-      // Edge direction v0 -> v1 in each face's local frame; the normal of f1 is that of f0
-      // turned about the edge by the dihedral angle: n1 = Rot(t, a) n0.
-      const Vec3 t0 = (corner(f0, v1) - corner(f0, v0)).normalized();
-      const Vec3 t1 = (corner(f1, v1) - corner(f1, v0)).normalized();
-      const Vec3 n1 = Eigen::AngleAxisd(angle[e], t0) * zAxis;
-      Mat3 A, B;
-      A << t0, n1, t0.cross(n1);
-      B << t1, zAxis, t1.cross(zAxis);
-      Q[e] = A * B.transpose();  // f1's axes in f0's frame: R_f1 = R_f0 Q_e
-    }
+    forRange(topo.numEdges(), [&](int lo, int hi, int) {
+      for (int e = lo; e < hi; ++e) {
+        const int f0 = EF(e, 0), f1 = EF(e, 1), v0 = E(e, 0), v1 = E(e, 1);
+        // Edge direction v0 -> v1 in each face's local frame; the normal of f1 is that of f0
+        // turned about the edge by the dihedral angle: n1 = Rot(t, a) n0, which for t0 in the
+        // face's plane (t0 . z = 0) is cos(a) z + sin(a) t0 x z (Rodrigues).
+        const Vec3 t0 = (corner(f0, v1) - corner(f0, v0)).normalized();
+        const Vec3 t1 = (corner(f1, v1) - corner(f1, v0)).normalized();
+        const Vec3 n1 = std::cos(angle[e]) * zAxis + std::sin(angle[e]) * t0.cross(zAxis);
+        Mat3 A, B;
+        A << t0, n1, t0.cross(n1);
+        B << t1, zAxis, t1.cross(zAxis);
+        Q[e] = A * B.transpose();  // f1's axes in f0's frame: R_f1 = R_f0 Q_e
+      }
+    });
   }
 
   /// Frame energy of Appendix A, E = sum_e ||R_f0 Q_e - R_f1||_F^2 = sum_e (6 - 2 tr G_e) with
   /// G_e = R_f0 Q_e R_f1^T, and its gradient with respect to left rotations R_t <- exp([w_t]) R_t
   /// (#F by 3, row 0 zero: the root frame is fixed).
-  double frameEnergy(const Frames& frames,
-                     Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) const {
+  double frameEnergy(const Frames& frames, Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) {
     const auto& EF = topo.edgeFaces();
-    if (gradient) gradient->setZero(topo.numFaces(), 3);
-    double energy = 0;
-    for (int e = 0; e < topo.numEdges(); ++e) {
-      const Mat3 Ge = frames[EF(e, 0)] * Q[e] * frames[EF(e, 1)].transpose();
-      energy += (Ge - Mat3::Identity()).squaredNorm();  // = 6 - 2 tr G_e, without cancellation
-      if (!gradient) continue;
-      // d E / d w_f0 = 4 c_e and d E / d w_f1 = -4 c_e, c_e = vee(skew(G_e)).
-      const Eigen::RowVector3d c(2.0 * (Ge(2, 1) - Ge(1, 2)), 2.0 * (Ge(0, 2) - Ge(2, 0)),
-                                 2.0 * (Ge(1, 0) - Ge(0, 1)));
-      gradient->row(EF(e, 0)) += c;
-      gradient->row(EF(e, 1)) -= c;
+    double part[2] = {0, 0};
+    forRange(topo.numEdges(), [&](int lo, int hi, int k) {
+      double energy = 0;
+      for (int e = lo; e < hi; ++e) {
+        const Mat3 Ge = frames[EF(e, 0)] * Q[e] * frames[EF(e, 1)].transpose();
+        energy += (Ge - Mat3::Identity()).squaredNorm();  // = 6 - 2 tr G_e, without cancellation
+        if (!gradient) continue;
+        // d E / d w_f0 = 4 c_e and d E / d w_f1 = -4 c_e, c_e = vee(skew(G_e)).
+        edgeTorque.row(e) << 2.0 * (Ge(2, 1) - Ge(1, 2)), 2.0 * (Ge(0, 2) - Ge(2, 0)),
+            2.0 * (Ge(1, 0) - Ge(0, 1));
+      }
+      part[k] = energy;
+    });
+    if (gradient) {
+      // Each face gathers its three edges' terms (no two threads write one row).
+      const auto& FE = topo.faceEdges();
+      gradient->resize(topo.numFaces(), 3);
+      gradient->row(0).setZero();
+      forRange(topo.numFaces(), [&](int lo, int hi, int) {
+        for (int f = std::max(lo, 1); f < hi; ++f)
+          gradient->row(f) = faceEdgeSign(f, 0) * edgeTorque.row(FE(f, 0)) +
+                             faceEdgeSign(f, 1) * edgeTorque.row(FE(f, 1)) +
+                             faceEdgeSign(f, 2) * edgeTorque.row(FE(f, 2));
+      });
     }
-    if (gradient) gradient->row(0).setZero();
-    return energy;
+    return part[0] + part[1];
   }
 
   /// frames_t = exp([tau d_t]) base_t for every face but the root.
   void rotateFrames(const Frames& base, const Eigen::Matrix<double, Eigen::Dynamic, 3>& d,
-                    double tau, Frames& out) const {
+                    double tau, Frames& out) {
     out[0] = base[0];
-    for (int t = 1; t < topo.numFaces(); ++t) {
-      const Vec3 w = tau * d.row(t).transpose();
-      const double theta = w.norm();
-      out[t] = theta > 0 ? Mat3(Eigen::AngleAxisd(theta, w / theta).toRotationMatrix() * base[t])
-                         : base[t];
-    }
+    forRange(topo.numFaces(), [&](int lo, int hi, int) {
+      for (int t = std::max(lo, 1); t < hi; ++t) {
+        const Vec3 w = tau * d.row(t).transpose();
+        const double theta = w.norm();
+        out[t] = theta > 0
+                     ? Mat3(Eigen::AngleAxisd(theta, w / theta).toRotationMatrix() * base[t])
+                     : base[t];
+      }
+    });
   }
 
   /// Frames of Appendix A: argmin E over rotations with R_0 fixed. Start from frames propagated
@@ -267,7 +430,10 @@ struct Reconstructor::Impl {
                             Eigen::Matrix<double, Eigen::Dynamic, 3>& out) {
       out.resize(nf, 3);
       out.row(0).setZero();
-      out.bottomRows(nf - 1) = faceSolver.solve(0.25 * g.bottomRows(nf - 1));
+      solveIn.resize(nf - 1, 3);
+      solveIn = 0.25 * g.bottomRows(nf - 1);
+      faceSolver.solveInto(solveIn, solveOut);
+      out.bottomRows(nf - 1) = solveOut;
     };
     double energy = frameEnergy(R, &grad);
     precondition(grad, precGrad);
@@ -315,14 +481,17 @@ struct Reconstructor::Impl {
 
   /// Rounding drift only: the Gauss-Newton updates are exact rotations.
   void orthonormalise() {
-    for (int t = 1; t < topo.numFaces(); ++t) R[t] = nearestRotation(R[t]);
+    forRange(topo.numFaces(), [&](int lo, int hi, int) {
+      for (int t = std::max(lo, 1); t < hi; ++t) R[t] = nearestRotation(R[t]);
+    });
   }
 
   Points solvePositions() {
     const auto& F = topo.faces();
     const int nv = topo.numVertices();
-    Eigen::Matrix<double, Eigen::Dynamic, 3> rhs =
-        Eigen::Matrix<double, Eigen::Dynamic, 3>::Zero(nv - 1, 3);
+    Eigen::Matrix<double, Eigen::Dynamic, 3>& rhs = solveIn;
+    rhs.resize(nv - 1, 3);
+    rhs.setZero();
     const Vec3 anchor = rest.row(anchorVertex).transpose();
     for (int f = 0; f < topo.numFaces(); ++f) {
       const Vec3 A = Vec3::Zero(), B(localTri(f, 0), 0, 0), C(localTri(f, 1), localTri(f, 2), 0);
@@ -342,7 +511,8 @@ struct Reconstructor::Impl {
         }
       }
     }
-    const Eigen::Matrix<double, Eigen::Dynamic, 3> x = vertexSolver.solve(rhs);
+    vertexSolver.solveInto(rhs, solveOut);
+    const Eigen::Matrix<double, Eigen::Dynamic, 3>& x = solveOut;
     Points V(nv, 3);
     for (int v = 0; v < nv; ++v) {
       if (vertexUnknown[v] < 0)

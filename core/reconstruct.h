@@ -39,6 +39,10 @@ struct ReconstructTimings {
 struct ReconstructorOptions {
   int maxFrameIterations = 200;  ///< nonlinear CG step cap for inconsistent input
   double frameTolerance = 1e-9;  ///< stop when the frame-energy gradient's max-abs is below
+  /// 1 or 2: with 2, a helper thread of the reconstructor takes half of every per-edge and
+  /// per-face loop (for the interactive paths; leave 1 where callers already run one g per core).
+  /// The result does not depend on it: both split each loop at the same place.
+  int threads = 1;
 };
 
 /// Reusable g for one topology and rest shape (STYLE.md item 2): build once, call many times.

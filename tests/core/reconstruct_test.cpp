@@ -116,3 +116,29 @@ TEST(Reconstruct, SetRestMatchesAFreshReconstructor) {
   EXPECT_THROW(g.setRest(bad), Error);
   EXPECT_EQ(g.reconstruct(x), fresh.reconstruct(x));  // the previous rest stays
 }
+
+TEST(Reconstruct, TwoThreadsGiveTheSameBitsAsOneAndBadCountsAreRejected) {
+  Limb l;
+  ReconstructorOptions one, two;
+  two.threads = 2;
+  Reconstructor g1(l.topo, l.mesh.V, one), g2(l.topo, l.mesh.V, two);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-2e-2, 2e-2);
+  const Rla clean = computeRla(l.topo, l.mesh.V, testmesh::bendAndTwist(l.mesh.V, 1.2, 0.8));
+  for (int run = 0; run < 3; ++run) {
+    Rla noisy = clean;  // unrealisable: the frame solve iterates, every parallel loop runs
+    for (Eigen::Index e = 0; e < noisy.rl.size(); ++e) {
+      noisy.rl[e] += u(rng);
+      noisy.ra[e] += u(rng);
+    }
+    const Points a = g1.reconstruct(noisy), b = g2.reconstruct(noisy);
+    EXPECT_GT(g1.lastTimings().frame_iterations, 0);
+    EXPECT_EQ(g1.lastTimings().frame_iterations, g2.lastTimings().frame_iterations);
+    EXPECT_EQ(a, b);
+  }
+  for (int bad : {0, 3, -1}) {
+    ReconstructorOptions o;
+    o.threads = bad;
+    EXPECT_THROW(Reconstructor(l.topo, l.mesh.V, o), Error);
+  }
+}
