@@ -101,9 +101,16 @@ class ReusedCholmod : public Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<do
 };
 
 /// One helper thread that runs part 1 of a two-part job while the caller runs part 0. g posts a
-/// few dozen jobs of 0.2-1 ms per call, so the helper spins a little (about 0.1 ms) for the next
-/// one before it sleeps, and the caller spins for the helper's part.
+/// few dozen jobs of 0.2-1 ms per call, so the helper spins (up to 2 ms) for the next one before
+/// it sleeps, and the caller spins for the helper's part.
 class LoopHelper {
+  static constexpr int kSpins = 20000;
+  static void cpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();  // lets the other hardware thread of the core run
+#endif
+  }
+
  public:
   LoopHelper() : thread_([this] { loop(); }) {}
   ~LoopHelper() {
@@ -134,8 +141,10 @@ class LoopHelper {
       mine = std::current_exception();
     }
     const unsigned want = posted_.load(std::memory_order_relaxed);
-    for (int spin = 0; finished_.load(std::memory_order_acquire) != want; ++spin)
+    for (int spin = 0; finished_.load(std::memory_order_acquire) != want; ++spin) {
+      cpuRelax();
       if (spin > 2000) std::this_thread::yield();
+    }
     job_ = nullptr;
     if (mine) std::rethrow_exception(mine);
     if (failure_) std::rethrow_exception(std::exchange(failure_, nullptr));
@@ -154,8 +163,10 @@ class LoopHelper {
     unsigned seen = 0;
     for (;;) {
       bool ready = false;
-      for (int spin = 0; spin < 20000 && !ready; ++spin)
+      for (int spin = 0; spin < kSpins && !ready; ++spin) {
+        cpuRelax();
         ready = posted_.load(std::memory_order_acquire) != seen;
+      }
       if (!ready) {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return posted_.load(std::memory_order_acquire) != seen; });
