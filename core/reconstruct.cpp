@@ -100,9 +100,12 @@ class ReusedCholmod : public Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<do
   cholmod_dense *x_ = nullptr, *y_ = nullptr, *e_ = nullptr;
 };
 
-/// One helper thread that runs part 1 of a two-part job while the caller runs part 0. g posts a
-/// few dozen jobs of 0.2-1 ms per call, so the helper spins (up to 2 ms) for the next one before
-/// it sleeps, and the caller spins for the helper's part.
+/// One helper thread for two-part jobs: the caller runs part 0, the helper part 1 — unless the
+/// caller finishes its part before the helper has claimed the other, in which case the caller runs
+/// it too (on a loaded machine the helper may not get a core in time; nobody waits for it). g posts
+/// a few dozen jobs of 0.2-1 ms per call, so the helper spins for the next one (kSpins pauses, a
+/// fraction of a millisecond) before it sleeps. Spinning for 2 ms instead made g slower: the
+/// spinning thread takes the core's resources from the caller's serial parts.
 class LoopHelper {
   static constexpr int kSpins = 20000;
   static void cpuRelax() {
@@ -125,13 +128,14 @@ class LoopHelper {
   LoopHelper(const LoopHelper&) = delete;
   LoopHelper& operator=(const LoopHelper&) = delete;
 
-  /// fn(1) on the helper, fn(0) here; returns when both are done, rethrowing the helper's
-  /// exception if it threw.
+  /// fn(0) and fn(1), one on each thread when the helper is ready in time; returns when both
+  /// are done, rethrowing the first exception either threw.
   void run(const std::function<void(int)>& fn) {
     job_ = &fn;
+    unsigned job;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      posted_.fetch_add(1, std::memory_order_release);
+      job = posted_.fetch_add(1, std::memory_order_release) + 1;
     }
     wake_.notify_one();
     std::exception_ptr mine;
@@ -140,20 +144,31 @@ class LoopHelper {
     } catch (...) {
       mine = std::current_exception();
     }
-    const unsigned want = posted_.load(std::memory_order_relaxed);
-    for (int spin = 0; finished_.load(std::memory_order_acquire) != want; ++spin) {
-      cpuRelax();
-      if (spin > 2000) std::this_thread::yield();
+    unsigned previous = job - 1;
+    if (claimed_.compare_exchange_strong(previous, job, std::memory_order_acq_rel)) {
+      try {
+        fn(1);  // the helper did not get to it
+      } catch (...) {
+        if (!mine) mine = std::current_exception();
+      }
+    } else {
+      for (int spin = 0; finished_.load(std::memory_order_acquire) != job; ++spin) {
+        cpuRelax();
+        if (spin > 2000) std::this_thread::yield();
+      }
+      if (!mine && failure_) mine = failure_;
+      failure_ = nullptr;
     }
     job_ = nullptr;
     if (mine) std::rethrow_exception(mine);
-    if (failure_) std::rethrow_exception(std::exchange(failure_, nullptr));
   }
 
  private:
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::atomic<unsigned> posted_{0}, finished_{0};
+  // Job numbers: posted_ the last posted, claimed_ the last whose part 1 was claimed (by either
+  // thread), finished_ the last the helper finished.
+  std::atomic<unsigned> posted_{0}, claimed_{0}, finished_{0};
   const std::function<void(int)>* job_ = nullptr;
   std::exception_ptr failure_;
   bool stop_ = false;
@@ -171,11 +186,14 @@ class LoopHelper {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [&] { return posted_.load(std::memory_order_acquire) != seen; });
       }
-      seen = posted_.load(std::memory_order_acquire);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         if (stop_) return;
+        seen = posted_.load(std::memory_order_acquire);
       }
+      unsigned previous = seen - 1;
+      if (!claimed_.compare_exchange_strong(previous, seen, std::memory_order_acq_rel))
+        continue;  // the caller ran part 1 itself
       try {
         (*job_)(1);
       } catch (...) {

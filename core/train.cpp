@@ -446,12 +446,12 @@ void trainCorrection(PanoManModel& m, const Topology& topo, const DatasetSubset&
     MatrixXf Xin = MatrixXf::Zero(2 * K, cols), R = MatrixXf::Zero(2 * E, cols);
     parallelFor(N + nMirror, o.threads, "mlp data", o.progress, [&](int j) {
       // j < nTrain: training sample j; then validation; then the mirrored training samples.
-      const bool mirrored = j >= N;
-      const int k = mirrored ? j - N : j;
+      const bool isMirror = j >= N;
+      const int k = isMirror ? j - N : j;
       const int i = order[static_cast<std::size_t>(k)];
-      const int col = mirrored ? nTrain + k : (k < nTrain ? k : k + nMirror + nRest);
-      const Rla r = mirrored ? computeRla(topo, panoman::mirrored(body.restOf(i, nv), mirror),
-                                          panoman::mirrored(body.sample(i, nv), mirror))
+      const int col = isMirror ? nTrain + k : (k < nTrain ? k : k + nMirror + nRest);
+      const Rla r = isMirror ? computeRla(topo, mirrored(body.restOf(i, nv), mirror),
+                                          mirrored(body.sample(i, nv), mirror))
                              : computeRla(topo, body.restOf(i, nv), body.sample(i, nv));
       const VectorXd& rl = r.rl;
       const VectorXd& ra = r.ra;
