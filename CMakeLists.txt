@@ -13,17 +13,20 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(PANOMAN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PANOMAN_WERROR "Treat warnings as errors" OFF)
-# libFuzzer targets of the file readers (tests/fuzz, scripts/fuzz.sh): clang only; builds core,
-# render_math, editor_model and the fuzz targets, with ASan and UBSan — not the programs, not
-# the tests.
-option(PANOMAN_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; nothing else)" OFF)
+# The sanitizer build, shared by fuzzing and the sanitizer suite (scripts/fuzz.sh,
+# scripts/sanitize.sh): clang only; builds core, render_math, editor_model, the libFuzzer
+# targets of the file readers (tests/fuzz) and, with PANOMAN_BUILD_TESTS, the unit tests
+# (panoman_unit_tests), all with ASan and UBSan — not the programs, not the GL code, not the
+# end-to-end tests. One compilation of the library serves both.
+option(PANOMAN_FUZZ "Build the sanitizer build: fuzz targets and unit tests (clang)" OFF)
 if(PANOMAN_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "PANOMAN_FUZZ needs clang (found ${CMAKE_CXX_COMPILER_ID}); configure "
       "with CC=clang CXX=clang++, as scripts/fuzz.sh does")
   endif()
   # Every object is instrumented for coverage and the sanitizers; only the fuzz targets link
-  # libFuzzer's main (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt). A sanitizer report aborts.
+  # libFuzzer's main (-fsanitize=fuzzer, tests/fuzz/CMakeLists.txt); in the unit tests the
+  # coverage hooks are the sanitizer runtime's no-ops. A sanitizer report aborts.
   add_compile_options(-fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
     -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
@@ -80,6 +83,10 @@ if(PANOMAN_FUZZ)
   add_subdirectory(render)
   add_subdirectory(app/editor)
   add_subdirectory(tests/fuzz)
+  if(PANOMAN_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+  endif()
   return()
 endif()
 add_subdirectory(third_party)

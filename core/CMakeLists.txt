@@ -1,15 +1,5 @@
 # The model library. It links no GL, GLFW or ImGui (STYLE.md item 1).
 file(GLOB PANOMAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(PANOMAN_FUZZ)
-  # The fuzz targets (tests/fuzz) link only the readers and what those call: compiling just these
-  # (12 of the library's files) halves the instrumented build. When a reader comes to call into
-  # another file, the fuzz build's link error names the symbol; add its file here.
-  set(PANOMAN_CORE_SOURCES)
-  foreach(name atomic_file bvh fit_targets gltf_io mesh_io model npz reconstruct rla
-      template_mesh topology vertex_normals)
-    list(APPEND PANOMAN_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
-  endforeach()
-endif()
 add_library(core STATIC ${PANOMAN_CORE_SOURCES})
 target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(core

@@ -2,27 +2,32 @@
 # Builds the libFuzzer targets of tests/fuzz (clang, ASan + UBSan) in build-fuzz/ and runs each
 # on a copy of its seed corpus (the repository stays clean) for SECONDS_PER_TARGET seconds
 # (default 60) or, with --runs N, until N executions or SECONDS_PER_TARGET, whichever comes
-# first. Prints one line per target (executions, final corpus; with --runs, whether it reached
-# N); exits 1 if any target found a crash, a leak, a hang or a sanitizer report (its log and the
-# input that did it are in build-fuzz/fuzz/<target>/). At most 10 x SECONDS_PER_TARGET /
-# FUZZ_PARALLEL plus the build (9 targets; model gets twice the time).
-# Usage: scripts/fuzz.sh [--runs N] [SECONDS_PER_TARGET]
+# first. With --budget S the whole fuzzing takes about S seconds of wall time instead: each
+# target's share of S x FUZZ_PARALLEL (model gets twice the others'). Prints one line per target
+# (executions, final corpus; with --runs, whether it reached N); exits 1 if any target found a
+# crash, a leak, a hang or a sanitizer report (its log and the input that did it are in
+# build-fuzz/fuzz/<target>/). At most 10 x SECONDS_PER_TARGET / FUZZ_PARALLEL plus the build
+# (9 targets; model gets twice the time).
+# build-fuzz/ is the shared sanitizer build: after scripts/sanitize.sh (which builds the fuzz
+# targets with the unit tests) nothing is compiled again.
+# Usage: scripts/fuzz.sh [--runs N] [--budget S | SECONDS_PER_TARGET]
 #   FUZZ_JOBS=N      build jobs (default: the number of CPUs)
 #   FUZZ_PARALLEL=N  targets fuzzed at the same time (default: the number of CPUs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/fuzz.sh [--runs N] [SECONDS_PER_TARGET]  (whole numbers > 0)"
+usage="usage: scripts/fuzz.sh [--runs N] [--budget S | SECONDS_PER_TARGET]  (whole numbers > 0)"
+whole() { [[ "$1" =~ ^[1-9][0-9]*$ ]]; }
 runs=0
-if [[ "${1:-}" == --runs ]]; then
-  runs="${2:-}"
-  if ! [[ "$runs" =~ ^[1-9][0-9]*$ ]]; then
-    echo "$usage" >&2
-    exit 2
-  fi
-  shift 2
-fi
-seconds="${1:-60}"
-if ! [[ "$seconds" =~ ^[1-9][0-9]*$ ]] || [[ $# -gt 1 ]]; then
+budget=0
+seconds=""
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --runs) whole "${2:-}" || { echo "$usage" >&2; exit 2; }; runs=$2; shift 2 ;;
+    --budget) whole "${2:-}" || { echo "$usage" >&2; exit 2; }; budget=$2; shift 2 ;;
+    *) { whole "$1" && [[ -z $seconds ]]; } || { echo "$usage" >&2; exit 2; }; seconds=$1; shift ;;
+  esac
+done
+if [[ $budget -gt 0 && -n $seconds ]]; then
   echo "$usage" >&2
   exit 2
 fi
@@ -32,17 +37,27 @@ if ! [[ "$parallel" =~ ^[1-9][0-9]*$ ]]; then
   echo "error: FUZZ_PARALLEL must be a whole number > 0, not '$parallel'" >&2
   exit 2
 fi
+units=10  # 9 targets, model counts twice (the targets list below)
+if [[ $budget -gt 0 ]]; then
+  seconds=$(( budget * parallel / units ))
+  [[ $seconds -ge 1 ]] || seconds=1
+fi
+seconds=${seconds:-60}
 
 scripts/install-deps.sh --fuzz
 mkdir -p build-fuzz
 # -O2 with line tables only (-g1): reports get file:line, and the build is a quarter faster
 # than with full debug information.
 optimise="-O2 -g1 -DNDEBUG"
+# A new build-fuzz/ gets no unit tests (they need GoogleTest and Node.js); one that
+# scripts/sanitize.sh configured keeps them, and its objects are reused as they are.
+tests=()
+[[ -f build-fuzz/CMakeCache.txt ]] || tests=(-DPANOMAN_BUILD_TESTS=OFF)
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$optimise" -DCMAKE_C_FLAGS_RELWITHDEBINFO="$optimise" \
-  -DPANOMAN_FUZZ=ON >build-fuzz/configure.log
+  -DPANOMAN_FUZZ=ON "${tests[@]}" >build-fuzz/configure.log
 echo "Building the fuzz targets (build-fuzz/build.log)"
-if ! cmake --build build-fuzz -j"$jobs" >build-fuzz/build.log 2>&1; then
+if ! cmake --build build-fuzz -j"$jobs" --target fuzz_targets >build-fuzz/build.log 2>&1; then
   tail -n 30 build-fuzz/build.log >&2
   echo "error: the fuzz build failed; see build-fuzz/build.log" >&2
   exit 1

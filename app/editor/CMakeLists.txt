@@ -1,16 +1,13 @@
 # editor_model: the editor's state, document, worker, files and script — GL-free, so the tests
 # link it. panoman-editor: the program (GLFW, Dear ImGui, OpenGL through render/).
 find_package(Threads REQUIRED)
-if(PANOMAN_FUZZ)  # the session and script readers only (core/CMakeLists.txt says why)
-  add_library(editor_model STATIC session_file.cpp editor_script.cpp)
-else()
-  add_library(editor_model STATIC editor_doc.cpp session_file.cpp mesh_worker.cpp
-    editor_script.cpp editor_app.cpp)
-endif()
+# GL-free: the fuzz targets of the session and script readers and the unit tests link it.
+add_library(editor_model STATIC editor_doc.cpp session_file.cpp mesh_worker.cpp
+  editor_script.cpp editor_app.cpp)
 target_link_libraries(editor_model PUBLIC core render_math nlohmann_json::nlohmann_json
   Threads::Threads)
 if(PANOMAN_FUZZ)
-  return()  # the fuzz build needs only editor_model (the session and script readers)
+  return()  # the sanitizer build needs only editor_model
 endif()
 
 add_executable(panoman-editor editor_main.cpp editor_ui.cpp)

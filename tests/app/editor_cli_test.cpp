@@ -18,6 +18,7 @@
 #include "core/gltf_io.h"
 #include "core/mesh_io.h"
 #include "core/model.h"
+#include "tests/support/display.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"
@@ -28,21 +29,19 @@ using testproc::shellQuoted;
 
 namespace {
 
-const char* kXvfb = "xvfb-run -a -s '-screen 0 1024x768x24' ";
-
 testproc::Result run(const std::string& command, const fs::path& dir) {
   static int n = 0;
   return testproc::run(command, dir / ("proc" + std::to_string(n++)));
 }
 
 std::string editorCommand(const std::string& args) {
-  return std::string(kXvfb) + shellQuoted(PANOMAN_EDITOR) + " " + args;
+  return testdisplay::displayPrefix() + shellQuoted(PANOMAN_EDITOR) + " " + args;
 }
 
 void expectOneLineError(const testproc::Result& r, const std::vector<std::string>& parts) {
   EXPECT_EQ(r.exitCode, 2) << r.err;
   const std::string err = r.err;
-  // xvfb-run adds nothing to stderr; the editor's message is one line.
+  // The editor's message is one line (the editor runs against the test run's Xvfb directly).
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   for (const auto& p : parts) EXPECT_NE(err.find(p), std::string::npos) << p << " in " << err;
 }

@@ -14,3 +14,11 @@ target_link_libraries(editor_script_fuzz PRIVATE editor_model)
 # writers; run by hand when a format changes: build-fuzz/bin/panoman_fuzz_seeds tests/fuzz/corpus
 add_executable(panoman_fuzz_seeds make_seeds.cpp)
 target_link_libraries(panoman_fuzz_seeds PRIVATE core)
+
+# `cmake --build build-fuzz --target fuzz_targets` (scripts/fuzz.sh): the targets and the seed
+# writer, without the unit tests the shared sanitizer build may also hold.
+add_custom_target(fuzz_targets)
+foreach(name IN LISTS PANOMAN_FUZZ_TARGETS)
+  add_dependencies(fuzz_targets ${name}_fuzz)
+endforeach()
+add_dependencies(fuzz_targets panoman_fuzz_seeds)
