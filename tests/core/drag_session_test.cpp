@@ -18,6 +18,7 @@
 #include "core/skeleton.h"
 #include "core/template_mesh.h"
 #include "tests/support/files.h"
+#include "tests/support/sanitizer.h"
 #include "tests/support/test_meshes.h"
 
 namespace panoman {
@@ -25,11 +26,7 @@ namespace {
 
 // Time budgets buy work: the sanitizer build (scripts/sanitize.sh; ASan + UBSan, -O2) evaluates
 // the energy about 10x slower, so it gets 10x the budgets for the same work per update.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr double kSlowdown = 10;
-#else
-constexpr double kSlowdown = 1;
-#endif
+constexpr double kSlowdown = testsan::kAddressSanitizer ? 10 : 1;
 constexpr double kBudgetMs = 20 * kSlowdown;  // per update; tests assert no timing
 constexpr double kFrameMs = 30 * kSlowdown;   // an editor frame's budget
 
