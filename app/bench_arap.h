@@ -1,13 +1,13 @@
 #pragma once
 // CGAL's as-rigid-as-possible deformation (Surface_mesh_deformation, spokes and rims) as a peer of
-// core/drag_session.h in `panoman bench`. CGAL compiles slowly, so it lives in this one
+// core/solve/drag_session.h in `panoman bench`. CGAL compiles slowly, so it lives in this one
 // translation unit (app/bench_arap.cpp); without CGAL (Debian's libcgal-dev) it reports why.
 
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
-#include "core/mesh.h"
+#include "core/geometry/mesh.h"
 
 namespace panoman::app {
 

@@ -6,10 +6,10 @@
 #include <nlohmann/json.hpp>
 
 #include "app/bench_arap.h"
-#include "core/drag_session.h"
-#include "core/model.h"
-#include "core/shell_solver.h"
-#include "core/template_rig.h"
+#include "core/model/model.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/drag_session.h"
+#include "core/solve/shell_solver.h"
 
 namespace panoman::app {
 

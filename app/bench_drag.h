@@ -1,6 +1,6 @@
 #pragma once
-// The drag benchmark of `panoman bench`: core/drag_session.h on the built-in model, with CGAL's
-// ARAP (app/bench_arap.h) on the same mesh and handles as a peer.
+// The drag benchmark of `panoman bench`: core/solve/drag_session.h on the built-in model, with
+// CGAL's ARAP (app/bench_arap.h) on the same mesh and handles as a peer.
 
 #include <nlohmann/json_fwd.hpp>
 #include <string>

@@ -6,12 +6,12 @@
 #include <functional>
 
 #include "app/progress.h"
-#include "core/atomic_file.h"
-#include "core/component_curve.h"
-#include "core/dataset.h"
-#include "core/error.h"
-#include "core/model.h"
-#include "core/plot.h"
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
+#include "core/io/dataset.h"
+#include "core/io/plot.h"
+#include "core/model/component_curve.h"
+#include "core/model/model.h"
 
 namespace panoman::app {
 

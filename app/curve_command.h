@@ -1,13 +1,13 @@
 #pragma once
 // `panoman component-curve`: held-out reconstruction error against component count for one
-// group (the paper's Fig. 7, core/component_curve.h), as a CSV and optionally a PNG chart. Bad
-// input throws panoman::Error with a one-line message before anything is written; main() prints
+// group (the paper's Fig. 7, core/model/component_curve.h), as a CSV and optionally a PNG chart.
+// Bad input throws panoman::Error with a one-line message before anything is written; main() prints
 // it and exits with code 2.
 
 #include <string>
 #include <vector>
 
-#include "core/template_mesh.h"
+#include "core/io/template_mesh.h"
 
 namespace CLI {
 class App;

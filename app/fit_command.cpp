@@ -9,14 +9,14 @@
 
 #include "app/model_commands.h"
 #include "app/progress.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
-#include "core/face_landmarks.h"
-#include "core/feature_points.h"
-#include "core/fit.h"
-#include "core/fit_eval.h"
-#include "core/mesh_io.h"
-#include "core/template_rig.h"
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
+#include "core/io/mesh_io.h"
+#include "core/rig/face_landmarks.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/feature_points.h"
+#include "core/solve/fit.h"
+#include "core/solve/fit_eval.h"
 
 namespace panoman::app {
 

@@ -1,13 +1,13 @@
 #pragma once
-// `panoman fit`: the model fitted to constraints (core/fit.h), and the fitting evaluation and
+// `panoman fit`: the model fitted to constraints (core/solve/fit.h), and the fitting evaluation and
 // benchmark (`panoman eval --fit`, `fit_s` in `panoman bench`). Bad input throws panoman::Error
 // with a one-line message before anything is written; main() prints it and exits with code 2.
 #include <cstdint>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
-#include "core/fit.h"
+#include "core/solve/fit.h"
 
-#include "core/template_mesh.h"
+#include "core/io/template_mesh.h"
 
 namespace CLI {
 class App;
@@ -31,7 +31,7 @@ struct FitArgs {
 CLI::App* addFitCommand(CLI::App& app, FitArgs& args);
 void runFit(const FitArgs& args);
 
-/// `panoman eval --fit`: fits held-out poses from the 127 feature points (core/fit_eval.h).
+/// `panoman eval --fit`: fits held-out poses from the 127 feature points (core/solve/fit_eval.h).
 void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
                 std::uint64_t seed, int threads, const FitOptions& options = {});
 

@@ -1,20 +1,32 @@
-# The model library. It links no GL, GLFW or ImGui (STYLE.md item 1).
-file(GLOB PANOMAN_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(PANOMAN_FUZZ)
-  # The fuzz targets (tests/fuzz) link only the readers and what those call: compiling just these
-  # (12 of the library's files) halves the instrumented build. When a reader comes to call into
-  # another file, the fuzz build's link error names the symbol; add its file here.
-  set(PANOMAN_CORE_SOURCES)
-  foreach(name atomic_file bvh fit_targets gltf_io mesh_io model npz reconstruct rla
-      template_mesh topology vertex_normals)
-    list(APPEND PANOMAN_CORE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
-  endforeach()
-endif()
-add_library(core STATIC ${PANOMAN_CORE_SOURCES})
-target_include_directories(core PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(core
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE libzip::zip pugixml::pugixml SuiteSparse::CHOLMOD stb::headers tinygltf::headers
-          BLAS::BLAS)
-target_compile_definitions(core PRIVATE PANOMAN_SOURCE_ASSETS="${PROJECT_SOURCE_DIR}/assets"
-  PANOMAN_BUILTIN_MODEL="${PROJECT_BINARY_DIR}/share/panoman/panoman-model.npz")
+# The model library, in layers (core/README.md). Each sub-folder is one library that links only
+# the layers below it; check_layers.cmake fails the build when an #include points up. No layer
+# links GL, GLFW or ImGui (STYLE.md item 1). The fuzz build builds every layer too.
+add_subdirectory(base)
+add_subdirectory(geometry)
+add_subdirectory(io)
+add_subdirectory(rig)
+add_subdirectory(model)
+add_subdirectory(solve)
+add_subdirectory(data)
+
+# `core`: all the layers, for app/, render/ and the tests.
+add_library(core INTERFACE)
+target_link_libraries(core INTERFACE panoman_base panoman_geometry panoman_io panoman_rig
+  panoman_model panoman_solve panoman_data)
+
+# The layering check runs at build time (and again whenever a file of core/ changes); every layer
+# depends on it, so a violation stops the build before core compiles.
+file(GLOB_RECURSE PANOMAN_CORE_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+set(PANOMAN_LAYERS_STAMP ${CMAKE_CURRENT_BINARY_DIR}/layers.checked)
+add_custom_command(OUTPUT ${PANOMAN_LAYERS_STAMP}
+  COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMAND ${CMAKE_COMMAND} -E touch ${PANOMAN_LAYERS_STAMP}
+  DEPENDS ${PANOMAN_CORE_FILES} ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake
+  COMMENT "Checking the layers of core/"
+  VERBATIM)
+add_custom_target(core_layers ALL DEPENDS ${PANOMAN_LAYERS_STAMP})
+foreach(layer geometry io rig model solve data)
+  add_dependencies(panoman_${layer} core_layers)
+endforeach()

@@ -4,7 +4,7 @@
 #include <optional>
 #include <vector>
 
-#include "core/mesh.h"
+#include "core/geometry/mesh.h"
 #include "render/camera.h"
 
 namespace panoman::render {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 
-#include "core/error.h"
+#include "core/base/error.h"
 
 namespace panoman::render {
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "core/mesh.h"
-#include "core/mesh_image.h"
+#include "core/geometry/mesh.h"
+#include "core/io/mesh_image.h"
 #include "render/camera.h"
 #include "render/gl_objects.h"
 

@@ -6,7 +6,7 @@ find_program(NODE_EXECUTABLE node REQUIRED)
 
 # Unit tests mirror core/ (tests/core/<module>_test.cpp); end-to-end tests run the real programs.
 file(GLOB PANOMAN_TEST_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/*/*_test.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/render/*_test.cpp)
 add_executable(panoman_tests ${PANOMAN_TEST_SOURCES})
@@ -25,3 +25,4 @@ target_compile_definitions(panoman_tests PRIVATE
 add_dependencies(panoman_tests panoman panoman-editor)
 gtest_discover_tests(panoman_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
   ENVIRONMENT "OMP_THREAD_LIMIT=1;GLIBC_TUNABLES=glibc.malloc.hugetlb=1")
+add_test(NAME CoreLayering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/layering -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/layering_test.cmake)

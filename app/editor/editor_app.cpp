@@ -8,9 +8,9 @@
 #include <sstream>
 
 #include "app/editor/session_file.h"
-#include "core/error.h"
-#include "core/gltf_io.h"
-#include "core/mesh_io.h"
+#include "core/base/error.h"
+#include "core/io/gltf_io.h"
+#include "core/io/mesh_io.h"
 #include "render/picking.h"
 
 namespace panoman::editor {

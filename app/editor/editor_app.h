@@ -12,8 +12,8 @@
 #include "app/editor/editor_doc.h"
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
-#include "core/mesh_image.h"
-#include "core/model.h"
+#include "core/io/mesh_image.h"
+#include "core/model/model.h"
 #include "render/camera.h"
 
 namespace panoman::editor {

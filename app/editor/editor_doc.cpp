@@ -1,7 +1,7 @@
 #include "app/editor/editor_doc.h"
 
-#include "core/error.h"
-#include "core/fit.h"
+#include "core/base/error.h"
+#include "core/solve/fit.h"
 
 namespace panoman::editor {
 

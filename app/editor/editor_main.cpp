@@ -19,11 +19,11 @@
 #include "app/editor/editor_app.h"
 #include "app/editor/editor_script.h"
 #include "app/omp_limit.h"
-#include "core/atomic_file.h"
-#include "core/error.h"
-#include "core/mesh_image.h"
-#include "core/template_rig.h"
-#include "core/vertex_normals.h"
+#include "core/base/error.h"
+#include "core/geometry/vertex_normals.h"
+#include "core/io/atomic_file.h"
+#include "core/io/mesh_image.h"
+#include "core/rig/template_rig.h"
 #include "render/renderer.h"
 
 #if defined(__SANITIZE_ADDRESS__)

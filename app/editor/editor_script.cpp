@@ -5,8 +5,8 @@
 #include <set>
 #include <sstream>
 
-#include "core/error.h"
-#include "core/message_text.h"
+#include "core/base/error.h"
+#include "core/base/message_text.h"
 
 namespace panoman::editor {
 

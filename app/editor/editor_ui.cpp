@@ -10,7 +10,7 @@
 #include <random>
 
 #include "app/editor/editor_app.h"
-#include "core/error.h"
+#include "core/base/error.h"
 #include "render/picking.h"
 
 namespace panoman::editor {

@@ -3,10 +3,10 @@
 #include <chrono>
 #include <cmath>
 
-#include "core/error.h"
-#include "core/fit.h"
-#include "core/mesh_measure.h"
-#include "core/vertex_normals.h"
+#include "core/base/error.h"
+#include "core/geometry/mesh_measure.h"
+#include "core/geometry/vertex_normals.h"
+#include "core/solve/fit.h"
 
 namespace panoman::editor {
 

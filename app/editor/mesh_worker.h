@@ -5,7 +5,7 @@
 //
 // Protocol: the UI submits the latest request whenever the document changes (a newer request
 // replaces one not yet started); the worker evaluates g(alpha, beta) when the parameters changed
-// and, when there are handles, runs a DragSession (core/drag_session.h) on that guidance with
+// and, when there are handles, runs a DragSession (core/solve/drag_session.h) on that guidance with
 // every handle as a moving handle at its target and the anchors pinned: update() steps of at
 // most `stepBudget_ms` each, publishing the mesh after each, until the solver converges or
 // `maxUpdates` steps have run; then, if the request asks for it (the mouse was released),
@@ -18,8 +18,8 @@
 //
 // A request whose evaluation or solve fails (non-finite parameters, a non-finite mesh, or an
 // evaluation that folds more than kFitMaxFolds of the triangles against the rest shape,
-// core/mesh_measure.h) publishes an error and the last good mesh: the editor never draws NaN or
-// a crumpled body. (The drag session itself never folds a hinge, core/drag_session.h.)
+// core/geometry/mesh_measure.h) publishes an error and the last good mesh: the editor never draws
+// NaN or a crumpled body. (The drag session itself never folds a hinge, core/solve/drag_session.h.)
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -31,8 +31,8 @@
 #include <vector>
 
 #include "app/editor/editor_doc.h"
-#include "core/drag_session.h"
-#include "core/model.h"
+#include "core/model/model.h"
+#include "core/solve/drag_session.h"
 
 namespace panoman::editor {
 

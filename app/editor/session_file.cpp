@@ -6,8 +6,8 @@
 #include <sstream>
 #include <utility>
 
-#include "core/atomic_file.h"
-#include "core/error.h"
+#include "core/base/error.h"
+#include "core/io/atomic_file.h"
 
 namespace panoman::editor {
 

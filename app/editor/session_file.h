@@ -7,7 +7,7 @@
 //    "camera": {"target": [x, y, z], "distance_m": d, "yaw_rad": y, "pitch_rad": p,
 //               "fov_y_rad": f}}
 // "handles" and "camera" may be absent (no handles; the camera is left as it is). Written
-// atomically (core/atomic_file.h).
+// atomically (core/io/atomic_file.h).
 #include <optional>
 #include <string>
 

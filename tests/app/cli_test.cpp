@@ -6,13 +6,13 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
-#include "core/articulation.h"
-#include "core/mesh_io.h"
-#include "core/model.h"
-#include "core/npz.h"
-#include "core/reconstruct.h"
-#include "core/skeleton.h"
-#include "core/template_mesh.h"
+#include "core/geometry/reconstruct.h"
+#include "core/io/mesh_io.h"
+#include "core/io/npz.h"
+#include "core/io/template_mesh.h"
+#include "core/model/model.h"
+#include "core/rig/articulation.h"
+#include "core/rig/skeleton.h"
 #include "tests/support/process.h"
 #include "tests/support/synthetic_model.h"
 #include "tests/support/test_meshes.h"

@@ -1,12 +1,12 @@
 // Nothing lost (issue 7): a program killed, or out of disk space, in the middle of writing a file
 // leaves the previous file where it was, intact. The failures are injected with
-// PANOMAN_FAULT_INJECT_WRITE (core/atomic_file.h) into the real programs.
+// PANOMAN_FAULT_INJECT_WRITE (core/io/atomic_file.h) into the real programs.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <filesystem>
 
-#include "core/model.h"
+#include "core/model/model.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"

@@ -15,9 +15,9 @@
 #include <sstream>
 
 #include "app/editor/session_file.h"
-#include "core/gltf_io.h"
-#include "core/mesh_io.h"
-#include "core/model.h"
+#include "core/io/gltf_io.h"
+#include "core/io/mesh_io.h"
+#include "core/model/model.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"

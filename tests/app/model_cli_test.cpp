@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "core/mesh_io.h"
-#include "core/model.h"
-#include "core/npy_file.h"
-#include "core/reconstruct.h"
-#include "core/template_mesh.h"
+#include "core/geometry/reconstruct.h"
+#include "core/io/mesh_io.h"
+#include "core/io/npy_file.h"
+#include "core/io/template_mesh.h"
+#include "core/model/model.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/synthetic_model.h"

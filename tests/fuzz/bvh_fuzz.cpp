@@ -4,7 +4,7 @@
 // kinematics relies on.
 #include <string_view>
 
-#include "core/bvh.h"
+#include "core/io/bvh.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -2,7 +2,7 @@
 // small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
 #include <cmath>
 
-#include "core/fit.h"
+#include "core/solve/fit.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

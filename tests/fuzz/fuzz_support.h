@@ -15,8 +15,8 @@
 #include <system_error>
 #include <unistd.h>
 
-#include "core/error.h"
-#include "core/model.h"
+#include "core/base/error.h"
+#include "core/model/model.h"
 #include "tests/support/synthetic_model.h"
 #include "tests/support/test_meshes.h"
 

@@ -2,7 +2,7 @@
 // readMesh on a .glb is the same reader).
 #include <cmath>
 
-#include "core/gltf_io.h"
+#include "core/io/gltf_io.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -9,11 +9,11 @@
 #include <fstream>
 #include <string>
 
-#include "core/error.h"
-#include "core/gltf_io.h"
-#include "core/mesh_io.h"
-#include "core/model.h"
-#include "core/npz.h"
+#include "core/base/error.h"
+#include "core/io/gltf_io.h"
+#include "core/io/mesh_io.h"
+#include "core/io/npz.h"
+#include "core/model/model.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {

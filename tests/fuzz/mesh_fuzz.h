@@ -4,7 +4,7 @@
 // positions.
 #include <cstdint>
 
-#include "core/mesh_io.h"
+#include "core/io/mesh_io.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace panoman::fuzz {

@@ -7,8 +7,8 @@
 #include <span>
 #include <string_view>
 
-#include "core/model.h"
-#include "core/npz.h"
+#include "core/io/npz.h"
+#include "core/model/model.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace {

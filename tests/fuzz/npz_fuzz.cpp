@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <span>
 
-#include "core/npz.h"
+#include "core/io/npz.h"
 #include "tests/fuzz/fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

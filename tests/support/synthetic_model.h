@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "core/model.h"
-#include "core/topology.h"
+#include "core/geometry/topology.h"
+#include "core/model/model.h"
 
 namespace panoman::testmodel {
 

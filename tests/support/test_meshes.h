@@ -7,7 +7,7 @@
 #include <random>
 #include <utility>
 
-#include "core/mesh.h"
+#include "core/geometry/mesh.h"
 
 namespace panoman::testmesh {
 

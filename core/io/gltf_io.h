@@ -1,0 +1,81 @@
+#pragma once
+// Binary glTF 2.0 (.glb) export and import of one triangle mesh, through tinygltf (Debian's
+// libtinygltf-dev). glTF is Y-up in metres, like PanoMan's meshes, so positions are stored as
+// they are. The vertex order is kept: row i of V is vertex i of the file, in both directions.
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/geometry/mesh.h"
+
+namespace panoman {
+
+/// What writeGlb stores besides positions, normals and triangles.
+struct GlbOptions {
+  /// Morph targets as (name, positions): each Points is #V by 3 absolute positions (m) of the
+  /// mesh with that target fully applied, in the mesh's vertex order. Written as glTF POSITION
+  /// displacements (target - V); the names go to mesh.extras.targetNames, the convention that
+  /// Blender and three.js read. Names need not be unique and may be empty.
+  std::vector<std::pair<std::string, Points>> morphTargets;
+};
+
+/// Write a triangle mesh as a binary glTF 2.0 file (.glb; the extension is not checked).
+///
+/// Inputs:
+///   path     the file to write; written to a temporary file in the same folder and renamed
+///            over `path`, so on any failure an existing `path` is left as it was and no
+///            half-written file is left behind
+///   V        #V by 3 positions (m), finite and within the range of float32
+///   F        #F by 3 vertex indices in [0, #V), counter-clockwise seen from outside; #F > 0
+///   options  optional morph targets (see GlbOptions); each #V by 3, finite, within float32
+/// The file holds one scene with one node, one mesh and one primitive (mode TRIANGLES) with
+///   POSITION  float32 VEC3, V rounded to float32, with accessor min / max
+///   NORMAL    float32 VEC3, vertexNormals(V, F) (unit, area-weighted; (0, 0, 1) for a vertex
+///             no triangle gives a normal)
+///   indices   UNSIGNED_INT SCALAR, the rows of F in order
+///   targets   one per morph target, a POSITION float32 VEC3 displacement with min / max;
+///             mesh.weights all 0 and mesh.extras.targetNames the names
+/// in one buffer (the GLB's BIN chunk), one bufferView per accessor, tightly packed (no
+/// byteStride), with target ARRAY_BUFFER or ELEMENT_ARRAY_BUFFER. asset.version is "2.0",
+/// asset.generator "PanoMan Studio".
+/// Throws panoman::Error naming the file if the mesh or a morph target breaks the conditions
+/// above (checked before anything is written) or the file cannot be written.
+void writeGlb(const std::string& path, const Points& V, const Triangles& F,
+              const GlbOptions& options = {});
+
+/// A mesh read from a .glb file.
+struct GlbMesh {
+  Points V;                              ///< #V by 3 positions (m), float32 values as doubles
+  Triangles F;                           ///< #F by 3 vertex indices in [0, #V)
+  Points normals;                        ///< #V by 3 NORMAL as stored, or 0 rows if none
+  std::vector<std::string> targetNames;  ///< one per target ("" where the file names none)
+  std::vector<Points> targets;           ///< #V by 3 absolute positions: V + displacement
+};
+
+/// Read the mesh of a binary glTF 2.0 file (.glb), as writeGlb writes it.
+///
+/// Inputs:
+///   path  a .glb holding exactly one mesh with exactly one primitive of mode TRIANGLES, with
+///         POSITION (float32 VEC3, finite), optionally NORMAL (float32 VEC3), optionally indices
+///         (UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT SCALAR; without them every three
+///         vertices make a triangle) and optionally morph targets, each with a POSITION
+///         displacement (float32 VEC3; other target attributes are ignored). Accessors may be
+///         strided but not sparse. Materials, textures, images, cameras, skins and animations
+///         are ignored, and so are node transforms: positions are the accessor's values.
+///         targetNames come from mesh.extras.targetNames when it lists one string per target.
+/// Returns the mesh (see GlbMesh). The file's vertex order is kept, and no vertices are welded.
+/// Throws panoman::Error naming the file if it is missing or not a regular file, is not binary
+/// glTF 2.0 (or is truncated), has no mesh or more than one mesh or primitive, the primitive is
+/// not triangles, an accessor is of another type, out of its buffer or sparse, a position is
+/// not finite, or an index is outside the vertices.
+GlbMesh readGlb(const std::string& path);
+
+/// readGlb on a .glb file's bytes already in memory; `source` (a path or any label) names the
+/// input in errors, and buffers given by URI are looked for beside it, as readGlb looks for them
+/// beside the file. The same checks, the same result.
+GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& source);
+
+}  // namespace panoman

@@ -1,0 +1,53 @@
+#pragma once
+// Damped Gauss-Newton (Levenberg-Marquardt) on the vertices for the discrete-shell energy
+// (core/solve/shell_energy.h; paper §5.3). Each step solves
+//     (J^T J + mu D) dx = -J^T r,    D = diag(J^T J) + a small floor
+// by sparse Cholesky (CHOLMOD supernodal through Eigen). The pattern of J^T J is fixed by the
+// topology and the constraint vertices, so the symbolic analysis is done once per pattern and
+// reused across iterations and across calls; only the numeric factorisation is repeated.
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include "core/geometry/mesh.h"
+#include "core/solve/shell_energy.h"
+
+namespace panoman {
+
+struct ShellSolveOptions {
+  int maxIterations = 10;
+  /// Stop when a step lowers the energy by less than this fraction of it.
+  double relativeTolerance = 1e-5;
+  /// Initial damping mu (relative to diag(J^T J)); grows 10x on a rejected step, shrinks 3x on
+  /// an accepted one.
+  double damping = 1e-4;
+  /// Wall-clock budget in ms (0: none): no new iteration starts after it is spent.
+  double budget_ms = 0;
+};
+
+struct ShellSolveReport {
+  int iterations = 0;       ///< accepted steps
+  int factorizations = 0;   ///< numeric factorisations (rejected steps included)
+  ShellEnergyParts initial, final;
+  double seconds = 0;
+  double assemble_ms = 0, factor_ms = 0, solve_ms = 0;  ///< summed over the iterations
+  bool converged = false;   ///< stopped by the tolerance, not by the caps
+};
+
+class ShellSolver {
+ public:
+  /// `energy` must outlive the solver; its targets and constraints may change between calls.
+  explicit ShellSolver(const ShellEnergy& energy);
+  ~ShellSolver();
+  ShellSolver(ShellSolver&&) noexcept;
+  ShellSolver& operator=(ShellSolver&&) noexcept;
+  /// Improves V (#V by 3) in place; never returns a V with a higher energy than it was given.
+  ShellSolveReport solve(Points& V, const ShellSolveOptions& options = {});
+  /// How many symbolic analyses were made (one per constraint pattern).
+  int analyses() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace panoman
