@@ -35,6 +35,12 @@ target_compile_definitions(panoman_unit_tests PRIVATE ${PANOMAN_TEST_DEFINITIONS
 gtest_discover_tests(panoman_unit_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300
   LABELS unit ENVIRONMENT "${PANOMAN_TEST_ENVIRONMENT}")
 
+# The layering check of core/ (cmake/check_layers.cmake): passes on the real tree, fails with its
+# message on trees with one violation each. Runs in both builds.
+add_test(NAME CoreLayering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/layering -P ${CMAKE_CURRENT_SOURCE_DIR}/layering/layering_test.cmake)
+set_tests_properties(CoreLayering PROPERTIES LABELS unit TIMEOUT 120)
+
 if(PANOMAN_FUZZ)
   return()  # the sanitizer build (scripts/sanitize.sh) builds no programs to test end to end
 endif()
@@ -61,3 +67,4 @@ set_tests_properties(xvfb.start PROPERTIES FIXTURES_SETUP xvfb TIMEOUT 60 LABELS
 set_tests_properties(xvfb.stop PROPERTIES FIXTURES_CLEANUP xvfb TIMEOUT 60 LABELS e2e)
 gtest_discover_tests(panoman_e2e_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600
   LABELS e2e FIXTURES_REQUIRED xvfb ENVIRONMENT "${PANOMAN_TEST_ENVIRONMENT}")
+
