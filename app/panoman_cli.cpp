@@ -17,6 +17,7 @@
 #include "app/bench_drag.h"
 #include "app/curve_command.h"
 #include "app/fit_command.h"
+#include "app/makehuman_command.h"
 #include "app/model_commands.h"
 #include "app/omp_limit.h"
 #include "app/progress.h"
@@ -437,6 +438,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e6));
   app::ComponentCurveArgs curveArgs;
   auto* curve = app::addComponentCurveCommand(app, curveArgs);
+  app::ImportMakeHumanArgs mhArgs;
+  auto* importMh = app::addImportMakeHumanCommand(app, mhArgs);
 
   try {
     app.parse(argc, argv);
@@ -469,6 +472,7 @@ int main(int argc, char** argv) {
     if (*bench) runBench(templatePath, benchModel, runs, json);
     if (*curve) app::runComponentCurve(curveArgs);
     if (*fit) app::runFit(fitArgs);
+    if (*importMh) app::runImportMakeHuman(mhArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;
