@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/fit.h"
 #include "core/gltf_io.h"
+#include "core/io/makehuman.h"
 #include "core/mesh_io.h"
 #include "core/npz.h"
 #include "tests/support/files.h"
@@ -233,4 +234,32 @@ TEST(ParseInMemory, SessionMatchesLoadSession) {
       });
   EXPECT_GT(rejected, 0);
   EXPECT_EQ(editor::parseSession(good, path.string(), model).doc.params.alpha[1], 0.75);
+}
+
+TEST(ParseInMemory, MakeHumanReadersMatchTheirFileReaders) {
+  const fs::path dir = testfiles::freshScratch("parse_in_memory");
+  const std::string target = "# t\n0 .026 .154 -.166\n3 .027 .154 -.162\n12 -1 0 2.5\n";
+  EXPECT_GT(expectOneReader<MhTarget>(
+                dir / "a.target", target, [](const std::string& p) { return readMhTarget(p, 16); },
+                [](const std::string& b, const std::string& p) { return parseMhTarget(b, p, 16); },
+                [](const MhTarget& a, const MhTarget& b) {
+                  return a.indices == b.indices && a.offsets == b.offsets;
+                }),
+            0);
+  const std::string obj = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 1\ng body\n"
+                          "f 1/1 2/2 3/2 4/1\ng joint-a\nf 1/1 2/2 3/2\n";
+  EXPECT_GT(expectOneReader<MhBaseMesh>(
+                dir / "base.obj", obj, [](const std::string& p) { return readMhBaseMesh(p); },
+                [](const std::string& b, const std::string& p) { return parseMhBaseMesh(b, p); },
+                [](const MhBaseMesh& a, const MhBaseMesh& b) {
+                  return a.positions == b.positions && a.cornerVertex == b.cornerVertex &&
+                         a.cornerUv == b.cornerUv && a.faceGroup == b.faceGroup;
+                }),
+            0);
+  const std::string mhw = R"({"name": "w", "weights": {"a": [[0, 1.0], [1, 0.25]], "b": [[1, 0.75]]}})";
+  EXPECT_GT(expectOneReader<MhWeights>(
+                dir / "w.mhw", mhw, [](const std::string& p) { return readMhWeights(p, 4); },
+                [](const std::string& b, const std::string& p) { return parseMhWeights(b, p, 4); },
+                [](const MhWeights& a, const MhWeights& b) { return a.bones == b.bones; }),
+            0);
 }

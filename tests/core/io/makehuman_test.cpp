@@ -271,12 +271,13 @@ TEST(MhBvh, ReadsMakeHumanMotionsOnTheDefaultSkeleton) {
 }
 
 TEST(MhBvh, RestJointsLieNearTheSkeletonsJoints) {
-  // README: the BVH offsets differ by up to ~2 cm from the default human's joints; with the
-  // wrong axes they would be decimetres off.
+  // The BVH offsets differ by up to ~2 cm from the default human's joints (README of the
+  // assets' source); with the wrong axes or units they would be decimetres off.
   const MakeHumanAssets& a = assets();
   const BvhMotion y = mhBvhToYUpMetres(readBvh(a.path("poseunits/face-poseunits.bvh")));
   const BvhPose rest = forwardKinematics(y, -1);
-  const Points V = 0.1 * assets().base.positions;
+  const Points V = 0.1 * applyMhTargets(a.base.positions, a.targets,
+                                        mhMacroTargetWeights(MhMacroParameters{}));
   const int root = a.skeleton.boneIndex(y.joints[0].name);
   ASSERT_GE(root, 0);
   const Eigen::Vector3d shift = a.skeleton.jointPosition(a.skeleton.bones[root].head, V) -
@@ -285,7 +286,7 @@ TEST(MhBvh, RestJointsLieNearTheSkeletonsJoints) {
     const int b = a.skeleton.boneIndex(y.joints[j].name);
     if (b < 0) continue;
     const Eigen::Vector3d head = a.skeleton.jointPosition(a.skeleton.bones[b].head, V);
-    EXPECT_LT((rest.positions.row(j).transpose() + shift - head).norm(), 0.05) << y.joints[j].name;
+    EXPECT_LT((rest.positions.row(j).transpose() + shift - head).norm(), 0.04) << y.joints[j].name;
   }
 }
 
@@ -308,7 +309,7 @@ TEST(MhMacro, WeightsArePartitionsOfUnity) {
     for (const auto& [name, w] : mhMacroTargetWeights(p)) {
       EXPECT_GT(w, 0) << name;
       (name.find("universal") != std::string::npos ? universal : ethnic) += w;
-      EXPECT_EQ(name.find("asian"), std::string::npos);
+      EXPECT_EQ(name.find("/asian-"), std::string::npos);
     }
     EXPECT_NEAR(universal, 1.0, 1e-12) << age;
     EXPECT_NEAR(ethnic, 1.0, 1e-12) << age;
