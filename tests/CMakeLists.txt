@@ -31,9 +31,22 @@ target_link_libraries(panoman_unit_tests PRIVATE
   stb::headers)
 target_compile_definitions(panoman_unit_tests PRIVATE ${PANOMAN_TEST_DEFINITIONS})
 # Timeouts: no unit test takes a tenth of this in the Release build, nor a third of it under the
-# sanitizers (docs/reliability.md has the measured times).
-gtest_discover_tests(panoman_unit_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 300
-  LABELS unit ENVIRONMENT "${PANOMAN_TEST_ENVIRONMENT}")
+# sanitizers (docs/reliability.md has the measured times). The sanitizer build leaves out the
+# unit tests that train or fit a whole --quick model (7 to 27 s each in Release, 8-14x that under
+# ASan + UBSan): they run in the Release suite, and what they call is in the sanitizer run through
+# the smaller tests of the same code.
+set(PANOMAN_SANITIZER_SKIPPED_TESTS
+  ThetaMlp.TrainedOnTheQuickDatasetBeatsTheBaselines ThetaMlp.ADatasetWithoutThetaTrainsNoThetaMlp
+  Train.QuickModelKeepsTheInvariants Dataset.RejectsFoldersItCannotTrainOn
+  Fit.RecoversAPoseOfATrainedModelFromItsFeaturePoints Fit.UnreachableTargetsGiveAFiniteMeshWithoutFolds
+  Fit.MeetsPointAndParameterTargetsWithAFiniteUnfoldedMesh)
+set(PANOMAN_UNIT_TEST_FILTER)
+if(PANOMAN_FUZZ)
+  list(JOIN PANOMAN_SANITIZER_SKIPPED_TESTS ":" skipped)
+  set(PANOMAN_UNIT_TEST_FILTER TEST_FILTER "-${skipped}")
+endif()
+gtest_discover_tests(panoman_unit_tests DISCOVERY_TIMEOUT 120 ${PANOMAN_UNIT_TEST_FILTER}
+  PROPERTIES TIMEOUT 300 LABELS unit ENVIRONMENT "${PANOMAN_TEST_ENVIRONMENT}")
 
 # The layering check of core/ (cmake/check_layers.cmake): passes on the real tree, fails with its
 # message on trees with one violation each. Runs in both builds.

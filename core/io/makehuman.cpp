@@ -31,7 +31,13 @@ std::string readMhFileBytes(const std::string& path) {
 
 namespace {
 
-std::string quoted(std::string_view token) { return "'" + messageText(token, 32) + "'"; }
+// Built by append: g++ 12 -O2 warns a false -Wrestrict on "'" + std::string&& (GCC PR 105329).
+std::string quoted(std::string_view token) {
+  std::string out = "'";
+  out += messageText(token, 32);
+  out += '\'';
+  return out;
+}
 
 /// Splits `text` into lines (LF or CRLF), calling f(lineNumber, line without comment).
 template <class F>

@@ -102,7 +102,9 @@ TEST(MhBaseMesh, RealBaseMeshHasTheTemplateBodyFirst) {
   for (const MhGroup& g : m.groups) {
     const bool helper = g.name.starts_with("helper-") || g.name.starts_with("joint-");
     EXPECT_TRUE(helper || g.name == "body") << g.name;
-    if (helper) EXPECT_GE(g.vertices.front(), kMhBodyVertexCount) << g.name;
+    if (helper) {
+      EXPECT_GE(g.vertices.front(), kMhBodyVertexCount) << g.name;
+    }
   }
   for (const int uv : m.cornerUv) {
     ASSERT_GE(uv, 0);

@@ -199,7 +199,7 @@ TEST(MeshImage, YawPiShowsTheBack) {
   const Image f = renderMesh(m.V, m.F, front, &c);
   // Yaw pi = mirroring in z and in x: a is b mirrored left-right. Lighting is not mirrored, so
   // compare chromaticity (lighting scales all channels alike) on well-covered pixels.
-  int compared = 0, bluer = 0, redderFront = 0;
+  int compared = 0, comparedFront = 0, bluer = 0, redderFront = 0;
   for (int y = 0; y < 128; ++y) {
     for (int x = 0; x < 128; ++x) {
       const Rgb pa = pixel(a, x, y), pb = pixel(b, 127 - x, y), pf = pixel(f, x, y);
@@ -221,12 +221,25 @@ TEST(MeshImage, YawPiShowsTheBack) {
       EXPECT_NEAR(double(pa.r) / sa, double(pb.r) / sb, 0.03) << x << "," << y;
       EXPECT_NEAR(double(pa.g) / sa, double(pb.g) / sb, 0.03) << x << "," << y;
       if (pa.b > pa.r) ++bluer;
+      // The front view's own silhouette differs from the back view's (the blob is not
+      // symmetric), and near it the surface turns to z ~ 0, where red ~ blue: count the front
+      // view's pixels three or more pixels inside its own silhouette.
+      bool deepInFront = true;
+      for (int dy = -3; dy <= 3 && deepInFront; ++dy) {
+        for (int dx = -3; dx <= 3; ++dx) {
+          const Rgb q = pixel(f, std::clamp(x + dx, 0, 127), std::clamp(y + dy, 0, 127));
+          if (q.r == 255 && q.g == 255 && q.b == 255) deepInFront = false;
+        }
+      }
+      if (!deepInFront) continue;
+      ++comparedFront;
       if (pf.r > pf.b) ++redderFront;
     }
   }
   EXPECT_GT(compared, 3000);
+  EXPECT_GT(comparedFront, compared / 2);
   EXPECT_GT(bluer, compared * 9 / 10) << "the back is the bluish side";
-  EXPECT_GT(redderFront, compared * 9 / 10) << "the front view shows the reddish side";
+  EXPECT_GT(redderFront, comparedFront * 9 / 10) << "the front view shows the reddish side";
 }
 
 TEST(MeshImage, InsideOutMeshRendersTheSame) {
