@@ -63,7 +63,7 @@ add_library(SuiteSparse::CHOLMOD UNKNOWN IMPORTED)
 set_target_properties(SuiteSparse::CHOLMOD PROPERTIES
   IMPORTED_LOCATION ${CHOLMOD_LIBRARY}
   INTERFACE_INCLUDE_DIRECTORIES ${CHOLMOD_INCLUDE_DIR})
-# stb (libstb-dev): headers only. We compile the parts we use ourselves (core/mesh_image.cpp for
+# stb (libstb-dev): headers only. We compile the parts we use ourselves (core/io/mesh_image.cpp for
 # stb_image_write, the tests for stb_image) and do not link Debian's libstb. An imported target,
 # so the headers are system headers and our warning flags do not apply to them.
 find_package(PkgConfig REQUIRED)
@@ -71,7 +71,7 @@ pkg_check_modules(STB REQUIRED stb)
 add_library(stb::headers INTERFACE IMPORTED)
 set_target_properties(stb::headers PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${STB_INCLUDE_DIRS}")
 
-# tinygltf (libtinygltf-dev): one header, whose implementation core/gltf_io.cpp compiles itself
+# tinygltf (libtinygltf-dev): one header, whose implementation core/io/gltf_io.cpp compiles itself
 # without image support, rather than Debian's libtinygltf.so. A system include, like stb above.
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
 add_library(tinygltf::headers INTERFACE IMPORTED)

@@ -50,7 +50,7 @@ export LSAN_OPTIONS=$(join "${lsan[@]}")
 
 start=$(date +%s)
 # -O2 with line tables only (-g1): reports get function names and file:line, and the build takes
-# a quarter less time than with full debug information (core/fit.cpp: 63 s of CPU against 85 s).
+# a quarter less time than with full debug information (core/solve/fit.cpp: 63 s of CPU against 85 s).
 optimise="-O2 -g1 -DNDEBUG"
 if $all; then
   # No PANOMAN_WERROR here: with -fsanitize, g++ 12 warns -Wmaybe-uninitialized inside
