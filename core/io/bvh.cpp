@@ -14,6 +14,7 @@
 
 #include "core/base/error.h"
 #include "core/base/message_text.h"
+#include "core/io/file_bytes.h"
 
 namespace panoman {
 namespace {
@@ -79,19 +80,6 @@ std::optional<BvhChannel> channelFromName(std::string_view name) {
   return std::nullopt;
 }
 
-std::string readFile(const std::string& path) {
-  std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (!fs::exists(status)) throw Error(path + ": file not found; check the path");
-  if (!fs::is_regular_file(status)) {
-    throw Error(path + ": is not a regular file; pass the path of a .bvh motion file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot be opened for reading; check its permissions");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(path + ": read error; check the disk and the file");
-  return data;
-}
 
 class Parser {
  public:
@@ -608,7 +596,7 @@ BvhMotion parseBvh(std::string_view text, const std::string& source,
 }
 
 BvhMotion readBvh(const std::string& path, const BvhReadOptions& options) {
-  const std::string text = readFile(path);
+  const std::string text = readFileBytes(path, "a .bvh motion file");
   return parseBvh(text, path, options);
 }
 

@@ -11,23 +11,13 @@
 #include <system_error>
 
 #include "core/base/error.h"
+#include "core/io/file_bytes.h"
 #include "core/io/mh_json.h"
 #include "core/base/message_text.h"
 #include "core/base/text.h"
 
 namespace panoman {
 
-std::string readMhFileBytes(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    throw Error(path + ": not found or not a regular file; check the path");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot be opened for reading; check its permissions");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(path + ": read error");
-  return data;
-}
 
 namespace {
 
@@ -136,7 +126,7 @@ MhTarget parseMhTarget(std::string_view text, const std::string& source, int ver
 }
 
 MhTarget readMhTarget(const std::string& path, int vertexCount) {
-  return parseMhTarget(readMhFileBytes(path), path, vertexCount);
+  return parseMhTarget(readFileBytes(path, "a MakeHuman .target file"), path, vertexCount);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -260,7 +250,7 @@ MhBaseMesh parseMhBaseMesh(std::string_view text, const std::string& source) {
 }
 
 MhBaseMesh readMhBaseMesh(const std::string& path) {
-  return parseMhBaseMesh(readMhFileBytes(path), path);
+  return parseMhBaseMesh(readFileBytes(path, "MakeHuman's base.obj"), path);
 }
 
 // ---------------------------------------------------------------------------------------------

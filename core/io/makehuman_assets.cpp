@@ -1,3 +1,4 @@
+#include "core/io/file_bytes.h"
 #include "core/io/makehuman_assets.h"
 
 #include <algorithm>
@@ -120,7 +121,7 @@ MhImportSummary importMakeHuman(const std::string& dataDir, const std::string& o
   for (std::size_t i = 0; i < targetFiles.size(); ++i) {
     const std::string& rel = targetFiles[i];
     const std::string path = (root / rel).string();
-    const std::string bytes = readMhFileBytes(path);
+    const std::string bytes = readFileBytes(path, "a MakeHuman data file");
     summary.targetTextBytes += static_cast<long long>(bytes.size());
     const std::string name = rel.substr(8, rel.size() - 8 - 7);  // no "targets/", ".target"
     targets.emplace(name, parseMhTarget(bytes, path, summary.vertexCount));
@@ -130,7 +131,7 @@ MhImportSummary importMakeHuman(const std::string& dataDir, const std::string& o
   for (std::size_t i = 0; i < otherFiles.size(); ++i) {
     const std::string& rel = otherFiles[i];
     const std::string path = (root / rel).string();
-    std::string bytes = readMhFileBytes(path);
+    std::string bytes = readFileBytes(path, "a MakeHuman data file");
     validateFile(rel, bytes, path, summary.vertexCount);
     summary.copiedBytes += static_cast<long long>(bytes.size());
     copies.emplace_back(rel, std::move(bytes));

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/base/error.h"
+#include "core/io/file_bytes.h"
 #include "core/io/makehuman.h"
 #include "core/io/mh_json.h"
 #include "core/base/message_text.h"
@@ -198,7 +199,7 @@ MhSkeleton parseMhSkeleton(std::string_view text, const std::string& source, int
 }
 
 MhSkeleton readMhSkeleton(const std::string& path, int vertexCount) {
-  return parseMhSkeleton(readMhFileBytes(path), path, vertexCount);
+  return parseMhSkeleton(readFileBytes(path, "a MakeHuman .mhskel skeleton"), path, vertexCount);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -241,7 +242,7 @@ MhWeights parseMhWeights(std::string_view text, const std::string& source, int v
 }
 
 MhWeights readMhWeights(const std::string& path, int vertexCount) {
-  return parseMhWeights(readMhFileBytes(path), path, vertexCount);
+  return parseMhWeights(readFileBytes(path, "a MakeHuman .mhw weights file"), path, vertexCount);
 }
 
 MhInfluences denseInfluences(const MhWeights& weights, const std::vector<std::string>& boneNames,
@@ -362,7 +363,7 @@ MhModifiers parseMhModifiers(std::string_view text, const std::string& source) {
 }
 
 MhModifiers readMhModifiers(const std::string& path) {
-  return parseMhModifiers(readMhFileBytes(path), path);
+  return parseMhModifiers(readFileBytes(path, "modeling_modifiers.json"), path);
 }
 
 }  // namespace panoman

@@ -1,3 +1,4 @@
+#include "core/io/file_bytes.h"
 #include "core/io/mesh_io.h"
 
 #include <fcntl.h>
@@ -68,19 +69,6 @@ bool parseInteger(std::string_view tok, long long& v) {
   return ec == std::errc() && end == tok.data() + tok.size();
 }
 
-std::string readFile(const std::string& path) {
-  std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (!fs::exists(status)) throw Error(path + ": file not found; check the path");
-  if (!fs::is_regular_file(status)) {
-    throw Error(path + ": is not a regular file; pass the path of a .obj or .ply mesh");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot be opened for reading; check its permissions");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(path + ": read error; check the disk and the file");
-  return data;
-}
 
 TriMesh assemble(const std::vector<double>& xyz, const std::vector<std::vector<int>>& polygons) {
   const auto n = static_cast<Eigen::Index>(xyz.size() / 3);
@@ -710,7 +698,7 @@ TriMesh readMesh(const std::string& path) {
     GlbMesh glb = readGlb(path);
     return TriMesh{std::move(glb.V), std::move(glb.F)};
   }
-  const std::string data = readFile(path);
+  const std::string data = readFileBytes(path, "a .obj or .ply mesh");
   return format == Format::Obj ? readObj(path, data) : readPly(path, data);
 }
 

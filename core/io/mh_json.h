@@ -7,9 +7,6 @@
 
 namespace panoman {
 
-/// The bytes of the regular file `path`; throws panoman::Error naming it otherwise.
-std::string readMhFileBytes(const std::string& path);
-
 /// `text` parsed as JSON, keeping key order; throws panoman::Error "<source>: ..." on invalid
 /// JSON or an object with a key given twice (which nlohmann::json would silently collapse).
 nlohmann::ordered_json parseStrictJson(std::string_view text, const std::string& source);

@@ -1,3 +1,4 @@
+#include "core/io/file_bytes.h"
 #include "core/io/template_mesh.h"
 
 #include <zip.h>
@@ -148,20 +149,12 @@ pugi::xml_node childWithId(pugi::xml_node parent, const char* tag, std::string_v
 
 std::string readWholeFile(const std::string& path) {
   std::error_code ec;
-  const std::filesystem::file_status status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status)) {
+  if (!std::filesystem::exists(path, ec)) {
     throw Error("template not found at " + path +
                 ": install the Debian package assimp-testmodels (apt-get install "
                 "assimp-testmodels)");
   }
-  if (!std::filesystem::is_regular_file(status)) {
-    throw Error(path + ": is not a regular file; pass the path of human.zae or human.dae");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot be opened for reading; check its permissions");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw Error(path + ": read error; check the disk and the file");
-  return data;
+  return readFileBytes(path, "human.zae or human.dae");
 }
 
 bool endsWithNoCase(std::string_view s, std::string_view suffix) {
