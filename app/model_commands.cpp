@@ -22,6 +22,7 @@
 #include "core/io/mesh_io.h"
 #include "core/io/template_mesh.h"
 #include "core/model/model.h"
+#include "core/model/shape_semantic.h"
 #include "core/model/model_eval.h"
 #include "core/model/sploc.h"
 #include "core/model/train.h"
@@ -207,6 +208,13 @@ void runPose(const PoseArgs& a) {
   const std::string path = modelPathOrBuiltin(a.model);
   const PanoManModel model = loadModel(path);
   ModelParams p = neutralParams(model);
+  if (!a.shape.empty() && !a.alpha.empty())
+    throw Error("--shape and --alpha both set the shape: give one of them");
+  std::optional<SemanticAlpha> semantic;
+  if (!a.shape.empty()) {
+    semantic = alphaFromSemantic(model, parseSemanticShape(a.shape, "--shape"));
+    p.alpha = semantic->alpha;
+  }
   if (!a.alpha.empty()) {
     std::vector<double> values;
     std::stringstream ss(a.alpha);
@@ -238,8 +246,24 @@ void runPose(const PoseArgs& a) {
                   std::to_string(count) + " components (0.." + std::to_string(count - 1) + ")");
     p.beta[k][g][static_cast<Eigen::Index>(index)] = parseNumber(b.substr(eq + 1), "--beta '" + b + "' value");
   }
+  if (!a.report.empty()) {  // before the mesh is written, so a bad --report leaves no mesh
+    const std::filesystem::path dir = std::filesystem::path(a.report).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir))
+      throw Error(a.report + ": cannot write the report, folder " + dir.string() +
+                  " does not exist");
+  }
   const Points V = evaluateModel(model, p);
   writeMesh(a.out, TriMesh{V, model.faces});
+  if (!a.report.empty()) {
+    // Height and weight are the body's, measured on its rest shape (a pose does not change them).
+    const Points rest = modelRestShape(model, p.alpha);
+    nlohmann::json j = {{"height_cm", bodyHeightCm(rest)},
+                        {"weight_kg", bodyWeightKg(rest, model.faces)},
+                        {"weight_density_kg_m3", kBodyDensity_kgm3},
+                        {"alpha", std::vector<double>(p.alpha.data(), p.alpha.data() + p.alpha.size())}};
+    if (semantic) j["height_modifier"] = semantic->heightModifier;
+    writeFileAtomically(a.report, j.dump(2) + "\n");
+  }
 }
 
 }  // namespace panoman::app

@@ -39,8 +39,10 @@ std::string modelPathOrBuiltin(const std::string& path);
 struct PoseArgs {
   std::string model;
   std::string alpha;               ///< "a0,a1,..."
+  std::string shape;               ///< "gender=..,age=..,muscle=..,weight=..,height=.." (cm)
   std::vector<std::string> betas;  ///< "GROUP.KIND.INDEX=VALUE"
   std::string out;
+  std::string report;  ///< JSON with height_cm, weight_kg and alpha of the body; empty: none
 };
 void runPose(const PoseArgs& args);
 

@@ -26,6 +26,7 @@
 #include "core/geometry/reconstruct.h"
 #include "core/geometry/rla.h"
 #include "core/geometry/topology.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/mesh_io.h"
 #include "core/io/rla_io.h"
 #include "core/io/template_mesh.h"
@@ -33,6 +34,8 @@
 #include "core/rig/articulation.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
+#include "core/rig/mh_body.h"
+#include "core/rig/template_rig.h"
 #include "core/rig/skeleton.h"
 
 namespace {
@@ -51,12 +54,29 @@ void runTemplate(const std::string& templatePath, const std::string& out) {
   writeMesh(out, loadTemplate(templatePath));
 }
 
-/// The template's skeleton to `out` (JSON); optionally the template with a small octahedron at
-/// every joint (`obj`, for viewing) and a table of the joints on stdout.
+/// The template's skeleton to `out` (JSON): computeTemplateSkeleton, then (unless `geometric`)
+/// its joints refitted over MakeHuman's people (fitMhJointRegressor, assets/makehuman);
+/// optionally the template with a small octahedron at every joint (`obj`, for viewing) and a
+/// table of the joints on stdout.
 void runSkeleton(const std::string& templatePath, const std::string& out, const std::string& obj,
-                 bool table) {
+                 bool table, bool geometric) {
   const TriMesh mesh = loadTemplate(templatePath);
-  const Skeleton skeleton = computeTemplateSkeleton(mesh.V, mesh.F);
+  Skeleton skeleton = computeTemplateSkeleton(mesh.V, mesh.F);
+  if (!geometric) {
+    MhJointFitReport report;
+    skeleton = fitMhJointRegressor(
+        skeleton, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"), mesh.V, {}, &report);
+    double fitted = 0, before = 0;
+    for (std::size_t j = 0; j < report.joints.size(); ++j) {
+      fitted += report.validationMm[j];
+      before += report.geometricMm[j];
+    }
+    const double n = static_cast<double>(report.joints.size());
+    std::fprintf(stderr,
+                 "refitted %zu joints (and their mirror images) over MakeHuman's people: %.2f mm "
+                 "mean on the validation people (geometric joints: %.2f mm)\n",
+                 report.joints.size(), fitted / n, before / n);
+  }
   writeSkeleton(out, skeleton);
   const Points J = regressJoints(skeleton, mesh.V);
   if (!obj.empty()) {
@@ -300,6 +320,9 @@ int main(int argc, char** argv) {
       ->required();
   skel->add_option("--obj", skelObj, "Also write the template with an octahedron at each joint");
   skel->add_flag("--table", skelTable, "Print the joints (name, parent, position in m)");
+  bool skelGeometric = false;
+  skel->add_flag("--geometric", skelGeometric,
+                 "Only the construction from the mesh, without the fit to MakeHuman's joints");
   skel->add_option("--template", templatePath, "Template file (.zae or .dae)");
   auto* faceLm =
       app.add_subcommand("face-landmarks", "Write the template's face landmarks as JSON");
@@ -400,8 +423,13 @@ int main(int argc, char** argv) {
   app::PoseArgs poseArgs;
   pose->add_option("MODEL", poseArgs.model, "Model file (.npz); default the built-in model");
   pose->add_option("--alpha", poseArgs.alpha, "Shape coefficients a0,a1,... (N(0,1) each)");
+  pose->add_option("--shape", poseArgs.shape,
+                   "Shape by gender=0..1,age=YEARS,muscle=0..1,weight=0..1,height=CM (any of "
+                   "them), in place of --alpha");
   pose->add_option("--beta", poseArgs.betas, "GROUP.KIND.INDEX=VALUE, e.g. body.ra.3=0.8");
   pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply or .glb)")->required();
+  pose->add_option("--report", poseArgs.report,
+                   "Also write a JSON report: height_cm, weight_kg and alpha of the body");
 
   auto* eval = app.add_subcommand("eval", "Held-out errors of a model (--json for one object)");
   app::EvalArgs evalArgs;
@@ -449,7 +477,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*tmpl) runTemplate(templatePath, tmplOut);
-    if (*skel) runSkeleton(templatePath, skelOut, skelObj, skelTable);
+    if (*skel) runSkeleton(templatePath, skelOut, skelObj, skelTable, skelGeometric);
     if (*faceLm) runFaceLandmarks(templatePath, faceLmOut);
     if (*expr) runExpression(templatePath, exprRest, exprSettings, exprOut);
     if (*rla) runRla(restPath, posePath, rlaOut);

@@ -20,7 +20,8 @@
 #include "core/model/shape_pca.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
-#include "core/rig/identity.h"
+#include "core/io/makehuman_assets.h"
+#include "core/rig/mh_body.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
 
@@ -71,15 +72,8 @@ SkeletonPose attenuated(const SkeletonPose& pose, double s) {
 double attenuation(int attempt) { return attempt < 3 ? 1.0 : std::pow(0.85, attempt - 2); }
 constexpr int kMaxAttempts = 60;
 
-/// Identity parameters toned down towards the template by `s`.
-IdentityParams scaled(IdentityParams p, double s) {
-  for (double* v : {&p.height,   &p.upperArm,   &p.forearm,       &p.thigh,     &p.shank,
-                    &p.torso,    &p.neck,       &p.shoulderWidth, &p.hipWidth,  &p.armGirth,
-                    &p.legGirth, &p.chestGirth, &p.waistGirth,    &p.neckGirth, &p.muscle,
-                    &p.belly_m,  &p.fat_m,      &p.head,          &p.hand,      &p.foot})
-    *v *= s;
-  return p;
-}
+/// Scale of the local variation on top of the macro bodies (1 = sampleIdentity's spread).
+constexpr double kLocalVariation = 0.7;
 
 Quality check(const Topology& topo, const Points& rest, const Points& V) {
   Quality q;
@@ -214,23 +208,29 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   }
   const int mocapPoses = static_cast<int>(poses.size());
 
-  // Identities.
-  const IdentityGenerator generator(rig.mesh.V, rig.mesh.F, rig.skin.joints, rig.skin.weights);
+  // Identities: MakeHuman's macro bodies, every second one with local variation of our own on
+  // top (core/rig/mh_body.h). Draws that cross themselves more than the template are redrawn,
+  // from the third on toned down towards the default human.
+  const MakeHumanAssets mh = loadMakeHumanAssets(assets + "/makehuman");
+  const MhBodyMaker maker(mh, rig.mesh.V.col(1).minCoeff());
   const TriangleBvh templateBvh(rig.mesh.V, rig.mesh.F);
   const int templateCrossings = templateBvh.countSelfIntersections(rig.mesh.V, rig.topo.edges());
-  std::vector<IdentityParams> params(n.identities);
+  std::vector<MhPerson> params(n.identities);
   std::vector<Points> rests(n.identities), joints(n.identities);
   std::vector<int> crossings(n.identities, 0);
   parallelFor(n.identities, options.threads, "identities", options.progress, [&](int i) {
     for (int attempt = 0;; ++attempt) {
       auto rng = streamRng(options.seed, 1, i, attempt);
-      const IdentityParams p = scaled(sampleIdentity(rng), attenuation(attempt));
-      auto id = generator.make(p);
-      const int c = TriangleBvh(id.V, rig.mesh.F).countSelfIntersections(id.V, rig.topo.edges());
+      const double s = attenuation(attempt);
+      MhPerson person;
+      person.macro = tonedMhMacro(sampleMhMacro(rng), s);
+      if (i % 2 == 1) person.local = sampleMhLocalVariation(rng, kLocalVariation).scaled(s);
+      Points V = maker.personRest(person, rig.mesh.F, rig.skeleton, rig.skin.weights);
+      const int c = TriangleBvh(V, rig.mesh.F).countSelfIntersections(V, rig.topo.edges());
       if (c > templateCrossings && attempt < kMaxAttempts) continue;
-      params[i] = p;
-      rests[i] = std::move(id.V);
-      joints[i] = std::move(id.joints);
+      params[i] = person;
+      joints[i] = regressJoints(rig.skeleton, V);
+      rests[i] = std::move(V);
       crossings[i] = std::max(0, c - templateCrossings);
       return;
     }
@@ -340,12 +340,12 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
     for (int i = 0; i < n.identities; ++i) {
       for (Eigen::Index k = 0; k < rests[i].size(); ++k)
         all[static_cast<size_t>(i) * nv * 3 + k] = static_cast<float>(rests[i].data()[k]);
-      const Eigen::VectorXd v = params[i].toVector();
+      const Eigen::VectorXd v = mhPersonVector(params[i]);
       for (Eigen::Index k = 0; k < v.size(); ++k) p.push_back(static_cast<float>(v[k]));
     }
     writeFloats(out + "/shape/rest.npy", all, {n.identities, nv, 3});
     writeFloats(out + "/shape/params.npy", p,
-                {n.identities, static_cast<std::int64_t>(IdentityParams::names().size())});
+                {n.identities, static_cast<std::int64_t>(mhPersonParameterNames().size())});
   }
 
   std::vector<std::string> thetaNames;
@@ -418,7 +418,7 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
       {"quick", options.quick},
       {"vertices", nv},
       {"identities", n.identities},
-      {"identity_parameters", IdentityParams::names()},
+      {"identity_parameters", mhPersonParameterNames()},
       {"joint_names", rig.skeleton.names},
       {"joint_parents", rig.skeleton.parents},
       {"expressions", expressions},

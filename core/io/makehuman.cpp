@@ -352,6 +352,7 @@ std::map<std::string, double> mhMacroTargetWeights(const MhMacroParameters& p) {
   requireUnit(p.african, "african");
   requireUnit(p.asian, "asian");
   requireUnit(p.caucasian, "caucasian");
+  requireUnit(p.height, "height");
   const double ethnicSum = p.african + p.asian + p.caucasian;
   if (ethnicSum <= 0) throw Error("MakeHuman ethnic shares sum to 0; give at least one > 0");
   const double levels[3] = {0.0, 0.5, 1.0};
@@ -365,6 +366,8 @@ std::map<std::string, double> mhMacroTargetWeights(const MhMacroParameters& p) {
   const std::pair<const char*, double> ethnic[3] = {
       {"african", p.african / ethnicSum}, {"asian", p.asian / ethnicSum},
       {"caucasian", p.caucasian / ethnicSum}};
+  const std::pair<const char*, double> heights[2] = {{"min", std::max(0.0, 1 - 2 * p.height)},
+                                                     {"max", std::max(0.0, 2 * p.height - 1)}};
   std::map<std::string, double> out;
   const std::string dir = "macrodetails/";
   for (int g = 0; g < 2; ++g) {
@@ -378,8 +381,12 @@ std::map<std::string, double> mhMacroTargetWeights(const MhMacroParameters& p) {
         for (int w = 0; w < 3; ++w) {
           const double weight = ga * mw[m] * ww[w];
           if (weight == 0) continue;
-          out[dir + "universal-" + genders[g] + "-" + ages[a] + "-" + amounts[m] + "muscle-" +
-              amounts[w] + "weight"] = weight;
+          const std::string gamw = std::string(genders[g]) + "-" + ages[a] + "-" + amounts[m] +
+                                   "muscle-" + amounts[w] + "weight";
+          out[dir + "universal-" + gamw] = weight;
+          for (const auto& [level, h] : heights) {
+            if (h > 0) out[dir + "height/" + gamw + "-" + level + "height"] = weight * h;
+          }
         }
       }
     }

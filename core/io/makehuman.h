@@ -214,6 +214,8 @@ struct MhMacroParameters {
   double muscle = 0.5;  ///< 0 min, 0.5 average, 1 max
   double weight = 0.5;  ///< 0 min, 0.5 average, 1 max
   double african = 1.0 / 3, asian = 1.0 / 3, caucasian = 1.0 / 3;  ///< shares, normalised
+  /// MakeHuman's height modifier: 0 min, 0.5 the macro body's own height, 1 max.
+  double height = 0.5;
 };
 
 /// Age in years of an age parameter in [0, 1] (piecewise linear through the breakpoints).
@@ -224,7 +226,9 @@ double mhAgeFromYears(double years);
 /// The macro targets' blend weights, as MakeHuman computes them: hat functions over each
 /// variable's breakpoints; "macrodetails/universal-G-A-Mmuscle-Wweight" weighted by the product
 /// of the gender, age, muscle and weight weights; "macrodetails/ETH-G-A" by the normalised
-/// ethnic share x gender x age weight. Keys are target paths relative to targets/ without
+/// ethnic share x gender x age weight; "macrodetails/height/G-A-Mmuscle-Wweight-{min,max}height"
+/// by the product of the gender, age, muscle and weight weights and max(0, 1 - 2 height)
+/// (min) or max(0, 2 height - 1) (max). Keys are target paths relative to targets/ without
 /// ".target"; only non-zero weights are listed. Throws if a parameter is outside [0, 1] or not
 /// finite, or the ethnic shares sum to 0.
 std::map<std::string, double> mhMacroTargetWeights(const MhMacroParameters& parameters);

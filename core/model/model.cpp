@@ -1,4 +1,5 @@
 #include "core/model/model.h"
+#include "core/model/shape_semantic.h"
 
 #include <algorithm>
 #include <chrono>
@@ -185,6 +186,16 @@ NpzArchive toArchive(const PanoManModel& m) {
                   " columns, expected 3 #V = " + std::to_string(3 * nv));
     a["shape_basis"] = floatArray(b.data(), b.size(), {b.rows(), nv, 3});
   }
+  if (m.shapeBasisMore.rows() > 0) {
+    const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> b =
+        m.shapeBasisMore;
+    if (b.cols() != 3 * nv || b.rows() > kModelMaxShapeComponents - kModelShapeComponents)
+      throw Error("array 'shape_basis_more' has " + std::to_string(b.rows()) + " x " +
+                  std::to_string(b.cols()) + " entries, expected at most " +
+                  std::to_string(kModelMaxShapeComponents - kModelShapeComponents) + " x 3 #V");
+    a["shape_basis_more"] = floatArray(b.data(), b.size(), {b.rows(), nv, 3});
+  }
+  if (m.semanticMap.rows() > 0) a["shape_semantic_map"] = floatMatrix(m.semanticMap);
   for (int k = 0; k < kModelKinds; ++k)
     for (int g = 0; g < kModelGroups; ++g) {
       const ModelComponents& c = m.components[k][g];
@@ -230,6 +241,12 @@ PanoManModel fromArchive(const NpzArchive& a, const std::string& file) {
   const Reader r(a, file);
   PanoManModel m;
   m.formatVersion = r.get("format_version", DType::Int32, {}).asScalarInt32();
+  if (m.formatVersion == 1)
+    r.fail("format_version",
+           "is 1, a model from before MakeHuman's bodies; this program reads " +
+               std::to_string(kModelFormatVersion) +
+               " only: rebuild it with `panoman build-model` (or `panoman train` on a dataset "
+               "made by `panoman synth`)");
   if (m.formatVersion != kModelFormatVersion)
     r.fail("format_version", "is " + std::to_string(m.formatVersion) + ", this program reads " +
                                  std::to_string(kModelFormatVersion) + " only");
@@ -275,6 +292,19 @@ PanoManModel fromArchive(const NpzArchive& a, const std::string& file) {
       for (std::int64_t j = 0; j < 3 * nv; ++j)
         m.shapeBasis(i, j) = b[static_cast<size_t>(i * 3 * nv + j)];
   }
+  if (r.has("shape_basis_more")) {
+    const std::int64_t k = r.extent("shape_basis_more", DType::Float32, {-1, nv, 3}, 0);
+    if (k < 1 || k > kModelMaxShapeComponents - kModelShapeComponents)
+      r.fail("shape_basis_more", "has " + std::to_string(k) + " components, expected 1 to " +
+                                     std::to_string(kModelMaxShapeComponents -
+                                                    kModelShapeComponents));
+    const std::vector<double> b = r.floats("shape_basis_more", {k, nv, 3});
+    m.shapeBasisMore =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            b.data(), k, 3 * nv);
+  }
+  if (r.has("shape_semantic_map"))
+    m.semanticMap = r.matrix("shape_semantic_map", kModelShapeComponents, kSemanticFeatures);
 
   // Components; K_g must agree between the kinds.
   for (int k = 0; k < kModelKinds; ++k)

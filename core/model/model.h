@@ -39,10 +39,14 @@
 
 namespace panoman {
 
-/// Format version this code writes and the only one it reads.
-inline constexpr std::int32_t kModelFormatVersion = 1;
-/// Number of shape components (alpha has at most this many entries).
+/// Format version this code writes and the only one it reads. Version 2: the bodies of
+/// MakeHuman's people (their joints, skin weights and shapes), the extra shape components and
+/// the semantic shape map; version-1 files are refused with how to rebuild.
+inline constexpr std::int32_t kModelFormatVersion = 2;
+/// Number of shape components the sliders drive (alpha has at most this many entries).
 inline constexpr int kModelShapeComponents = 10;
+/// Most shape components a file keeps in all (the 10 of alpha and shape_basis_more).
+inline constexpr int kModelMaxShapeComponents = 50;
 
 /// The two kinds of edge quantities: relative length change RL and dihedral change RA (Eq. 1).
 enum ModelKind : int { kKindRl = 0, kKindRa = 1 };
@@ -106,6 +110,12 @@ struct PanoManModel {
   /// 10 by 3 #V: row i is S_i flattened (x0, y0, z0, x1, ...), scaled by its standard deviation
   /// (m), so alpha ~ N(0, I) — as ShapePca::basis.
   Eigen::MatrixXd shapeBasis;
+  /// The shape components after the first 10 (K_more by 3 #V, the same layout and scaling,
+  /// K_more <= 40), for projecting and fitting shapes with the whole shape space; 0 rows: none.
+  Eigen::MatrixXd shapeBasisMore;
+  /// The semantic shape map (core/model/shape_semantic.h): 10 by kSemanticFeatures, alpha =
+  /// semanticMap * semanticFeatures(...); 0 rows: none.
+  Eigen::MatrixXd semanticMap;
   /// components[kind][group], kind in ModelKind, group in ModelGroup.
   std::array<std::array<ModelComponents, kModelGroups>, kModelKinds> components;
   ModelMlp mlp;                         ///< the correction R
@@ -137,6 +147,8 @@ struct PanoManModel {
 ///   edges                          int32 #E x 2 (Topology(faces).edges())
 ///   shape_mean                     float32 #V x 3
 ///   shape_basis                    float32 10 x #V x 3
+///   shape_basis_more               float32 K_more x #V x 3  (only when shapeBasisMore is set)
+///   shape_semantic_map             float32 10 x kSemanticFeatures  (only when semanticMap is set)
 ///   {k}_{g}_mean                   float32 #E            k in rl, ra; g in body, face, hand
 ///   {k}_{g}_comp_data              float32 nnz           CSC of the #E x K_g components
 ///   {k}_{g}_comp_indices           int32 nnz             row indices

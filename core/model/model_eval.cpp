@@ -19,7 +19,8 @@
 #include "core/model/beta_fit.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
-#include "core/rig/identity.h"
+#include "core/model/shape_semantic.h"
+#include "core/rig/mh_body.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
 
@@ -126,6 +127,91 @@ Eigen::VectorXd fitAlpha(const PanoManModel& model, const Points& rest) {
   return Eigen::MatrixXd(B * B.transpose()).completeOrthogonalDecomposition().solve(B * x);
 }
 
+Points projectOnShapeSpace(const PanoManModel& model, const Points& rest) {
+  if (rest.rows() != model.numVertices())
+    throw Error("projectOnShapeSpace: " + std::to_string(rest.rows()) +
+                " vertices, the model has " + std::to_string(model.numVertices()));
+  Eigen::MatrixXd B(model.shapeBasis.rows() + model.shapeBasisMore.rows(), model.shapeBasis.cols());
+  B << model.shapeBasis, model.shapeBasisMore;
+  const VectorXd x = Eigen::Map<const VectorXd>(rest.data(), rest.size()) -
+                     Eigen::Map<const VectorXd>(model.shapeMean.data(), model.shapeMean.size());
+  const VectorXd c = Eigen::MatrixXd(B * B.transpose()).ldlt().solve(B * x);
+  const VectorXd y = B.transpose() * c + Eigen::Map<const VectorXd>(model.shapeMean.data(),
+                                                                   model.shapeMean.size());
+  return Eigen::Map<const Points>(y.data(), rest.rows(), 3);
+}
+
+RealShapeFigures evaluateRealShapes(const PanoManModel& model, const TemplateRig& rig,
+                                    const MakeHumanAssets& mh, const HeldOutOptions& o) {
+  RealShapeFigures r;
+  const int n = o.quick ? 4 : 60;
+  r.people = r.localPeople = n;
+  r.shapeComponents = static_cast<int>(model.shapeBasis.rows() + model.shapeBasisMore.rows());
+  const MhBodyMaker maker(mh, rig.mesh.V.col(1).minCoeff());
+  const std::vector<MhJointPair>& pairs = mhJointPairs();
+  const Skeleton skeleton{model.jointNames, model.jointParents, model.jointRegressor};
+  std::vector<int> joint(pairs.size());
+  for (std::size_t p = 0; p < pairs.size(); ++p) joint[p] = skeleton.index(pairs[p].joint);
+  std::vector<double> shape(n), local(n), local10(n);
+  std::vector<Eigen::VectorXd> jointErr(n);
+  parallelFor(n, o.threads, "real bodies", o.progress, [&](int i) {
+    auto rng = rngFor(o.seed, 301, static_cast<std::uint64_t>(i));
+    MhPerson person;
+    person.macro = sampleMhMacro(rng);
+    const Points all = maker.macroVertices(person.macro);
+    const Points V = MhBodyMaker::body(all);
+    shape[i] = (modelRestShape(model, fitAlpha(model, V)) - V).rowwise().norm().mean();
+    const Points J = regressJoints(skeleton, V), cubes = maker.pairJoints(all);
+    jointErr[i].resize(static_cast<Index>(pairs.size()));
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      jointErr[i][static_cast<Index>(p)] =
+          (J.row(joint[p]) - cubes.row(static_cast<Index>(p))).norm();
+    person.local = sampleMhLocalVariation(rng, 0.7);
+    const Points L = maker.personRest(person, rig.mesh.F, rig.skeleton, rig.skin.weights);
+    local[i] = (projectOnShapeSpace(model, L) - L).rowwise().norm().mean();
+    local10[i] = (modelRestShape(model, fitAlpha(model, L)) - L).rowwise().norm().mean();
+  });
+  double fingers = 0;
+  int fingerTerms = 0;
+  for (int i = 0; i < n; ++i) {
+    r.shapeMeanMm += 1000 * shape[i] / n;
+    r.shapeLocalMeanMm += 1000 * local[i] / n;
+    r.shapeLocalMeanMm10 += 1000 * local10[i] / n;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const double e = 1000 * jointErr[i][static_cast<Index>(p)];
+      r.jointMeanMm += e / (n * static_cast<double>(pairs.size()));
+      if (e > r.jointMaxMm) r.jointMaxMm = e, r.worstJoint = pairs[p].joint;
+      if (isFingerJoint(pairs[p].joint)) fingers += e, ++fingerTerms;
+    }
+  }
+  r.fingerJointMeanMm = fingerTerms ? fingers / fingerTerms : 0;
+
+  // The semantic height: for each gender and age, the heights MakeHuman's modifier spans.
+  if (model.semanticMap.rows() == kModelShapeComponents) {
+    r.semanticHeightMaxErrorCm = 0;
+    for (const double gender : {0.0, 1.0})
+      for (const double years : o.quick ? std::vector<double>{25} : std::vector<double>{10, 18, 25, 40, 60, 90}) {
+        MhMacroParameters p;
+        p.gender = gender;
+        p.age = mhAgeFromYears(years);
+        p.height = 0;
+        const double lo = bodyHeightCm(MhBodyMaker::body(maker.macroVertices(p)));
+        p.height = 1;
+        const double hi = bodyHeightCm(MhBodyMaker::body(maker.macroVertices(p)));
+        for (int k = 0; k <= (o.quick ? 2 : 6); ++k) {
+          SemanticShape s;
+          s.gender = gender;
+          s.ageYears = years;
+          s.height_cm = lo + (hi - lo) * k / (o.quick ? 2.0 : 6.0);
+          const SemanticAlpha a = alphaFromSemantic(model, s);
+          r.semanticHeightMaxErrorCm =
+              std::max(r.semanticHeightMaxErrorCm, std::abs(a.height_cm - *s.height_cm));
+        }
+      }
+  }
+  return r;
+}
+
 AlignedError rigidAlignedError(const Points& A, const Points& B, const std::vector<char>& region) {
   const Eigen::VectorXd d = (rigidlyAligned(A, B) - B).rowwise().norm();
   AlignedError e;
@@ -164,7 +250,8 @@ HeldOutData makeHeldOutData(const PanoManModel& model, const TemplateRig& rig,
   // the pose model alone; bodyGenerator repeats the body figure on people made by the identity
   // generator with another seed than the training data's, whose rest shapes the 10 shape
   // components only approximate (the full path, shape fit included).
-  const IdentityGenerator generator(rig.mesh.V, F, rig.skin.joints, rig.skin.weights);
+  const MakeHumanAssets mh = loadMakeHumanAssets(assets + "/makehuman");
+  const MhBodyMaker maker(mh, rig.mesh.V.col(1).minCoeff());
   const FaceLandmarks landmarks = readFaceLandmarks(assets + "/face_landmarks.json");
   HeldOutData data;
   std::vector<HeldOutIdentity>& people = data.people;
@@ -181,9 +268,11 @@ HeldOutData makeHeldOutData(const PanoManModel& model, const TemplateRig& rig,
       h.rest = modelRestShape(model, alpha);
       joints = regressJoints(rig.skeleton, h.rest);
     } else {
-      auto id = generator.make(sampleIdentity(rng));
-      h.rest = std::move(id.V);
-      joints = std::move(id.joints);
+      MhPerson person;
+      person.macro = sampleMhMacro(rng);
+      if (i % 2 == 1) person.local = sampleMhLocalVariation(rng, 0.7);
+      h.rest = maker.personRest(person, F, rig.skeleton, rig.skin.weights);
+      joints = regressJoints(rig.skeleton, h.rest);
     }
     h.skin = rigForIdentity(rig, h.rest, joints);
     h.frames = anatomicalFrames(h.skin.joints);
@@ -288,6 +377,10 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
     return e;
   };
   HeldOutReport rep;
+  rep.real = evaluateRealShapes(model, rig, loadMakeHumanAssets(
+                                                (o.assetsDir.empty() ? defaultAssetsDir() : o.assetsDir) +
+                                                "/makehuman"),
+                                o);
   rep.body = evaluate("body", data.body, {});
   rep.bodyGenerator = evaluate("body (generator identities)", data.bodyGenerator, {});
   rep.face = evaluate("face", data.face, data.faceRegion);
@@ -344,6 +437,16 @@ nlohmann::json toJson(const HeldOutReport& r) {
       {"heldout_motion_mean_mm", r.motion.meanMm},
       {"composite_mean_mm", r.composite.meanMm},
       {"nnz_per_edge", r.nonzerosPerEdge},
+      {"real_shape_mean_mm", r.real.shapeMeanMm},
+      {"real_shape_local_mean_mm", r.real.shapeLocalMeanMm},
+      {"real_shape_local_mean_mm_10", r.real.shapeLocalMeanMm10},
+      {"shape_components", r.real.shapeComponents},
+      {"joint_error_mm", r.real.jointMeanMm},
+      {"joint_error_max_mm", r.real.jointMaxMm},
+      {"joint_error_max_joint", r.real.worstJoint},
+      {"finger_joint_error_mm", r.real.fingerJointMeanMm},
+      {"semantic_height_max_error_cm", r.real.semanticHeightMaxErrorCm},
+      {"real_people", r.real.people},
       {"seconds", r.seconds},
       {"subsets",
        {{"body", subset(r.body)},

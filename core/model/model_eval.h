@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "core/model/beta_fit.h"
+#include "core/io/makehuman_assets.h"
 #include "core/model/model.h"
 #include "core/rig/face_rig.h"
 #include "core/rig/pose_sampler.h"
@@ -57,7 +58,26 @@ struct TwistResult {
   double areaRatioRig = 0;  ///< the twist-distributing rig that made the target
 };
 
+/// Real bodies: MakeHuman people the training never drew (another stream of the macro
+/// parameters), their shapes and joints.
+struct RealShapeFigures {
+  int people = 0;        ///< macro bodies
+  int localPeople = 0;   ///< macro bodies with local variation
+  double shapeMeanMm = 0;       ///< macro bodies projected on the 10 slider components
+  double shapeLocalMeanMm = 0;  ///< bodies with local variation, on the whole shape space
+  double shapeLocalMeanMm10 = 0;  ///< the same on the 10 slider components
+  int shapeComponents = 0;        ///< of the whole shape space
+  /// Regressed joints (the model's regressor on the body) against MakeHuman's (the centroids of
+  /// the joint cubes, mhJointPairs()), over the macro bodies.
+  double jointMeanMm = 0, jointMaxMm = 0, fingerJointMeanMm = 0;
+  std::string worstJoint;
+  /// Height asked against height reached (cm) by the semantic controls, worst case over ages
+  /// 10-90, both genders and the heights MakeHuman's modifier reaches there; < 0: no map.
+  double semanticHeightMaxErrorCm = -1;
+};
+
 struct HeldOutReport {
+  RealShapeFigures real;
   /// Pose figures on identities drawn from the model's shape space.
   SubsetErrors body, face, hand, motion, composite;
   /// The body poses again on identities of the identity generator (shape fit included).
@@ -114,6 +134,14 @@ PanoManModel withoutMlp(const PanoManModel& model);
 
 /// Least-squares alpha (10) of a rest shape in the model's shape basis.
 Eigen::VectorXd fitAlpha(const PanoManModel& model, const Points& rest);
+
+/// The rest shape's least-squares projection on the whole shape space (shapeBasis and
+/// shapeBasisMore), #V by 3.
+Points projectOnShapeSpace(const PanoManModel& model, const Points& rest);
+
+/// The real-body figures (RealShapeFigures) on MakeHuman's assets `mh`.
+RealShapeFigures evaluateRealShapes(const PanoManModel& model, const TemplateRig& rig,
+                                    const MakeHumanAssets& mh, const HeldOutOptions& options);
 
 /// Mean and max distance (m) between corresponding vertices of A and B after the rigid motion
 /// (rotation and translation, no scale) of A that best fits B; `region` (vertex flags) limits

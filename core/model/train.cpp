@@ -23,6 +23,9 @@
 #include "core/model/beta_fit.h"
 #include "core/model/model_eval.h"
 #include "core/model/shape_pca.h"
+#include "core/model/shape_semantic.h"
+#include "core/io/makehuman_assets.h"
+#include "core/rig/template_rig.h"
 #include "core/model/sploc.h"
 #include "core/model/theta_mlp.h"
 #include "core/rig/face_rig.h"
@@ -971,12 +974,20 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     const auto t = Clock::now();
     std::vector<Points> shapes;
     for (int i = 0; i < data.identities; ++i) shapes.push_back(data.identityRest(i));
-    const int k = std::min(kModelShapeComponents, data.identities - 1);
+    const int k = std::min({std::max(o.shapeComponents, 1), kModelMaxShapeComponents,
+                            data.identities - 1});
     const ShapePca pca = computeShapePcaAbout(shapes, templateV, k);
     m.shapeMean = templateV;
+    const int k10 = std::min(k, kModelShapeComponents);
     m.shapeBasis = MatrixXd::Zero(kModelShapeComponents, 3 * nv);
-    m.shapeBasis.topRows(k) = pca.basis;
-    for (int i = 0; i < k; ++i) rep.shapeExplainedVariance.push_back(pca.explainedVariance[i]);
+    m.shapeBasis.topRows(k10) = pca.basis.topRows(k10);
+    if (k > kModelShapeComponents) m.shapeBasisMore = pca.basis.bottomRows(k - kModelShapeComponents);
+    for (int i = 0; i < k10; ++i) rep.shapeExplainedVariance.push_back(pca.explainedVariance[i]);
+    // The semantic controls (gender, age, muscle, weight, height) of a model of the template.
+    if (nv == kMhBodyVertexCount) {
+      const std::string assets = o.assetsDir.empty() ? defaultAssetsDir() : o.assetsDir;
+      m.semanticMap = learnSemanticMap(m, loadMakeHumanAssets(assets + "/makehuman"));
+    }
     rep.shapeSeconds = secondsSince(t);
   }
 

@@ -86,6 +86,12 @@ struct TrainOptions {
   /// expressions (in expressionNames() order). It lowers the validation MSE by about 14 % on the
   /// built-in data but doubles the beta fits, over the time budget: off by default.
   bool thetaMlpMirror = false;
+  /// Shape components kept in all (the 10 of the sliders and up to 40 more for projection and
+  /// fitting), at most kModelMaxShapeComponents and the number of identities - 1.
+  int shapeComponents = kModelMaxShapeComponents;
+  /// Where MakeHuman's assets are (assetsDir/makehuman), for the semantic shape map of a model
+  /// of the template; empty: defaultAssetsDir(). Models of other meshes get no semantic map.
+  std::string assetsDir;
   std::uint64_t seed = 1;
   int threads = 2;
   /// Called as work advances: stage, items done, items in the stage.

@@ -44,6 +44,16 @@ Eigen::VectorXd IdentityParams::toVector() const {
   return v;
 }
 
+IdentityParams IdentityParams::scaled(double s) const {
+  IdentityParams p = *this;
+  for (double* v : {&p.height,   &p.upperArm,   &p.forearm,       &p.thigh,     &p.shank,
+                    &p.torso,    &p.neck,       &p.shoulderWidth, &p.hipWidth,  &p.armGirth,
+                    &p.legGirth, &p.chestGirth, &p.waistGirth,    &p.neckGirth, &p.muscle,
+                    &p.belly_m,  &p.fat_m,      &p.head,          &p.hand,      &p.foot})
+    *v *= s;
+  return p;
+}
+
 IdentityParams sampleIdentity(std::mt19937_64& rng) {
   std::normal_distribution<double> n01(0.0, 1.0);
   auto g = [&] { return std::clamp(n01(rng), -2.5, 2.5); };

@@ -40,6 +40,8 @@ struct IdentityParams {
 
   static const std::vector<std::string>& names();
   Eigen::VectorXd toVector() const;  ///< in the order of names()
+  /// Every parameter times s (s = 0: the template, 1: unchanged).
+  IdentityParams scaled(double s) const;
 };
 
 /// A person drawn from a population model (latent size, build and a male-female axis plus

@@ -7,7 +7,9 @@
 
 #include "core/base/error.h"
 #include "core/io/template_mesh.h"
+#include "core/io/makehuman.h"
 #include "core/rig/face_landmarks.h"
+#include "core/rig/mh_body.h"
 
 #ifndef PANOMAN_SOURCE_ASSETS
 #define PANOMAN_SOURCE_ASSETS "assets"
@@ -33,38 +35,9 @@ const std::vector<std::string>& twistJointNames() {
 
 namespace {
 
-/// End of the bone of each leaf joint: the vertex farthest along the parent -> joint direction
-/// within a cylinder around it (a fingertip, the toe tip, the top of the head).
-Points leafTips(const Points& V, const Joints& joints) {
-  const int nj = static_cast<int>(joints.names.size());
-  Points tips = Points::Constant(nj, 3, std::numeric_limits<double>::quiet_NaN());
-  for (int j = 0; j < nj; ++j) {
-    bool leaf = true;
-    for (int c = 0; c < nj; ++c) leaf &= joints.parents[c] != j;
-    const int p = joints.parents[j];
-    const std::string& n = joints.names[j];
-    if (n == "head") leaf = true;  // its children (jaw, eyes) carry no skin of their own
-    if (!leaf || p < 0 || n == "jaw" || n.rfind("eye", 0) == 0) continue;
-    const Eigen::Vector3d a = joints.rest.row(p).transpose(), b = joints.rest.row(j).transpose();
-    const Eigen::Vector3d u =
-        n == "head" ? Eigen::Vector3d::UnitY() : Eigen::Vector3d((b - a).normalized());
-    const double radius = n == "head" ? 0.08 : 0.6 * (b - a).norm();
-    double best = 0;
-    for (Eigen::Index v = 0; v < V.rows(); ++v) {
-      const Eigen::Vector3d d = V.row(v).transpose() - b;
-      const double along = d.dot(u);
-      if (along > best && (d - along * u).norm() < radius) {
-        best = along;
-        tips.row(j) = V.row(v);
-      }
-    }
-  }
-  return tips;
-}
-
 /// The mean of the weights and their mirror image (vertex i <-> its mirror partner, joint _l <->
-/// _r), so left and right skin move alike exactly; bone heat alone breaks ties on the midline
-/// by rounding.
+/// _r), so left and right skin move alike exactly; the artists' weights are nearly but not exactly
+/// symmetric.
 Eigen::SparseMatrix<double, Eigen::RowMajor> symmetrised(
     const Eigen::SparseMatrix<double, Eigen::RowMajor>& W, const Points& V,
     const std::vector<std::string>& names) {
@@ -100,26 +73,14 @@ TemplateRig buildTemplateRig(const std::string& templatePath, const std::string&
   rig.skin.joints.names = rig.skeleton.names;
   rig.skin.joints.parents = rig.skeleton.parents;
   rig.skin.joints.rest = regressJoints(rig.skeleton, rig.mesh.V);
-  BoneHeatOptions options;
-  options.skinned.assign(rig.skeleton.names.size(), true);
-  for (size_t j = 0; j < rig.skeleton.names.size(); ++j) {
-    const std::string& n = rig.skeleton.names[j];
-    if (n == "jaw" || n.rfind("eye", 0) == 0) options.skinned[j] = false;  // the face rig's
-  }
-  options.tips = leafTips(rig.mesh.V, rig.skin.joints);
-  // Bones from the head into the face (to 85 % of the way to the skin), so the face is bound to
-  // the head; the face rig moves jaw and lids on top.
-  const FaceLandmarks face = readFaceLandmarks(assetsDir + "/face_landmarks.json");
-  const int head = rig.skeleton.index("head");
-  const Eigen::Vector3d headAt = rig.skin.joints.rest.row(head).transpose();
-  for (const char* name : {"nose_tip", "chin", "mouth_corner_L", "mouth_corner_R", "cheek_L",
-                           "cheek_R", "forehead"}) {
-    const Eigen::Vector3d p = rig.mesh.V.row(face.vertex(name)).transpose();
-    options.extraBones.emplace_back(head, headAt + 0.85 * (p - headAt));
-  }
-  rig.skin.weights =
-      symmetrised(computeBoneHeatWeights(rig.mesh.V, rig.mesh.F, rig.skin.joints, options),
-                  rig.mesh.V, rig.skeleton.names);
+  // MakeHuman's artist weights, its extra bones merged into the joints that carry them
+  // (core/rig/mh_body.h); jaw, eyes and face bones go to the head, the face rig moves them.
+  const std::string rigs = assetsDir + "/makehuman/rigs/";
+  const int nv = static_cast<int>(rig.mesh.V.rows());
+  const MhSkeleton mhSkeleton = readMhSkeleton(rigs + "default.mhskel");
+  rig.skin.weights = symmetrised(
+      mhSkinWeights(readMhWeights(rigs + "default_weights.mhw"), mhSkeleton, rig.skeleton, nv),
+      rig.mesh.V, rig.skeleton.names);
   setTwistJoints(rig.skin, rig.mesh.V, twistJointNames());
   return rig;
 }

@@ -1,7 +1,8 @@
 #pragma once
 // The template with everything computed from it that posing and data synthesis need: topology,
-// the skeleton (assets/skeleton.json, made by computeTemplateSkeleton), bone-heat skinning
-// weights and twist distribution.
+// the skeleton (assets/skeleton.json: computeTemplateSkeleton refitted over MakeHuman's people),
+// MakeHuman's artist skinning weights (core/rig/mh_body.h)
+// and the twist distribution.
 
 #include <string>
 

@@ -307,14 +307,25 @@ TEST(MhMacro, WeightsArePartitionsOfUnity) {
     p.caucasian = 1;
     EXPECT_THROW(mhMacroTargetWeights(p), Error);  // 2 is outside [0, 1]
     p.african = 1;
-    double universal = 0, ethnic = 0;
-    for (const auto& [name, w] : mhMacroTargetWeights(p)) {
-      EXPECT_GT(w, 0) << name;
-      (name.find("universal") != std::string::npos ? universal : ethnic) += w;
-      EXPECT_EQ(name.find("/asian-"), std::string::npos);
+    for (const double height : {0.0, 0.2, 0.5, 0.7, 1.0}) {
+      p.height = height;
+      double universal = 0, ethnic = 0, minHeight = 0, maxHeight = 0;
+      for (const auto& [name, w] : mhMacroTargetWeights(p)) {
+        EXPECT_GT(w, 0) << name;
+        if (name.find("/height/") != std::string::npos)
+          (name.ends_with("-minheight") ? minHeight : maxHeight) += w;
+        else
+          (name.find("universal") != std::string::npos ? universal : ethnic) += w;
+        EXPECT_EQ(name.find("/asian-"), std::string::npos);
+      }
+      EXPECT_NEAR(universal, 1.0, 1e-12) << age;
+      EXPECT_NEAR(ethnic, 1.0, 1e-12) << age;
+      // The height targets weigh as much as the distance from 0.5, on one side only.
+      EXPECT_NEAR(minHeight, std::max(0.0, 1 - 2 * height), 1e-12) << height;
+      EXPECT_NEAR(maxHeight, std::max(0.0, 2 * height - 1), 1e-12) << height;
     }
-    EXPECT_NEAR(universal, 1.0, 1e-12) << age;
-    EXPECT_NEAR(ethnic, 1.0, 1e-12) << age;
+    p.height = 1.5;
+    EXPECT_THROW(mhMacroTargetWeights(p), Error);
   }
   EXPECT_DOUBLE_EQ(mhAgeYears(0.5), 25);
   EXPECT_DOUBLE_EQ(mhAgeYears(0.1875), 10);
@@ -331,8 +342,11 @@ TEST(MhMacro, EveryMacroTargetExists) {
         p.age = age;
         p.muscle = m;
         p.weight = 1 - m;
-        for (const auto& [name, w] : mhMacroTargetWeights(p))
-          EXPECT_TRUE(assets().targets.contains(name)) << name;
+        for (const double height : {0.0, 1.0}) {
+          p.height = height;
+          for (const auto& [name, w] : mhMacroTargetWeights(p))
+            EXPECT_TRUE(assets().targets.contains(name)) << name;
+        }
       }
 }
 

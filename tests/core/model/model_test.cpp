@@ -360,8 +360,22 @@ TEST(ModelFile, RejectsDamagedFiles) {
                  "faces", "face index out of range");
   expectRejected(dir, good, editInts("faces", [](auto& v) { std::swap(v[0], v[1]); }), "faces",
                  "flipped face");
-  expectRejected(dir, good, editInts("format_version", [](auto& v) { v[0] = 2; }), "format_version",
-                 "future version");
+  expectRejected(dir, good, editInts("format_version", [](auto& v) { v[0] = kModelFormatVersion + 1; }),
+                 "format_version", "future version");
+  expectRejected(dir, good, editInts("format_version", [](auto& v) { v[0] = 1; }), "format_version",
+                 "version 1");
+  {  // A version-1 file says how to rebuild.
+    NpzArchive a = good;
+    editInts("format_version", [](auto& v) { v[0] = 1; })(a);
+    const std::string p = (dir / "v1.npz").string();
+    writeNpz(p, a);
+    try {
+      loadModel(p);
+      ADD_FAILURE() << "version 1 accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("panoman build-model"), std::string::npos) << e.what();
+    }
+  }
   expectRejected(dir, good, editInts("joint_parents", [](auto& v) { v[2] = 2; }), "joint_parents",
                  "self parent");
   expectRejected(

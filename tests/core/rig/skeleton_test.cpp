@@ -17,7 +17,9 @@
 
 #include "core/base/error.h"
 #include "core/geometry/winding.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/template_mesh.h"
+#include "core/rig/mh_body.h"
 #include "tests/support/files.h"
 #include "tests/support/test_meshes.h"
 
@@ -150,28 +152,31 @@ TEST_F(TemplateSkeleton, IsDeterministic) {
 }
 
 TEST_F(TemplateSkeleton, MatchesTheCommittedAsset) {
-  // assets/skeleton.json is `panoman skeleton --out assets/skeleton.json`; regenerate it with that
-  // command when the construction changes.
+  // assets/skeleton.json is `panoman skeleton --out assets/skeleton.json`: this construction with
+  // the joints that MakeHuman places refitted over its people; regenerate it with that command
+  // when either changes.
   const std::string path = std::string(PANOMAN_ASSETS_DIR) + "/skeleton.json";
   const Skeleton committed = readSkeleton(path, static_cast<int>(mesh->V.rows()));
-  ASSERT_EQ(committed.names, skeleton->names);
-  ASSERT_EQ(committed.parents, skeleton->parents);
-  for (int j = 0; j < skeleton->numJoints(); ++j) {
+  const Skeleton fitted = fitMhJointRegressor(
+      *skeleton, loadMakeHumanAssets(std::string(PANOMAN_ASSETS_DIR) + "/makehuman"), mesh->V);
+  ASSERT_EQ(committed.names, fitted.names);
+  ASSERT_EQ(committed.parents, fitted.parents);
+  for (int j = 0; j < fitted.numJoints(); ++j) {
     std::map<int, double> a, b;
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skeleton->regressor, j); it;
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(fitted.regressor, j); it;
          ++it)
       a[static_cast<int>(it.col())] = it.value();
     for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(committed.regressor, j); it;
          ++it)
       b[static_cast<int>(it.col())] = it.value();
-    ASSERT_EQ(a.size(), b.size()) << skeleton->names[j] << ": different vertices";
+    ASSERT_EQ(a.size(), b.size()) << fitted.names[j] << ": different vertices";
     for (const auto& [v, w] : a) {
-      ASSERT_TRUE(b.count(v)) << skeleton->names[j] << ": vertex " << v;
-      EXPECT_NEAR(b[v], w, 1e-12) << skeleton->names[j] << ": vertex " << v;
+      ASSERT_TRUE(b.count(v)) << fitted.names[j] << ": vertex " << v;
+      EXPECT_NEAR(b[v], w, 1e-12) << fitted.names[j] << ": vertex " << v;
     }
   }
   const Points fromFile = regressJoints(committed, mesh->V);
-  EXPECT_LT((fromFile - *joints).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((fromFile - regressJoints(fitted, mesh->V)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST_F(TemplateSkeleton, JointsLieInsideTheBody) {
