@@ -21,6 +21,7 @@
 #include "app/model_commands.h"
 #include "app/omp_limit.h"
 #include "app/progress.h"
+#include "app/shapes_command.h"
 #include "core/base/error.h"
 #include "core/data/synth.h"
 #include "core/geometry/reconstruct.h"
@@ -468,6 +469,8 @@ int main(int argc, char** argv) {
   auto* curve = app::addComponentCurveCommand(app, curveArgs);
   app::ImportMakeHumanArgs mhArgs;
   auto* importMh = app::addImportMakeHumanCommand(app, mhArgs);
+  app::ShapesArgs shapesArgs;
+  auto* shapes = app::addShapesCommand(app, shapesArgs);
 
   try {
     app.parse(argc, argv);
@@ -501,6 +504,7 @@ int main(int argc, char** argv) {
     if (*curve) app::runComponentCurve(curveArgs);
     if (*fit) app::runFit(fitArgs);
     if (*importMh) app::runImportMakeHuman(mhArgs);
+    if (*shapes) app::runShapes(shapesArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

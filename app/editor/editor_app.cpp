@@ -265,6 +265,28 @@ int pickVertex(const EditorState& s, double x_px, double y_px) {
   return hit ? hit->vertex : -1;
 }
 
+void syncSemantic(EditorState& s) {
+  if (!s.model) return;
+  const Eigen::VectorXd& a = s.doc.params.alpha;
+  if (s.semanticAlpha.size() == a.size() && s.semanticAlpha == a) return;
+  const Points rest = modelRestShape(*s.model, a);
+  s.bodyHeight_cm = bodyHeightCm(rest);
+  s.bodyWeight_kg = bodyWeightKg(rest, s.model->faces);
+  if (s.model->semanticMap.rows() > 0) s.semantic = semanticFromAlpha(*s.model, a);
+  s.semanticAlpha = a;
+}
+
+void applySemantic(EditorState& s) {
+  if (!s.model || s.model->semanticMap.rows() == 0) return;
+  const SemanticAlpha r = alphaFromSemantic(*s.model, s.semantic);
+  s.doc.params.alpha = r.alpha;
+  const Points rest = modelRestShape(*s.model, r.alpha);
+  s.bodyHeight_cm = bodyHeightCm(rest);
+  s.bodyWeight_kg = bodyWeightKg(rest, s.model->faces);
+  s.semanticAlpha = r.alpha;  // keep the controls as the user set them
+  changed(s);
+}
+
 void resetParams(EditorState& s, const std::string& which) {
   if (!s.model) return;
   const ModelParams neutral = neutralParams(*s.model);

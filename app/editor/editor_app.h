@@ -14,6 +14,7 @@
 #include "app/editor/session_file.h"
 #include "core/io/mesh_image.h"
 #include "core/model/model.h"
+#include "core/model/shape_semantic.h"
 #include "render/camera.h"
 
 namespace panoman::editor {
@@ -63,6 +64,12 @@ struct EditorState {
   bool docDirty = false;   ///< doc changed since the last submit
   bool refineNext = false; ///< the next submit asks for refinement (a handle was dropped)
   std::uint64_t lastSubmitted = 0;  ///< id of the last request sent to the worker
+
+  // The semantic shape controls (gender, age, muscle, weight, height), kept in step with alpha:
+  // read back from alpha whenever alpha changes by other means (semanticFromAlpha).
+  SemanticShape semantic;
+  Eigen::VectorXd semanticAlpha;  ///< the alpha `semantic` belongs to
+  double bodyHeight_cm = 0, bodyWeight_kg = 0;  ///< of the current body's rest shape
 
   // What is drawn.
   Points V, N;             ///< current mesh and normals
@@ -146,6 +153,11 @@ void setWindowSize(EditorState& s, int width_px, int height_px);
 int pickVertex(const EditorState& s, double x_px, double y_px);
 
 /// Parameter edits.
+/// Brings s.semantic, bodyHeight_cm and bodyWeight_kg in step with doc.params.alpha when alpha
+/// changed since they were computed (no-op for a model without a semantic map).
+void syncSemantic(EditorState& s);
+/// Sets alpha from s.semantic (alphaFromSemantic) and marks the document changed.
+void applySemantic(EditorState& s);
 void resetParams(EditorState& s, const std::string& which);  ///< all, shape, body, face, hand
 void randomShape(EditorState& s, std::uint64_t seed);
 

@@ -57,6 +57,32 @@ void shapePanel(EditorState& s) {
     a.conservativeResize(kModelShapeComponents);
     a.tail(kModelShapeComponents - old).setZero();
   }
+  // The semantic controls above the components, in step with them.
+  syncSemantic(s);
+  if (s.model && s.model->semanticMap.rows() > 0) {
+    SemanticShape& m = s.semantic;
+    double height = m.height_cm.value_or(s.bodyHeight_cm);
+    bool edited = false, done = false;
+    auto slider = [&](const char* label, double& v, double lo, double hi, const char* fmt) {
+      ImGui::SetNextItemWidth(-90.0f);
+      edited |= ImGui::SliderScalar(label, ImGuiDataType_Double, &v, &lo, &hi, fmt);
+      done |= ImGui::IsItemDeactivatedAfterEdit();
+    };
+    slider("gender", m.gender, 0.0, 1.0, "%.2f (0 female, 1 male)");
+    slider("age", m.ageYears, 1.0, 90.0, "%.0f years");
+    slider("muscle", m.muscle, 0.0, 1.0, "%.2f");
+    slider("weight", m.weight, 0.0, 1.0, "%.2f");
+    slider("height", height, 60.0, 240.0, "%.1f cm");
+    if (edited) {
+      m.height_cm = height;
+      applySemantic(s);
+    }
+    if (done) commit(s);
+    ImGui::Text("height %.1f cm, weight about %.0f kg", s.bodyHeight_cm, s.bodyWeight_kg);
+    ImGui::Separator();
+  } else {
+    ImGui::Text("height %.1f cm, weight about %.0f kg", s.bodyHeight_cm, s.bodyWeight_kg);
+  }
   for (int i = 0; i < kModelShapeComponents; ++i) {
     const std::string label = "alpha " + std::to_string(i);
     parameterSlider(s, label.c_str(), a[i], kAlphaRange, 0.0);

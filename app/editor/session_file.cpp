@@ -8,6 +8,7 @@
 
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
+#include "core/model/shape_semantic.h"
 
 namespace panoman::editor {
 
@@ -63,6 +64,18 @@ void saveSession(const std::string& path, const SessionFile& s, const PanoManMod
       s.doc.params.alpha.head(std::min<Eigen::Index>(s.doc.params.alpha.size(),
                                                      kModelShapeComponents));
   j["alpha"] = vectorJson(alpha);
+  // The semantic controls and measures of that shape, for people and other tools to read; alpha
+  // is what a load uses.
+  if (model.semanticMap.rows() > 0) {
+    const SemanticShape sem = semanticFromAlpha(model, alpha);
+    const Points rest = modelRestShape(model, alpha);
+    j["shape"] = {{"gender", sem.gender},
+                  {"age_years", sem.ageYears},
+                  {"muscle", sem.muscle},
+                  {"weight", sem.weight},
+                  {"height_cm", bodyHeightCm(rest)},
+                  {"weight_kg", bodyWeightKg(rest, model.faces)}};
+  }
   for (int g = 0; g < kModelGroups; ++g)
     for (int k = 0; k < kModelKinds; ++k) {
       if (s.doc.params.beta[k][g].size() != model.numComponents(k, g))
@@ -112,6 +125,11 @@ SessionFile parseSession(const std::string& text, const std::string& path,
   SessionFile s;
   s.doc.params = neutralParams(model);
   s.doc.params.alpha = r.vector(r.member(j, "alpha", "the file"), "'alpha'", kModelShapeComponents);
+  if (j.contains("shape")) {  // written for reading; checked, not used (alpha decides)
+    const nlohmann::json& sh = j["shape"];
+    if (!sh.is_object()) r.fail("'shape'", "must be an object");
+    for (const auto& [key, value] : sh.items()) r.number(value, "'shape." + key + "'");
+  }
   const nlohmann::json& beta = r.member(j, "beta", "the file");
   for (int g = 0; g < kModelGroups; ++g) {
     const std::string gw = std::string("'beta.") + kModelGroupNames[g] + "'";
