@@ -254,6 +254,141 @@ MhBaseMesh readMhBaseMesh(const std::string& path) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// .mhclo
+
+namespace {
+
+int readIndex(std::string_view tok, const std::string& source, long long line, int vertexCount) {
+  long long i = 0;
+  if (!parseInt(tok, i)) failAt(source, line, "vertex index " + quoted(tok) + " is not an integer");
+  if (i < 0) failAt(source, line, "vertex index " + std::to_string(i) + " is negative");
+  if ((vertexCount >= 0 && i >= vertexCount) || i > INT32_MAX) {
+    failAt(source, line, "vertex index " + std::to_string(i) + " is out of range (the base mesh has " +
+                             std::to_string(vertexCount) + " vertices)");
+  }
+  return static_cast<int>(i);
+}
+
+}  // namespace
+
+MhClothes parseMhClothes(std::string_view text, const std::string& source, int vertexCount) {
+  MhClothes c;
+  enum class Section { Header, Verts, Delete } section = Section::Header;
+  bool sawVerts = false;
+  std::set<std::string, std::less<>> keys;
+  forEachLine(text, [&](long long lineNo, std::string_view line) {
+    const std::vector<std::string_view> tok = tokens(line);
+    if (tok.empty()) return;
+    long long probe = 0;
+    // A line of numbers (a vertex, deleted vertices), not a "key value" line.
+    const char c0 = tok[0][0];
+    const bool numeric = (c0 >= '0' && c0 <= '9') || c0 == '-' || c0 == '+' || c0 == '.';
+    if (section == Section::Verts && numeric) {
+      if (tok.size() != 1 && tok.size() != 9) {
+        failAt(source, lineNo, "a vertex line needs 1 or 9 fields ('i' or 'i j k wi wj wk dx dy dz'), found " +
+                                   std::to_string(tok.size()));
+      }
+      MhClothesVertex v;
+      if (tok.size() == 1) {
+        const int i = readIndex(tok[0], source, lineNo, vertexCount);
+        v.ref = {i, i, i};
+        v.weight = {1.0, 0.0, 0.0};
+      } else {
+        for (int k = 0; k < 3; ++k) {
+          v.ref[static_cast<std::size_t>(k)] = readIndex(tok[static_cast<std::size_t>(k)], source, lineNo, vertexCount);
+          v.weight[static_cast<std::size_t>(k)] = readNumber(tok[static_cast<std::size_t>(3 + k)], source, lineNo, "weight");
+          v.offset[k] = readNumber(tok[static_cast<std::size_t>(6 + k)], source, lineNo, "offset");
+        }
+      }
+      c.vertices.push_back(v);
+      return;
+    }
+    if (section == Section::Delete && numeric) {
+      for (std::size_t k = 0; k < tok.size(); ++k) {
+        if (tok[k] == "-") {
+          if (k == 0 || k + 1 >= tok.size() || tok[k - 1] == "-") {
+            failAt(source, lineNo, "a range needs the form 'a - b'");
+          }
+          const int a = c.deleteVertices.back();
+          const int b = readIndex(tok[k + 1], source, lineNo, vertexCount);
+          if (b < a) failAt(source, lineNo, "range " + std::to_string(a) + " - " + std::to_string(b) + " is empty");
+          for (int i = a + 1; i <= b; ++i) c.deleteVertices.push_back(i);
+          ++k;
+        } else {
+          c.deleteVertices.push_back(readIndex(tok[k], source, lineNo, vertexCount));
+        }
+      }
+      return;
+    }
+    const std::string key(tok[0]);
+    if (numeric) failAt(source, lineNo, "number " + quoted(tok[0]) + " outside a 'verts' or 'delete_verts' section");
+    if (!keys.insert(key).second) failAt(source, lineNo, "key " + quoted(tok[0]) + " given twice");
+    const std::string_view rest =
+        tok.size() > 1 ? line.substr(static_cast<std::size_t>(tok[1].data() - line.data()),
+                                     static_cast<std::size_t>(tok.back().data() + tok.back().size() - tok[1].data()))
+                       : std::string_view();
+    section = Section::Header;
+    if (key == "verts") {
+      if (tok.size() != 2 || !parseInt(tok[1], probe)) failAt(source, lineNo, "expected 'verts N'");
+      section = Section::Verts;
+      sawVerts = true;
+    } else if (key == "delete_verts") {
+      section = Section::Delete;
+    } else if (key == "x_scale" || key == "y_scale" || key == "z_scale") {
+      if (tok.size() != 4) failAt(source, lineNo, "expected '" + key + " A B SIZE'");
+      MhClothesScale& sc = c.scale[static_cast<std::size_t>(key[0] - 'x')];
+      sc.a = readIndex(tok[1], source, lineNo, vertexCount);
+      sc.b = readIndex(tok[2], source, lineNo, vertexCount);
+      sc.size = readNumber(tok[3], source, lineNo, "scale");
+      if (!(sc.size > 0)) failAt(source, lineNo, key + " size must be > 0");
+    } else {
+      if (key == "name") c.name = rest;
+      else if (key == "uuid") c.uuid = rest;
+      else if (key == "obj_file") c.objFile = rest;
+      else if (key == "material") c.material = rest;
+      else c.other.emplace_back(key, std::string(rest));
+    }
+  });
+  if (!sawVerts) throw Error(source + ": no 'verts' section; is this a MakeHuman .mhclo file?");
+  if (c.vertices.empty()) throw Error(source + ": the 'verts' section lists no vertices");
+  if (c.objFile.empty()) throw Error(source + ": no 'obj_file' line naming the mesh it fits");
+  return c;
+}
+
+MhClothes readMhClothes(const std::string& path, int vertexCount) {
+  return parseMhClothes(readFileBytes(path, "a MakeHuman .mhclo file"), path, vertexCount);
+}
+
+Points fitMhClothes(const MhClothes& clothes, const Points& base, const std::string& source) {
+  const auto inside = [&](int i) { return i >= 0 && i < base.rows(); };
+  Eigen::Vector3d s = Eigen::Vector3d::Ones();
+  for (int k = 0; k < 3; ++k) {
+    const MhClothesScale& sc = clothes.scale[static_cast<std::size_t>(k)];
+    if (sc.a < 0) continue;
+    if (!inside(sc.a) || !inside(sc.b)) {
+      throw Error(source + ": scale vertex outside the " + std::to_string(base.rows()) +
+                  " vertices of the base mesh");
+    }
+    s[k] = std::abs(base(sc.a, k) - base(sc.b, k)) / sc.size;
+    if (!(s[k] > 0)) throw Error(source + ": degenerate scale: its two vertices coincide");
+  }
+  Points P(static_cast<Eigen::Index>(clothes.vertices.size()), 3);
+  for (std::size_t i = 0; i < clothes.vertices.size(); ++i) {
+    const MhClothesVertex& v = clothes.vertices[i];
+    Eigen::Vector3d p = s.cwiseProduct(v.offset);
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (!inside(v.ref[k])) {
+        throw Error(source + ": vertex " + std::to_string(i) + " refers to base vertex " +
+                    std::to_string(v.ref[k]) + ", outside the " + std::to_string(base.rows()));
+      }
+      p += v.weight[k] * base.row(v.ref[k]).transpose();
+    }
+    P.row(static_cast<Eigen::Index>(i)) = p.transpose();
+  }
+  return P;
+}
+
+// ---------------------------------------------------------------------------------------------
 // BVH, units
 
 BvhMotion mhBvhToYUpMetres(const BvhMotion& motion) {

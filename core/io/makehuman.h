@@ -90,6 +90,51 @@ MhBaseMesh parseMhBaseMesh(std::string_view text, const std::string& source);
 MhBaseMesh readMhBaseMesh(const std::string& path);
 
 // ---------------------------------------------------------------------------------------------
+// .mhclo (proxies, clothes and eyes fitted to the base mesh)
+
+/// One vertex of a fitted mesh: a blend of three base.obj vertices plus a scaled offset.
+struct MhClothesVertex {
+  std::array<int, 3> ref{};          ///< base.obj vertex indices
+  std::array<double, 3> weight{};    ///< blend weights of ref (as in the file; a single-index
+                                     ///< line gives weights 1, 0, 0)
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  ///< in units of the axis scales below
+};
+
+/// An axis scale "x_scale A B SIZE": the offset's component on that axis is multiplied by
+/// |base[A] - base[B]| (on that axis) / SIZE, so the fitted mesh follows the body's size.
+struct MhClothesScale {
+  int a = -1, b = -1;  ///< base.obj vertex indices; a < 0 when the file gives none (scale 1)
+  double size = 1.0;   ///< > 0, decimetres
+};
+
+/// A MakeHuman .mhclo file: the mesh it fits (obj_file) and how each of its vertices follows
+/// the base mesh.
+struct MhClothes {
+  std::string name, uuid, objFile, material;  ///< as in the file; objFile relative to it
+  std::array<MhClothesScale, 3> scale;        ///< x_scale, y_scale, z_scale
+  std::vector<MhClothesVertex> vertices;      ///< one per vertex of objFile, in its order
+  std::vector<int> deleteVertices;            ///< base.obj vertices it hides ("delete_verts")
+  /// Other "key value" header lines (tag, z_depth, basemesh, ...), in file order.
+  std::vector<std::pair<std::string, std::string>> other;
+};
+
+/// Parses a .mhclo: header lines "key value ..." ('#' comments), then "verts N" followed by one
+/// line per vertex, either "i" (the vertex sits on base.obj vertex i) or "i j k wi wj wk dx dy
+/// dz", then optionally "delete_verts" followed by vertex indices and ranges "a - b".
+///   vertexCount  when >= 0, every base.obj index must be < vertexCount
+/// Throws on a vertex line with other than 1 or 9 fields, a bad, negative or out-of-range index,
+/// a non-finite or malformed number, a scale line other than "A B SIZE" with SIZE > 0, a header
+/// key given twice, no "verts" section, or no obj_file.
+MhClothes parseMhClothes(std::string_view text, const std::string& source, int vertexCount = -1);
+MhClothes readMhClothes(const std::string& path, int vertexCount = -1);
+
+/// The fitted positions (decimetres, #vertices by 3) of `clothes` on base.obj positions `base`
+/// (#V by 3, decimetres; every index of the file must be < #V): sum_k weight_k base[ref_k] +
+/// (sx, sy, sz) * offset. Throws Error naming `source` (the .mhclo) if an index is outside
+/// `base` or a scale is degenerate (its two vertices coincide on its axis).
+Points fitMhClothes(const MhClothes& clothes, const Points& base, const std::string& source);
+
+// ---------------------------------------------------------------------------------------------
 // .mhskel
 
 struct MhBone {
