@@ -64,12 +64,12 @@ void appendUInt32(std::vector<unsigned char>& out, std::uint32_t bits) {
   for (int b = 0; b < 4; ++b) out.push_back(static_cast<unsigned char>((bits >> (8 * b)) & 0xff));
 }
 
-/// Moves `bytes` to the end of buffer 0 as a new bufferView for `target` (ARRAY_BUFFER or
-/// ELEMENT_ARRAY_BUFFER), tightly packed, and adds `accessor` (all set but its bufferView)
-/// reading that view; returns the accessor's index. Every view starts, and the buffer ends, on a
-/// 4-byte boundary, as glTF requires for float32 and uint32 data.
-int addAccessor(tinygltf::Model& model, tinygltf::Accessor accessor,
-                const std::vector<unsigned char>& bytes, int target) {
+/// Appends `bytes` to buffer 0 as a new bufferView for `target` (ARRAY_BUFFER,
+/// ELEMENT_ARRAY_BUFFER, or 0 for none, as an image's view has), tightly packed; returns the
+/// view's index. Every view starts, and the buffer ends, on a 4-byte boundary, as glTF requires
+/// for float32 and uint32 data.
+template <class Bytes>
+int addView(tinygltf::Model& model, const Bytes& bytes, int target) {
   std::vector<unsigned char>& data = model.buffers[0].data;
   tinygltf::BufferView view;
   view.buffer = 0;
@@ -79,7 +79,18 @@ int addAccessor(tinygltf::Model& model, tinygltf::Accessor accessor,
   data.insert(data.end(), bytes.begin(), bytes.end());
   while (data.size() % 4 != 0) data.push_back(0);
   model.bufferViews.push_back(std::move(view));
-  accessor.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+  return static_cast<int>(model.bufferViews.size()) - 1;
+}
+
+/// Adds `bytes` as a view for `target` and an accessor of `count` elements of `type`
+/// (TINYGLTF_TYPE_*) and `componentType` reading it; returns the accessor's index.
+int addAccessor(tinygltf::Model& model, const std::vector<unsigned char>& bytes, int componentType,
+                int type, std::size_t count, int target) {
+  tinygltf::Accessor accessor;
+  accessor.componentType = componentType;
+  accessor.type = type;
+  accessor.count = count;
+  accessor.bufferView = addView(model, bytes, target);
   model.accessors.push_back(std::move(accessor));
   return static_cast<int>(model.accessors.size()) - 1;
 }
@@ -89,22 +100,22 @@ int addAccessor(tinygltf::Model& model, tinygltf::Accessor accessor,
 int addVec3Accessor(tinygltf::Model& model, const Points& P) {
   std::vector<unsigned char> bytes;
   bytes.reserve(static_cast<std::size_t>(P.rows()) * 12);
-  tinygltf::Accessor accessor;
-  accessor.componentType = kFloat;
-  accessor.type = TINYGLTF_TYPE_VEC3;
-  accessor.count = static_cast<std::size_t>(P.rows());
-  accessor.minValues.assign(3, std::numeric_limits<double>::infinity());
-  accessor.maxValues.assign(3, -std::numeric_limits<double>::infinity());
+  std::vector<double> lo(3, std::numeric_limits<double>::infinity()),
+      hi(3, -std::numeric_limits<double>::infinity());
   for (Eigen::Index i = 0; i < P.rows(); ++i) {
     for (int k = 0; k < 3; ++k) {
       const auto value = static_cast<float>(P(i, k));
       const auto kk = static_cast<std::size_t>(k);
-      accessor.minValues[kk] = std::min(accessor.minValues[kk], static_cast<double>(value));
-      accessor.maxValues[kk] = std::max(accessor.maxValues[kk], static_cast<double>(value));
+      lo[kk] = std::min(lo[kk], static_cast<double>(value));
+      hi[kk] = std::max(hi[kk], static_cast<double>(value));
       appendUInt32(bytes, std::bit_cast<std::uint32_t>(value));
     }
   }
-  return addAccessor(model, std::move(accessor), bytes, TINYGLTF_TARGET_ARRAY_BUFFER);
+  const int index = addAccessor(model, bytes, kFloat, TINYGLTF_TYPE_VEC3,
+                                static_cast<std::size_t>(P.rows()), TINYGLTF_TARGET_ARRAY_BUFFER);
+  model.accessors.back().minValues = std::move(lo);
+  model.accessors.back().maxValues = std::move(hi);
+  return index;
 }
 
 /// Adds the rows of F (indices already checked) as an UNSIGNED_INT SCALAR index accessor;
@@ -115,11 +126,116 @@ int addIndexAccessor(tinygltf::Model& model, const Triangles& F) {
   for (Eigen::Index t = 0; t < F.rows(); ++t) {
     for (int k = 0; k < 3; ++k) appendUInt32(bytes, static_cast<std::uint32_t>(F(t, k)));
   }
-  tinygltf::Accessor accessor;
-  accessor.componentType = kUInt32;
-  accessor.type = TINYGLTF_TYPE_SCALAR;
-  accessor.count = static_cast<std::size_t>(F.size());
-  return addAccessor(model, std::move(accessor), bytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  return addAccessor(model, bytes, kUInt32, TINYGLTF_TYPE_SCALAR, static_cast<std::size_t>(F.size()),
+                     TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+}
+
+/// Adds UVs as a float32 VEC2 TEXCOORD_0 accessor, (u, 1 - v): glTF's texture origin is the
+/// top-left corner, OBJ's the bottom-left. Returns the accessor's index.
+int addUvAccessor(tinygltf::Model& model, const Uvs& uv) {
+  std::vector<unsigned char> bytes;
+  bytes.reserve(static_cast<std::size_t>(uv.rows()) * 8);
+  for (Eigen::Index i = 0; i < uv.rows(); ++i) {
+    appendUInt32(bytes, std::bit_cast<std::uint32_t>(static_cast<float>(uv(i, 0))));
+    appendUInt32(bytes, std::bit_cast<std::uint32_t>(static_cast<float>(1.0 - uv(i, 1))));
+  }
+  return addAccessor(model, bytes, kFloat, TINYGLTF_TYPE_VEC2, static_cast<std::size_t>(uv.rows()),
+                     TINYGLTF_TARGET_ARRAY_BUFFER);
+}
+
+int addMaterial(tinygltf::Model& model, const GlbMaterial& m) {
+  tinygltf::Material material;
+  material.name = m.name;
+  material.pbrMetallicRoughness.baseColorFactor.assign(m.baseColour.begin(), m.baseColour.end());
+  material.pbrMetallicRoughness.roughnessFactor = m.roughness;
+  material.pbrMetallicRoughness.metallicFactor = m.metallic;
+  if (!m.texturePng.empty()) {
+    tinygltf::Image image;
+    image.name = m.name;
+    image.mimeType = "image/png";
+    image.bufferView = addView(model, m.texturePng, 0);  // an image's view has no target
+    model.images.push_back(std::move(image));
+    tinygltf::Texture texture;
+    texture.source = static_cast<int>(model.images.size()) - 1;
+    model.textures.push_back(std::move(texture));
+    material.pbrMetallicRoughness.baseColorTexture.index = static_cast<int>(model.textures.size()) - 1;
+  }
+  model.materials.push_back(std::move(material));
+  return static_cast<int>(model.materials.size()) - 1;
+}
+
+/// Rows source[i] of P.
+Points gather(const Points& P, const std::vector<int>& source) {
+  Points out(static_cast<Eigen::Index>(source.size()), 3);
+  for (std::size_t i = 0; i < source.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = P.row(source[i]);
+  return out;
+}
+
+/// Throws unless `uv` has one corner row per triangle of F, indices into uv.uv, finite values.
+void checkUv(const std::string& path, const std::string& what, const Triangles& F,
+             const UvCorners& uv) {
+  if (uv.empty()) return;
+  if (uv.corner.rows() != F.rows()) {
+    throw Error(path + ": not written: " + what + " has UV corners for " +
+                std::to_string(uv.corner.rows()) + " triangles, but " +
+                std::to_string(F.rows()) + " triangles");
+  }
+  if (!uv.uv.allFinite()) throw Error(path + ": not written: " + what + " has a non-finite UV");
+  if (uv.corner.size() > 0 && (uv.corner.minCoeff() < 0 || uv.corner.maxCoeff() >= uv.uv.rows())) {
+    throw Error(path + ": not written: " + what + " has a UV corner index outside its " +
+                std::to_string(uv.uv.rows()) + " UVs");
+  }
+}
+
+/// One mesh of one primitive and its node: V, F (checked) split at the seams of `uv` when given,
+/// with normals of the unsplit mesh, the morph targets as displacements, the material; with
+/// `writeMap`, the split's vertex map as mesh.extras.templateVertex.
+void addMesh(tinygltf::Model& model, const std::string& name, const Points& V, const Triangles& F,
+             const UvCorners& uv, const std::vector<std::pair<std::string, Points>>& morphTargets,
+             const GlbMaterial& materialSpec, bool writeMap) {
+  UvSplit split;
+  if (uv.empty()) {
+    split.source.resize(static_cast<std::size_t>(V.rows()));
+    for (std::size_t i = 0; i < split.source.size(); ++i) split.source[i] = static_cast<int>(i);
+    split.F = F;
+  } else {
+    split = splitUvSeams(static_cast<int>(V.rows()), F, uv);
+  }
+  tinygltf::Primitive primitive;
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+  primitive.attributes["POSITION"] = addVec3Accessor(model, gather(V, split.source));
+  primitive.attributes["NORMAL"] = addVec3Accessor(model, gather(vertexNormals(V, F), split.source));
+  if (!uv.empty()) primitive.attributes["TEXCOORD_0"] = addUvAccessor(model, split.uv);
+  primitive.indices = addIndexAccessor(model, split.F);
+  primitive.material = addMaterial(model, materialSpec);
+
+  tinygltf::Mesh mesh;
+  mesh.name = name;
+  tinygltf::Value::Object extras;
+  if (!morphTargets.empty()) {
+    tinygltf::Value::Array names;
+    for (const auto& [targetName, target] : morphTargets) {
+      primitive.targets.push_back(
+          {{"POSITION", addVec3Accessor(model, gather(target - V, split.source))}});
+      names.emplace_back(targetName);
+    }
+    mesh.weights.assign(morphTargets.size(), 0.0);
+    extras["targetNames"] = tinygltf::Value(names);
+  }
+  if (writeMap && !uv.empty()) {
+    tinygltf::Value::Array map;
+    map.reserve(split.source.size());
+    for (int v : split.source) map.emplace_back(v);
+    extras["templateVertex"] = tinygltf::Value(map);
+  }
+  if (!extras.empty()) mesh.extras = tinygltf::Value(extras);
+  mesh.primitives.push_back(std::move(primitive));
+  model.meshes.push_back(std::move(mesh));
+
+  tinygltf::Node node;
+  node.name = name;
+  node.mesh = static_cast<int>(model.meshes.size()) - 1;
+  model.nodes.push_back(std::move(node));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -199,7 +315,7 @@ Elements elementsOf(const std::string& path, const tinygltf::Model& model, int i
   }
   const std::vector<unsigned char>& data =
       model.buffers[static_cast<std::size_t>(view.buffer)].data;
-  const std::size_t components = type == TINYGLTF_TYPE_VEC3 ? 3 : 1;
+  const std::size_t components = type == TINYGLTF_TYPE_VEC3 ? 3 : type == TINYGLTF_TYPE_VEC2 ? 2 : 1;
   const std::size_t elementSize = components * componentSize(a.componentType);
   const std::size_t stride = view.byteStride == 0 ? elementSize : view.byteStride;
   if (stride < elementSize) {
@@ -269,35 +385,28 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
     checkFloat32(path, target - V, what + " displacement of vertex");
   }
 
+  checkUv(path, "the mesh", F, options.uv);
+  for (const GlbPart& part : options.parts) {
+    const std::string what = "part '" + part.name + "'";
+    if (part.name == "body") throw Error(path + ": not written: a part may not be named 'body'");
+    checkWritableMesh(path, part.V, part.F);
+    checkFloat32(path, part.V, what + " vertex");
+    checkUv(path, what, part.F, part.uv);
+    if (!part.material.texturePng.empty() && part.uv.empty())
+      throw Error(path + ": not written: " + what + " has a texture but no UVs");
+  }
+  if (!options.material.texturePng.empty() && options.uv.empty())
+    throw Error(path + ": not written: the mesh has a texture but no UVs");
+
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "PanoMan Studio";
   model.buffers.emplace_back();
-
-  tinygltf::Primitive primitive;
-  primitive.mode = TINYGLTF_MODE_TRIANGLES;
-  primitive.attributes["POSITION"] = addVec3Accessor(model, V);
-  primitive.attributes["NORMAL"] = addVec3Accessor(model, vertexNormals(V, F));
-  primitive.indices = addIndexAccessor(model, F);
-
-  tinygltf::Mesh mesh;
-  if (!options.morphTargets.empty()) {
-    tinygltf::Value::Array names;
-    for (const auto& [name, target] : options.morphTargets) {
-      primitive.targets.push_back({{"POSITION", addVec3Accessor(model, target - V)}});
-      names.emplace_back(name);
-    }
-    mesh.weights.assign(options.morphTargets.size(), 0.0);
-    mesh.extras = tinygltf::Value(tinygltf::Value::Object{{"targetNames", tinygltf::Value(names)}});
-  }
-  mesh.primitives.push_back(std::move(primitive));
-  model.meshes.push_back(std::move(mesh));
-
-  tinygltf::Node node;
-  node.mesh = 0;
-  model.nodes.push_back(std::move(node));
   tinygltf::Scene scene;
-  scene.nodes.push_back(0);
+  addMesh(model, "body", V, F, options.uv, options.morphTargets, options.material, true);
+  for (const GlbPart& part : options.parts)
+    addMesh(model, part.name, part.V, part.F, part.uv, {}, part.material, false);
+  for (std::size_t n = 0; n < model.nodes.size(); ++n) scene.nodes.push_back(static_cast<int>(n));
   model.scenes.push_back(std::move(scene));
   model.defaultScene = 0;
 
@@ -371,11 +480,22 @@ GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& path) {
   }
 
   if (model.meshes.empty()) fail(path, "the glTF file holds no mesh");
+  std::size_t chosen = 0;
   if (model.meshes.size() > 1) {
-    fail(path, "the glTF file holds " + std::to_string(model.meshes.size()) +
-                   " meshes; only files with exactly one are read");
+    std::size_t bodies = 0;
+    for (std::size_t m = 0; m < model.meshes.size(); ++m) {
+      if (model.meshes[m].name == "body") {
+        chosen = m;
+        ++bodies;
+      }
+    }
+    if (bodies != 1) {
+      fail(path, "the glTF file holds " + std::to_string(model.meshes.size()) + " meshes and " +
+                     std::to_string(bodies) +
+                     " named 'body'; only files with one mesh, or one named 'body', are read");
+    }
   }
-  const tinygltf::Mesh& mesh = model.meshes[0];
+  const tinygltf::Mesh& mesh = model.meshes[chosen];
   if (mesh.primitives.size() != 1) {
     fail(path, "the glTF mesh has " + std::to_string(mesh.primitives.size()) +
                    " primitives; only meshes with exactly one are read");
@@ -396,6 +516,36 @@ GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& path) {
   if (const auto normal = primitive.attributes.find("NORMAL");
       normal != primitive.attributes.end()) {
     out.normals = readVec3(path, model, normal->second, "NORMAL", nv);
+  }
+
+  if (const auto uv = primitive.attributes.find("TEXCOORD_0"); uv != primitive.attributes.end()) {
+    const Elements e = elementsOf(path, model, uv->second, "TEXCOORD_0", TINYGLTF_TYPE_VEC2, {kFloat});
+    if (e.count != static_cast<std::size_t>(nv)) {
+      fail(path, "TEXCOORD_0 has " + std::to_string(e.count) + " elements, but POSITION has " +
+                     std::to_string(nv));
+    }
+    out.uv.resize(nv, 2);
+    for (std::size_t i = 0; i < e.count; ++i) {
+      const auto row = static_cast<Eigen::Index>(i);
+      out.uv(row, 0) = std::bit_cast<float>(component(e, i, 0));
+      out.uv(row, 1) = 1.0 - static_cast<double>(std::bit_cast<float>(component(e, i, 1)));
+      if (!out.uv.row(row).allFinite()) fail(path, "TEXCOORD_0 " + std::to_string(i) + " is not finite");
+    }
+  }
+  if (mesh.extras.Has("templateVertex")) {
+    const tinygltf::Value& map = mesh.extras.Get("templateVertex");
+    if (!map.IsArray() || map.ArrayLen() != static_cast<std::size_t>(nv)) {
+      fail(path, "mesh.extras.templateVertex is not an array of one index per vertex (" +
+                     std::to_string(nv) + ")");
+    }
+    out.templateVertex.reserve(static_cast<std::size_t>(nv));
+    for (int i = 0; i < static_cast<int>(nv); ++i) {
+      const tinygltf::Value& x = map.Get(i);
+      if (!x.IsInt() || x.GetNumberAsInt() < 0) {
+        fail(path, "mesh.extras.templateVertex[" + std::to_string(i) + "] is not an index >= 0");
+      }
+      out.templateVertex.push_back(x.GetNumberAsInt());
+    }
   }
 
   if (primitive.indices < 0) {  // non-indexed: vertices 3t, 3t + 1, 3t + 2 make triangle t
@@ -441,6 +591,29 @@ GlbMesh parseGlb(std::span<const std::uint8_t> bytes, const std::string& path) {
     out.targets.push_back(std::move(P));
     out.targetNames.push_back(named ? names.Get(static_cast<int>(k)).Get<std::string>() : "");
   }
+  return out;
+}
+
+TriMesh weldByTemplateVertex(const GlbMesh& g, const std::string& source) {
+  if (g.templateVertex.empty() || g.templateVertex.size() != static_cast<std::size_t>(g.V.rows())) {
+    throw Error(source + ": the file has no vertex map (mesh.extras.templateVertex)");
+  }
+  const int count = *std::max_element(g.templateVertex.begin(), g.templateVertex.end()) + 1;
+  TriMesh out;
+  out.V.resize(count, 3);
+  std::vector<bool> seen(static_cast<std::size_t>(count), false);
+  for (std::size_t i = g.templateVertex.size(); i-- > 0;) {  // backwards: the first copy wins
+    out.V.row(g.templateVertex[i]) = g.V.row(static_cast<Eigen::Index>(i));
+    seen[static_cast<std::size_t>(g.templateVertex[i])] = true;
+  }
+  for (int t = 0; t < count; ++t) {
+    if (!seen[static_cast<std::size_t>(t)]) {
+      throw Error(source + ": template vertex " + std::to_string(t) + " has no exported vertex");
+    }
+  }
+  out.F.resize(g.F.rows(), 3);
+  for (Eigen::Index f = 0; f < g.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) out.F(f, k) = g.templateVertex[static_cast<std::size_t>(g.F(f, k))];
   return out;
 }
 

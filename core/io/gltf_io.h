@@ -3,6 +3,7 @@
 // libtinygltf-dev). glTF is Y-up in metres, like PanoMan's meshes, so positions are stored as
 // they are. The vertex order is kept: row i of V is vertex i of the file, in both directions.
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -10,8 +11,31 @@
 #include <vector>
 
 #include "core/geometry/mesh.h"
+#include "core/geometry/uv_seams.h"
 
 namespace panoman {
+
+/// A glTF metallic-roughness material, optionally with a base colour texture.
+struct GlbMaterial {
+  std::string name = "skin";
+  /// Linear RGBA in [0, 1] (glTF's baseColorFactor is linear, not sRGB): a light skin tone.
+  /// With a texture, it multiplies the texture's colour.
+  std::array<double, 4> baseColour{0.80, 0.52, 0.40, 1.0};
+  /// The bytes of a PNG file embedded as the base colour texture (read through TEXCOORD_0), or
+  /// empty for none. Not decoded: it must be a PNG.
+  std::string texturePng;
+  double roughness = 0.55;  ///< [0, 1]
+  double metallic = 0.0;    ///< [0, 1]
+};
+
+/// A further mesh of the file (e.g. the eyeballs), with its own node and material.
+struct GlbPart {
+  std::string name;  ///< the mesh's and the node's name; not "body"
+  Points V;          ///< #P by 3 positions (m), finite, within float32
+  Triangles F;       ///< #Q by 3 indices into V, #Q > 0
+  UvCorners uv;      ///< empty, or per-corner UVs of F (split at seams as for the body)
+  GlbMaterial material;
+};
 
 /// What writeGlb stores besides positions, normals and triangles.
 struct GlbOptions {
@@ -20,6 +44,13 @@ struct GlbOptions {
   /// displacements (target - V); the names go to mesh.extras.targetNames, the convention that
   /// Blender and three.js read. Names need not be unique and may be empty.
   std::vector<std::pair<std::string, Points>> morphTargets;
+  /// Per-corner UVs of F (uv.corner #F by 3), or empty for none. glTF keeps one UV per vertex,
+  /// so the mesh is split at the UV seams (splitUvSeams): the file then holds #S >= #V vertices,
+  /// vertex i < #V being V's vertex i, and mesh.extras.templateVertex lists, for each of the #S
+  /// vertices, the vertex of V it copies (docs/formats.md, "glTF export").
+  UvCorners uv;
+  GlbMaterial material;         ///< the body's material
+  std::vector<GlbPart> parts;  ///< further meshes, each its own node (the eyes)
 };
 
 /// Write a triangle mesh as a binary glTF 2.0 file (.glb; the extension is not checked).
@@ -31,14 +62,17 @@ struct GlbOptions {
 ///   V        #V by 3 positions (m), finite and within the range of float32
 ///   F        #F by 3 vertex indices in [0, #V), counter-clockwise seen from outside; #F > 0
 ///   options  optional morph targets (see GlbOptions); each #V by 3, finite, within float32
-/// The file holds one scene with one node, one mesh and one primitive (mode TRIANGLES) with
+/// The file holds one scene with a node and mesh "body" of one primitive (mode TRIANGLES) with
 ///   POSITION  float32 VEC3, V rounded to float32, with accessor min / max
 ///   NORMAL    float32 VEC3, vertexNormals(V, F) (unit, area-weighted; (0, 0, 1) for a vertex
-///             no triangle gives a normal)
+///             no triangle gives a normal), computed before the seams are split, so the seams
+///             do not show in the shading
+///   TEXCOORD_0  float32 VEC2 (u, 1 - v) when options.uv is given (glTF's v points down)
 ///   indices   UNSIGNED_INT SCALAR, the rows of F in order
+///   material  options.material (pbrMetallicRoughness)
 ///   targets   one per morph target, a POSITION float32 VEC3 displacement with min / max;
 ///             mesh.weights all 0 and mesh.extras.targetNames the names
-/// in one buffer (the GLB's BIN chunk), one bufferView per accessor, tightly packed (no
+/// then one node and mesh per part, in one buffer (the GLB's BIN chunk), one bufferView per accessor, tightly packed (no
 /// byteStride), with target ARRAY_BUFFER or ELEMENT_ARRAY_BUFFER. asset.version is "2.0",
 /// asset.generator "PanoMan Studio".
 /// Throws panoman::Error naming the file if the mesh or a morph target breaks the conditions
@@ -53,22 +87,33 @@ struct GlbMesh {
   Points normals;                        ///< #V by 3 NORMAL as stored, or 0 rows if none
   std::vector<std::string> targetNames;  ///< one per target ("" where the file names none)
   std::vector<Points> targets;           ///< #V by 3 absolute positions: V + displacement
+  Uvs uv;  ///< #V by 2 TEXCOORD_0 as (u, 1 - t) of the file (v up, as in OBJ), or 0 rows
+  /// mesh.extras.templateVertex when the file has it (one index >= 0 per vertex), else empty.
+  std::vector<int> templateVertex;
 };
+
+/// The mesh of `g` welded back through g.templateVertex: #T by 3 positions (T = the largest
+/// index + 1), row t = the position of the first exported vertex that copies t, and F over
+/// those. Throws Error naming `source` if g has no templateVertex or some index in [0, T) has
+/// no vertex.
+TriMesh weldByTemplateVertex(const GlbMesh& g, const std::string& source);
 
 /// Read the mesh of a binary glTF 2.0 file (.glb), as writeGlb writes it.
 ///
 /// Inputs:
-///   path  a .glb holding exactly one mesh with exactly one primitive of mode TRIANGLES, with
+///   path  a .glb holding exactly one mesh, or several of which exactly one is named "body"
+///         (writeGlb's file with parts): that mesh is read. It has one primitive of mode TRIANGLES, with
 ///         POSITION (float32 VEC3, finite), optionally NORMAL (float32 VEC3), optionally indices
 ///         (UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT SCALAR; without them every three
-///         vertices make a triangle) and optionally morph targets, each with a POSITION
+///         vertices make a triangle), optionally TEXCOORD_0 (float32 VEC2) and
+///         mesh.extras.templateVertex, and optionally morph targets, each with a POSITION
 ///         displacement (float32 VEC3; other target attributes are ignored). Accessors may be
 ///         strided but not sparse. Materials, textures, images, cameras, skins and animations
 ///         are ignored, and so are node transforms: positions are the accessor's values.
 ///         targetNames come from mesh.extras.targetNames when it lists one string per target.
 /// Returns the mesh (see GlbMesh). The file's vertex order is kept, and no vertices are welded.
 /// Throws panoman::Error naming the file if it is missing or not a regular file, is not binary
-/// glTF 2.0 (or is truncated), has no mesh or more than one mesh or primitive, the primitive is
+/// glTF 2.0 (or is truncated), has no mesh, several and not one "body", or several primitives, the primitive is
 /// not triangles, an accessor is of another type, out of its buffer or sparse, a position is
 /// not finite, or an index is outside the vertices.
 GlbMesh readGlb(const std::string& path);

@@ -202,7 +202,7 @@ TriMesh readObj(const std::string& path, const std::string& text) {
   return assemble(xyz, polygons);
 }
 
-std::string objText(const TriMesh& mesh) {
+std::string objText(const TriMesh& mesh, const UvCorners* uv = nullptr) {
   std::string out = "# PanoMan Studio mesh: " + std::to_string(mesh.V.rows()) + " vertices, " +
                     std::to_string(mesh.F.rows()) + " triangles\n";
   out.reserve(out.size() + static_cast<std::size_t>(mesh.V.rows()) * 64 +
@@ -218,12 +218,18 @@ std::string objText(const TriMesh& mesh) {
     }
     out += '\n';
   }
+  for (Eigen::Index i = 0; uv && i < uv->uv.rows(); ++i) {
+    out += "vt";
+    for (int k = 0; k < 2; ++k) out.append(" ").append(buffer, std::to_chars(buffer, buffer + sizeof buffer, uv->uv(i, k)).ptr);
+    out += '\n';
+  }
   for (Eigen::Index t = 0; t < mesh.F.rows(); ++t) {
     out += 'f';
     for (int k = 0; k < 3; ++k) {
       const auto [end, ec] = std::to_chars(buffer, buffer + sizeof buffer, mesh.F(t, k) + 1);
       out += ' ';
       out.append(buffer, end);
+      if (uv) out.append("/").append(buffer, std::to_chars(buffer, buffer + sizeof buffer, uv->corner(t, k) + 1).ptr);
     }
     out += '\n';
   }
@@ -721,6 +727,14 @@ void writeMesh(const std::string& path, const TriMesh& mesh) {
   }
   checkWritableMesh(path, mesh.V, mesh.F);
   writeFileAtomically(path, format == Format::Obj ? objText(mesh) : plyBytes(mesh));
+}
+
+void writeObjWithUvs(const std::string& path, const TriMesh& mesh, const UvCorners& uv) {
+  checkWritableMesh(path, mesh.V, mesh.F);
+  if (uv.corner.rows() != mesh.F.rows() || !uv.uv.allFinite() ||
+      (uv.corner.size() > 0 && (uv.corner.minCoeff() < 0 || uv.corner.maxCoeff() >= uv.uv.rows())))
+    throw Error(path + ": not written: the UVs need one row of 3 corner indices into them per triangle");
+  writeFileAtomically(path, objText(mesh, &uv));
 }
 
 }  // namespace panoman

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "core/geometry/mesh.h"
+#include "core/geometry/uv_seams.h"
 
 namespace panoman {
 
@@ -66,6 +67,12 @@ TriMesh parseMesh(const std::string& bytes, const std::string& name);
 /// conditions above (checked before anything is written), or the file cannot be written; for
 /// .glb, also if a coordinate is beyond the float32 range.
 void writeMesh(const std::string& path, const TriMesh& mesh);
+
+/// writeMesh's .obj with texture coordinates: the `v` lines, then one `vt u v` line per row of
+/// uv.uv (#T by 2, finite), then `f a/ta b/tb c/tc` with ta = uv.corner(f, 0) + 1, ...
+///   uv  corner #F by 3 indices into uv.uv
+/// Throws panoman::Error as writeMesh does, and if the UVs do not fit the triangles.
+void writeObjWithUvs(const std::string& path, const TriMesh& mesh, const UvCorners& uv);
 
 /// The checks every mesh writer makes before writing anything.
 ///

@@ -568,3 +568,125 @@ TEST(Glb, ABinChunkLongerThanTheFileIsRejectedBeforeTinygltfReadsIt) {
                                     {path.string(), "BIN chunk", std::to_string(claimed)});
   }
 }
+
+// --- UVs, the vertex map, the material and parts
+
+namespace {
+
+/// Per-corner UVs of `mesh` with a seam: the UV of a vertex depends on whether the triangle's
+/// centroid is at x > 0, so the vertices of triangles straddling x = 0 get two UVs.
+panoman::UvCorners seamUvs(const TriMesh& mesh) {
+  panoman::UvCorners uv;
+  const auto nv = mesh.V.rows();
+  uv.uv.resize(2 * nv, 2);
+  for (Eigen::Index v = 0; v < nv; ++v) {
+    uv.uv.row(v) << 0.25 + 0.2 * mesh.V(v, 1), 0.5 + 0.2 * mesh.V(v, 2);
+    uv.uv.row(nv + v) << 0.75 + 0.2 * mesh.V(v, 1), 0.5 + 0.2 * mesh.V(v, 2);
+  }
+  uv.corner.resize(mesh.F.rows(), 3);
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    double cx = 0;
+    for (int k = 0; k < 3; ++k) cx += mesh.V(mesh.F(f, k), 0);
+    for (int k = 0; k < 3; ++k) uv.corner(f, k) = mesh.F(f, k) + (cx > 0 ? static_cast<int>(nv) : 0);
+  }
+  return uv;
+}
+
+}  // namespace
+
+TEST(GlbIo, UvsSplitTheSeamsAndTheVertexMapWeldsThemBack) {
+  const TriMesh mesh = panoman::testmesh::icosphere(2);
+  GlbOptions options = twoTargets(mesh.V);
+  options.uv = seamUvs(mesh);
+  const fs::path path = scratch("uv") / "uv.glb";
+  writeGlb(path.string(), mesh.V, mesh.F, options);
+  const GlbMesh g = readGlb(path.string());
+  ASSERT_EQ(g.templateVertex.size(), static_cast<std::size_t>(g.V.rows()));
+  ASSERT_EQ(g.uv.rows(), g.V.rows());
+  EXPECT_GT(g.V.rows(), mesh.V.rows()) << "the seam split some vertices";
+  for (Eigen::Index i = 0; i < g.V.rows(); ++i) {
+    const int t = g.templateVertex[static_cast<std::size_t>(i)];
+    ASSERT_GE(t, 0);
+    ASSERT_LT(t, mesh.V.rows());
+    if (i < mesh.V.rows()) {
+      EXPECT_EQ(t, i) << "the first #V vertices are the mesh's own";
+    }
+    EXPECT_LE((g.V.row(i) - mesh.V.row(t)).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_LE((g.normals.row(i) - g.normals.row(t)).norm(), 1e-6) << "seams do not show in the normals";
+    for (std::size_t k = 0; k < g.targets.size(); ++k)
+      EXPECT_LE((g.targets[k].row(i) - options.morphTargets[k].second.row(t)).cwiseAbs().maxCoeff(), 1e-5);
+  }
+  // Each corner has the UV it was given (v up, as written: the file's is 1 - v).
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_LE((g.uv.row(g.F(f, k)) - options.uv.uv.row(options.uv.corner(f, k))).norm(), 1e-6);
+  const TriMesh welded = panoman::weldByTemplateVertex(g, path.string());
+  EXPECT_EQ(welded.F, mesh.F);
+  EXPECT_LE((welded.V - mesh.V).cwiseAbs().maxCoeff(), 1e-6);
+  // A plain file has no map to weld by.
+  const fs::path plain = scratch("uv") / "plain.glb";
+  writeGlb(plain.string(), mesh.V, mesh.F);
+  expectError([&] { panoman::weldByTemplateVertex(readGlb(plain.string()), plain.string()); },
+              {"plain.glb", "templateVertex"});
+}
+
+TEST(GlbIo, TheBodyHasAMaterialAndPartsAreTheirOwnMeshes) {
+  const TriMesh mesh = panoman::testmesh::icosphere(2);
+  TriMesh small = panoman::testmesh::icosphere(1);
+  small.V *= 0.1;
+  GlbOptions options;
+  options.uv = seamUvs(mesh);
+  panoman::GlbPart part;
+  part.name = "eyes";
+  part.V = small.V;
+  part.F = small.F;
+  part.uv = seamUvs(small);
+  part.material.name = "eye";
+  options.parts.push_back(part);
+  const fs::path path = scratch("parts") / "parts.glb";
+  writeGlb(path.string(), mesh.V, mesh.F, options);
+  const GlbParts file = splitGlb(readFile(path));
+  const json& g = file.gltf;
+  ASSERT_EQ(g["meshes"].size(), 2u);
+  ASSERT_EQ(g["nodes"].size(), 2u);
+  EXPECT_EQ(g["scenes"][0]["nodes"], json::array({0, 1}));
+  EXPECT_EQ(g["meshes"][0]["name"], "body");
+  EXPECT_EQ(g["meshes"][1]["name"], "eyes");
+  ASSERT_EQ(g["materials"].size(), 2u);
+  for (int m = 0; m < 2; ++m) {
+    const json& p = g["meshes"][m]["primitives"][0];
+    EXPECT_TRUE(p["attributes"].contains("TEXCOORD_0"));
+    const json& mat = g["materials"][p["material"].get<std::size_t>()];
+    const json& pbr = mat["pbrMetallicRoughness"];
+    ASSERT_EQ(pbr["baseColorFactor"].size(), 4u);
+    for (const json& c : pbr["baseColorFactor"]) {
+      EXPECT_GE(c.get<double>(), 0.0);
+      EXPECT_LE(c.get<double>(), 1.0);
+    }
+    EXPECT_GE(pbr.value("roughnessFactor", 1.0), 0.0);
+    EXPECT_LE(pbr.value("roughnessFactor", 1.0), 1.0);
+  }
+  const json& skin = g["materials"][g["meshes"][0]["primitives"][0]["material"].get<std::size_t>()];
+  EXPECT_EQ(skin["name"], "skin");
+  EXPECT_NE(skin["pbrMetallicRoughness"]["baseColorFactor"], json::array({1.0, 1.0, 1.0, 1.0}))
+      << "not glTF's default white-grey";
+  // readGlb reads the body, not the part.
+  const GlbMesh read = readGlb(path.string());
+  EXPECT_EQ(panoman::weldByTemplateVertex(read, path.string()).F, mesh.F);
+  // A part may not take the body's name; bad UVs are refused before anything is written.
+  GlbOptions clash = options;
+  clash.parts[0].name = "body";
+  const fs::path bad = scratch("parts") / "bad.glb";
+  expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, clash); }, {"bad.glb", "'body'"});
+  GlbOptions shortUv = options;
+  shortUv.uv.corner.conservativeResize(mesh.F.rows() - 1, 3);
+  expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, shortUv); }, {"bad.glb", "UV corners"});
+  GlbOptions outside = options;
+  outside.uv.corner(0, 0) = static_cast<int>(outside.uv.uv.rows());
+  expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, outside); }, {"bad.glb", "outside"});
+  GlbOptions untextured = options;
+  untextured.parts[0].uv = {};
+  untextured.parts[0].material.texturePng = "\x89PNG\r\n\x1a\n";
+  expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, untextured); }, {"bad.glb", "no UVs"});
+  EXPECT_FALSE(fs::exists(bad));
+}
