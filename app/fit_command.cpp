@@ -7,6 +7,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "app/body_export.h"
 #include "app/model_commands.h"
 #include "app/progress.h"
 #include "core/base/error.h"
@@ -64,10 +65,7 @@ void runFit(const FitArgs& a) {
   Fitter fitter(model);
   const FitReport r = fitter.fit(targets, o);
   if (!r.V.allFinite()) throw Error("fit: the solver produced a non-finite mesh; nothing written");
-  TriMesh out;
-  out.V = r.V;
-  out.F = model.faces;
-  writeMesh(a.out, out);
+  writeModelBody(a.out, r.V, model);
   nlohmann::json j = toJson(r, targets);
   j["model"] = path;
   j["targets"] = a.targets;

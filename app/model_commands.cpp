@@ -1,4 +1,5 @@
 #include "app/model_commands.h"
+#include "app/body_export.h"
 
 #include <unistd.h>
 
@@ -239,7 +240,7 @@ void runPose(const PoseArgs& a) {
     p.beta[k][g][static_cast<Eigen::Index>(index)] = parseNumber(b.substr(eq + 1), "--beta '" + b + "' value");
   }
   const Points V = evaluateModel(model, p);
-  writeMesh(a.out, TriMesh{V, model.faces});
+  writeModelBody(a.out, V, model);
 }
 
 }  // namespace panoman::app

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
@@ -32,6 +33,7 @@
 #include "core/model/model.h"
 #include "core/rig/articulation.h"
 #include "core/rig/face_landmarks.h"
+#include "core/rig/eyes.h"
 #include "core/rig/face_rig.h"
 #include "core/rig/skeleton.h"
 
@@ -48,7 +50,12 @@ double median(std::vector<double> v) {
 }
 
 void runTemplate(const std::string& templatePath, const std::string& out) {
-  writeMesh(out, loadTemplate(templatePath));
+  const TriMesh t = loadTemplate(templatePath);
+  const std::string assets = defaultAssetsDir();
+  const Skeleton skeleton = readSkeleton(assets + "/skeleton.json", static_cast<int>(t.V.rows()));
+  const std::optional<BodyDressing> d = loadBodyDressing(
+      assets, t.F, t.V, Eigen::SparseMatrix<double>(skeleton.regressor), skeleton.names);
+  writeBody(out, t, d ? &*d : nullptr);
 }
 
 /// The template's skeleton to `out` (JSON); optionally the template with a small octahedron at

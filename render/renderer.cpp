@@ -1,6 +1,7 @@
 #include "render/renderer.h"
 
 #include <cmath>
+#include <utility>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "core/base/error.h"
@@ -41,6 +42,13 @@ Renderer::Renderer(const std::string& shaderDir) {
   vertexAttribute(kPosition, gridBuffer_.id());
   glBindVertexArray(pointVao_.id());
   vertexAttribute(kPosition, pointBuffer_.id());
+  partVao_ = makeVertexArray();
+  partPositions_ = makeBuffer();
+  partNormals_ = makeBuffer();
+  partTriangles_ = makeBuffer();
+  glBindVertexArray(partVao_.id());
+  vertexAttribute(kPosition, partPositions_.id());
+  vertexAttribute(kNormal, partNormals_.id());
   glBindVertexArray(0);
   buildGrid();
 }
@@ -95,6 +103,24 @@ void Renderer::setGeometry(const Points& V, const Points& N) {
   upload(normals_.id(), N, scratch_);
 }
 
+void Renderer::setPart(const Points& V, const Points& N, const Triangles& F,
+                       const glm::vec3& colour) {
+  if (N.rows() != V.rows())
+    throw Error("renderer: part of " + std::to_string(V.rows()) + " vertices with " +
+                std::to_string(N.rows()) + " normals");
+  partColour_ = colour;
+  for (const auto& [buffer, X] : {std::pair{partPositions_.id(), &V}, std::pair{partNormals_.id(), &N}}) {
+    glBindBuffer(GL_ARRAY_BUFFER, buffer);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(X->size() * sizeof(float)), nullptr, GL_DYNAMIC_DRAW);
+    upload(buffer, *X, scratch_);
+  }
+  std::vector<GLuint> tri(static_cast<std::size_t>(F.size()));
+  for (Eigen::Index i = 0; i < F.size(); ++i) tri[static_cast<std::size_t>(i)] = static_cast<GLuint>(F.data()[i]);
+  glBindBuffer(GL_ARRAY_BUFFER, partTriangles_.id());
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(tri.size() * sizeof(GLuint)), tri.data(), GL_DYNAMIC_DRAW);
+  numPartIndices_ = V.rows() > 0 ? static_cast<int>(tri.size()) : 0;
+}
+
 void Renderer::setColours(const VertexColours& C) {
   if (C.rows() != numVertices_)
     throw Error("renderer: " + std::to_string(C.rows()) + " colours for a mesh of " +
@@ -126,6 +152,14 @@ void Renderer::draw(const SceneView& view) {
     glEnable(GL_POLYGON_OFFSET_FILL);
     glPolygonOffset(1.0f, 1.0f);
     glDrawElements(GL_TRIANGLES, numTriangleIndices_, GL_UNSIGNED_INT, nullptr);
+    if (numPartIndices_ > 0) {
+      meshProgram_.set("uUseColours", 0);
+      meshProgram_.set("uBaseColour", partColour_);
+      glBindVertexArray(partVao_.id());
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, partTriangles_.id());
+      glDrawElements(GL_TRIANGLES, numPartIndices_, GL_UNSIGNED_INT, nullptr);
+      glBindVertexArray(meshVao_.id());
+    }
     glDisable(GL_POLYGON_OFFSET_FILL);
     if (view.wireframe) {
       lineProgram_.use();

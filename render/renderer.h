@@ -47,6 +47,10 @@ class Renderer {
   /// Per-vertex sRGB colours in [0, 1] (#V by 3), shown when SceneView::colours is set.
   void setColours(const VertexColours& C);
 
+  /// A second, small mesh drawn with the body in one colour (the eyeballs): #P by 3 positions
+  /// and normals, #Q by 3 triangles, all uploaded at each call. 0 rows: nothing is drawn.
+  void setPart(const Points& V, const Points& N, const Triangles& F, const glm::vec3& colour);
+
   void draw(const SceneView& view);
 
   /// The current framebuffer's pixels as an RGB picture (top row first).
@@ -54,9 +58,12 @@ class Renderer {
 
  private:
   GlProgram meshProgram_, lineProgram_, pointProgram_;
-  GlVertexArray meshVao_, lineVao_, pointVao_;
+  GlVertexArray meshVao_, lineVao_, pointVao_, partVao_;
   GlBuffer positions_, normals_, colours_, triangles_, edges_, gridBuffer_, pointBuffer_;
+  GlBuffer partPositions_, partNormals_, partTriangles_;
   int numVertices_ = 0, numTriangleIndices_ = 0, numEdgeIndices_ = 0, numGridVertices_ = 0;
+  int numPartIndices_ = 0;
+  glm::vec3 partColour_{1.0f};
   std::vector<float> scratch_;
   void buildGrid();
 };

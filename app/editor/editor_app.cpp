@@ -11,6 +11,7 @@
 #include "core/base/error.h"
 #include "core/io/gltf_io.h"
 #include "core/io/mesh_io.h"
+#include "core/rig/template_rig.h"
 #include "render/picking.h"
 
 namespace panoman::editor {
@@ -101,16 +102,20 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
   s.modelPath = path;
   s.worker.reset();
   s.model.reset();
+  s.dressing.reset();
   try {
     if (!std::filesystem::exists(path))
       throw Error(path + ": no model there. Build the built-in model with `build/bin/panoman "
                   "build-model` (about 12 minutes), or pass a model file");
     s.model = std::make_unique<PanoManModel>(loadModel(path));
+    s.dressing = loadBodyDressing(defaultAssetsDir(), s.model->faces, s.model->shapeMean,
+                                  s.model->jointRegressor, s.model->jointNames);
   } catch (const std::exception& e) {
     s.modelError = e.what();
     if (std::string(e.what()).find("build-model") == std::string::npos)
       s.modelError += " (rebuild it with `build/bin/panoman build-model`)";
     s.model.reset();
+    s.dressing.reset();
     return;
   }
   s.modelError.clear();
@@ -298,10 +303,8 @@ void frameAll(EditorState& s) {
 void exportMesh(const EditorState& s, const std::string& path) {
   if (!s.model) throw Error(path + ": no model loaded, nothing to export");
   const std::string ext = std::filesystem::path(path).extension().string();
-  if (ext == ".glb") {
-    writeGlb(path, s.V, s.model->faces);
-  } else if (ext == ".obj" || ext == ".ply") {
-    writeMesh(path, TriMesh{s.V, s.model->faces});
+  if (ext == ".glb" || ext == ".obj" || ext == ".ply") {
+    writeBody(path, TriMesh{s.V, s.model->faces}, s.dressing ? &*s.dressing : nullptr);
   } else {
     throw Error(path + ": export to .glb, .obj or .ply");
   }
@@ -336,7 +339,7 @@ void exportMorphs(const EditorState& s, const std::string& path,
     p.alpha = rest.alpha;  // the targets are poses of the exported person
     options.morphTargets.emplace_back(name, ev.evaluate(p));
   }
-  writeGlb(path, base, s.model->faces, options);
+  writeBody(path, TriMesh{base, s.model->faces}, s.dressing ? &*s.dressing : nullptr, options);
 }
 
 void saveSessionFile(const EditorState& s, const std::string& path) {

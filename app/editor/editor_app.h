@@ -14,6 +14,7 @@
 #include "app/editor/session_file.h"
 #include "core/io/mesh_image.h"
 #include "core/model/model.h"
+#include "core/rig/eyes.h"
 #include "render/camera.h"
 
 namespace panoman::editor {
@@ -54,6 +55,8 @@ struct EditorState {
   // The model and its worker (null when no model is loaded: the dialog says why).
   std::string modelPath;
   std::unique_ptr<PanoManModel> model;
+  /// UVs and eyes of the model's exports and view; none for a model not on the template.
+  std::optional<BodyDressing> dressing;
   std::unique_ptr<MeshWorker> worker;
   std::string modelError;  ///< why there is no model (shown as a dialog)
 

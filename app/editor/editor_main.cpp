@@ -415,6 +415,11 @@ int main(int argc, char** argv) {
       if (s.meshDirty && s.model) {
         if (s.N.rows() != s.V.rows()) s.N = vertexNormals(s.V, s.model->faces);
         renderer->setGeometry(s.V, s.N);
+        if (s.dressing) {
+          const Points E = eyesOf(*s.dressing, s.V);
+          renderer->setPart(E, vertexNormals(E, s.dressing->eyes.rest.F), s.dressing->eyes.rest.F,
+                            glm::vec3(0.92f, 0.92f, 0.90f));
+        }
         s.meshDirty = false;
       }
       if (s.coloursDirty) {

@@ -135,13 +135,17 @@ TEST(EditorCli, ScriptedSessionShowsTheBodyAndExportsThePose) {
   EXPECT_EQ(readPng(mid.string()).w, 800) << "a screenshot action mid-script";
 
   // The exports: the same mesh in both formats, the model's triangles, the hand at its target.
+  // The .glb is split at MakeHuman's UV seams: compared through its vertex map.
   const GlbMesh g = readGlb(glb.string());
+  const TriMesh gw = weldByTemplateVertex(g, glb.string());
   const TriMesh o = readMesh(obj.string());
-  ASSERT_EQ(g.V.rows(), m.numVertices());
-  EXPECT_EQ(g.F, m.faces);
+  ASSERT_EQ(gw.V.rows(), m.numVertices());
+  EXPECT_EQ(gw.F, m.faces);
   EXPECT_EQ(o.F, m.faces);
-  EXPECT_LE((g.V - o.V).cwiseAbs().maxCoeff(), 1e-6) << "glTF positions round-trip to 1e-6 m";
-  EXPECT_EQ(g.normals.rows(), m.numVertices());
+  EXPECT_LE((gw.V - o.V).cwiseAbs().maxCoeff(), 1e-6) << "glTF positions round-trip to 1e-6 m";
+  EXPECT_EQ(g.normals.rows(), g.V.rows());
+  EXPECT_EQ(g.uv.rows(), g.V.rows()) << "MakeHuman's UVs as TEXCOORD_0";
+  EXPECT_NE(testfiles::readFile(obj).find("\nvt "), std::string::npos) << "and as vt in the .obj";
   EXPECT_LT((o.V.row(hand).transpose() - target).norm(), 0.01) << "the dragged hand is at its target";
   EXPECT_TRUE(o.V.allFinite());
 

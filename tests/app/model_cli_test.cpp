@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/geometry/reconstruct.h"
+#include "core/io/gltf_io.h"
 #include "core/io/mesh_io.h"
 #include "core/io/npy_file.h"
 #include "core/io/template_mesh.h"
@@ -74,7 +75,7 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                              shellQuoted(posed.string()),
                          dir);
   ASSERT_EQ(p.exitCode, 0) << p.err;
-  const TriMesh q = readMesh(posed.string());
+  const TriMesh q = weldByTemplateVertex(readGlb(posed.string()), posed.string());
   ASSERT_EQ(q.V.rows(), templ.V.rows());
   EXPECT_TRUE(q.V.allFinite());
   EXPECT_GT(rigidAlignedMaxError(q.V, templ.V), 1e-3);
@@ -132,7 +133,7 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                               shellQuoted(fitted.string()) + " --report " + shellQuoted(report.string()),
                           dir);
     ASSERT_EQ(f.exitCode, 0) << f.err;
-    const TriMesh fm = readMesh(fitted.string());
+    const TriMesh fm = weldByTemplateVertex(readGlb(fitted.string()), fitted.string());
     EXPECT_EQ(fm.V.rows(), templ.V.rows());
     EXPECT_TRUE(fm.V.allFinite());
     const auto r = nlohmann::json::parse(testfiles::readFile(report));

@@ -14,6 +14,8 @@
 
 #include "core/io/gltf_io.h"
 #include "core/io/template_mesh.h"
+#include "core/rig/eyes.h"
+#include "core/rig/skeleton.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/test_meshes.h"
@@ -141,6 +143,21 @@ TEST(GltfValidator, TemplateIsValidPlainAndWithMorphTargets) {
   const fs::path plain = dir / "template.glb", morph = dir / "template_morph.glb";
   writeGlb(plain.string(), mesh.V, mesh.F);
   writeGlb(morph.string(), mesh.V, mesh.F, twoTargets(mesh.V));
+  expectValid({plain, morph}, dir);
+}
+
+TEST(GltfValidator, DressedTemplateWithUvsEyesAndMorphTargetsIsValid) {
+  const fs::path dir = scratch();
+  const TriMesh mesh = panoman::loadTemplate(panoman::kTemplatePath);
+  const panoman::Skeleton skeleton = panoman::readSkeleton(
+      std::string(PANOMAN_ASSETS_DIR) + "/skeleton.json", static_cast<int>(mesh.V.rows()));
+  const auto dressing = panoman::loadBodyDressing(
+      PANOMAN_ASSETS_DIR, mesh.F, mesh.V, Eigen::SparseMatrix<double>(skeleton.regressor),
+      skeleton.names);
+  ASSERT_TRUE(dressing.has_value());
+  const fs::path plain = dir / "dressed.glb", morph = dir / "dressed_morph.glb";
+  panoman::writeBody(plain.string(), mesh, &*dressing);
+  panoman::writeBody(morph.string(), mesh, &*dressing, twoTargets(mesh.V));
   expectValid({plain, morph}, dir);
 }
 

@@ -1,0 +1,154 @@
+#include "core/rig/eyes.h"
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+
+#include "core/base/error.h"
+#include "core/io/file_bytes.h"
+#include "core/io/mesh_io.h"
+
+namespace panoman {
+namespace {
+
+/// The rotation R minimising sum_i |R (a_i - mean a) - (b_i - mean b)|^2 (Kabsch, det R = +1).
+Eigen::Matrix3d bestRotation(const Points& a, const Points& b) {
+  const Eigen::RowVector3d ma = a.colwise().mean(), mb = b.colwise().mean();
+  const Eigen::Matrix3d H = (a.rowwise() - ma).transpose() * (b.rowwise() - mb);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return svd.matrixV() * D * svd.matrixU().transpose();
+}
+
+int jointIndex(const std::vector<std::string>& names, const std::string& name) {
+  const auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end())
+    throw Error("the skeleton has no joint '" + name + "' to place the eyes at");
+  return static_cast<int>(it - names.begin());
+}
+
+std::array<Eigen::Vector3d, 2> eyeJoints(const BodyDressing& d, const Points& body) {
+  const Points J = d.eyeRegressor * body;
+  return {J.row(0).transpose(), J.row(1).transpose()};
+}
+
+}  // namespace
+
+EyeRig makeEyeRig(const MhFittedMesh& eyes, const Points& restBody, const Eigen::Vector3d& eyeL,
+                  const Eigen::Vector3d& eyeR) {
+  EyeRig rig;
+  rig.rest = eyes;
+  rig.restJoint = {eyeL, eyeR};
+  rig.side.resize(static_cast<std::size_t>(eyes.V.rows()));
+  for (Eigen::Index i = 0; i < eyes.V.rows(); ++i)
+    rig.side[static_cast<std::size_t>(i)] = eyes.V(i, 0) > 0 ? 0 : 1;
+  for (int s = 0; s < 2; ++s) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (Eigen::Index i = 0; i < eyes.V.rows(); ++i) {
+      if (rig.side[static_cast<std::size_t>(i)] != s) continue;
+      lo = lo.cwiseMin(eyes.V.row(i).transpose());
+      hi = hi.cwiseMax(eyes.V.row(i).transpose());
+    }
+    if (lo.x() > hi.x())
+      throw Error(std::string("the eye mesh has no vertices for the ") +
+                  (s == 0 ? "left" : "right") + " eye");
+    const Eigen::Vector3d shift = rig.restJoint[static_cast<std::size_t>(s)] - 0.5 * (lo + hi);
+    for (Eigen::Index i = 0; i < eyes.V.rows(); ++i)
+      if (rig.side[static_cast<std::size_t>(i)] == s) rig.rest.V.row(i) += shift.transpose();
+  }
+  for (Eigen::Index v = 0; v < restBody.rows(); ++v) {
+    const Eigen::Vector3d p = restBody.row(v).transpose();
+    if ((p - eyeL).norm() < kEyeHeadRadius_m || (p - eyeR).norm() < kEyeHeadRadius_m)
+      rig.headVertices.push_back(static_cast<int>(v));
+  }
+  rig.headRest.resize(static_cast<Eigen::Index>(rig.headVertices.size()), 3);
+  for (std::size_t k = 0; k < rig.headVertices.size(); ++k)
+    rig.headRest.row(static_cast<Eigen::Index>(k)) = restBody.row(rig.headVertices[k]);
+  return rig;
+}
+
+Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
+                 const Eigen::Vector3d& eyeR) {
+  Points head(rig.headRest.rows(), 3);
+  for (std::size_t k = 0; k < rig.headVertices.size(); ++k)
+    head.row(static_cast<Eigen::Index>(k)) = body.row(rig.headVertices[k]);
+  const Eigen::Matrix3d R =
+      rig.headRest.rows() >= 3 ? bestRotation(rig.headRest, head) : Eigen::Matrix3d::Identity();
+  const std::array<Eigen::Vector3d, 2> joint{eyeL, eyeR};
+  Points out(rig.rest.V.rows(), 3);
+  for (Eigen::Index i = 0; i < out.rows(); ++i) {
+    const auto s = static_cast<std::size_t>(rig.side[static_cast<std::size_t>(i)]);
+    out.row(i) = (R * (rig.rest.V.row(i).transpose() - rig.restJoint[s]) + joint[s]).transpose();
+  }
+  return out;
+}
+
+std::optional<BodyDressing> loadBodyDressing(const std::string& assetsDir, const Triangles& F,
+                                             const Points& restBody,
+                                             const Eigen::SparseMatrix<double>& regressor,
+                                             const std::vector<std::string>& jointNames) {
+  if (restBody.rows() != kMhBodyVertexCount) return std::nullopt;
+  const std::string basePath = assetsDir + "/makehuman/3dobjs/base.obj";
+  const MhBaseMesh base = readMhBaseMesh(basePath);
+  BodyDressing d;
+  d.uv = mhTemplateUvs(base, F, basePath);
+  const int l = jointIndex(jointNames, "eye_l"), r = jointIndex(jointNames, "eye_r");
+  const Eigen::SparseMatrix<double, Eigen::RowMajor> rows(regressor);
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int k = 0; k < 2; ++k)
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(rows, k == 0 ? l : r); it;
+         ++it)
+      entries.emplace_back(k, static_cast<int>(it.col()), it.value());
+  d.eyeRegressor.resize(2, regressor.cols());
+  d.eyeRegressor.setFromTriplets(entries.begin(), entries.end());
+  d.eyeTexturePng = readFileBytes(assetsDir + "/makehuman/eyes/materials/brown_eye.png",
+                                  "the eyes' texture (PNG)");
+  if (d.eyeTexturePng.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0)
+    throw Error(assetsDir + "/makehuman/eyes/materials/brown_eye.png: not a PNG file");
+  const auto joints = eyeJoints(d, restBody);
+  d.eyes =
+      makeEyeRig(loadMhFittedMesh(assetsDir + "/makehuman/eyes/high-poly/high-poly.mhclo", base),
+                 restBody, joints[0], joints[1]);
+  return d;
+}
+
+Points eyesOf(const BodyDressing& d, const Points& body) {
+  const auto joints = eyeJoints(d, body);
+  return placeEyes(d.eyes, body, joints[0], joints[1]);
+}
+
+GlbPart eyePart(const BodyDressing& d, const Points& body) {
+  GlbPart part;
+  part.name = "eyes";
+  part.V = eyesOf(d, body);
+  part.F = d.eyes.rest.F;
+  part.uv = d.eyes.rest.uv;
+  part.material.name = "eyes";
+  part.material.baseColour = {1.0, 1.0, 1.0, 1.0};
+  part.material.roughness = 0.2;
+  part.material.texturePng = d.eyeTexturePng;
+  return part;
+}
+
+void writeBody(const std::string& path, const TriMesh& body, const BodyDressing* dressing,
+               GlbOptions options) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".glb") {
+    if (dressing) {
+      options.uv = dressing->uv;
+      options.parts.push_back(eyePart(*dressing, body.V));
+    }
+    writeGlb(path, body.V, body.F, options);
+  } else if (ext == ".obj" && dressing) {
+    writeObjWithUvs(path, body, dressing->uv);
+  } else {
+    writeMesh(path, body);
+  }
+}
+
+}  // namespace panoman
