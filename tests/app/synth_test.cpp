@@ -28,7 +28,7 @@ panoman::testproc::Result runCli(const std::string& args, const fs::path& scratc
 const char* kCheckScript = R"(
 import json, sys, numpy as np
 d, obj = sys.argv[1], sys.argv[2]
-F = np.array([[int(t) - 1 for t in l.split()[1:4]] for l in open(obj) if l.startswith('f ')])
+F = np.array([[int(t.split('/')[0]) - 1 for t in l.split()[1:4]] for l in open(obj) if l.startswith('f ')])
 meta = json.load(open(d + '/meta.json'))
 E = np.unique(np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
 # face adjacency through shared edges
