@@ -1,4 +1,5 @@
 #include "app/model_commands.h"
+#include "app/body_export.h"
 
 #include <unistd.h>
 
@@ -253,7 +254,7 @@ void runPose(const PoseArgs& a) {
                   " does not exist");
   }
   const Points V = evaluateModel(model, p);
-  writeMesh(a.out, TriMesh{V, model.faces});
+  writeModelBody(a.out, V, model);
   if (!a.report.empty()) {
     // Height and weight are the body's, measured on its rest shape (a pose does not change them).
     const Points rest = modelRestShape(model, p.alpha);
