@@ -80,6 +80,39 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_TRUE(q.V.allFinite());
   EXPECT_GT(rigidAlignedMaxError(q.V, templ.V), 1e-3);
 
+  // pose --shape: the asked height is the body's, in the report; a shape in words is one of α.
+  const fs::path tall = dir / "tall.glb", report = dir / "tall.json";
+  const auto sh = runCli("pose " + shellQuoted(model) +
+                             " --shape gender=1,age=40,height=182,weight=0.6 --out " +
+                             shellQuoted(tall.string()) + " --report " + shellQuoted(report.string()),
+                         dir);
+  ASSERT_EQ(sh.exitCode, 0) << sh.err;
+  {
+    const auto r = nlohmann::json::parse(testfiles::readFile(report));
+    EXPECT_NEAR(r.at("height_cm").get<double>(), 182.0, 1.0);
+    EXPECT_GT(r.at("weight_kg").get<double>(), 30.0);
+    EXPECT_EQ(r.at("alpha").size(), 10u);
+    const TriMesh body = weldByTemplateVertex(readGlb(tall.string()), tall.string());
+    EXPECT_NEAR(100 * (body.V.col(1).maxCoeff() - body.V.col(1).minCoeff()), 182.0, 1.0);
+  }
+  expectBadInput(runCli("pose " + shellQuoted(model) + " --shape age=200 --out " +
+                            shellQuoted((dir / "x.glb").string()),
+                        dir),
+                 {"age"});
+  expectBadInput(runCli("pose " + shellQuoted(model) + " --shape size=3 --out " +
+                            shellQuoted((dir / "x.glb").string()),
+                        dir),
+                 {"size"});
+  expectBadInput(runCli("pose " + shellQuoted(model) + " --shape gender=1 --alpha 1 --out " +
+                            shellQuoted((dir / "x.glb").string()),
+                        dir),
+                 {"--shape", "--alpha"});
+  expectBadInput(runCli("pose " + shellQuoted(model) + " --out " + shellQuoted((dir / "x.glb").string()) +
+                            " --report " + shellQuoted((dir / "no" / "r.json").string()),
+                        dir),
+                 {"r.json"});
+  EXPECT_FALSE(fs::exists(dir / "x.glb"));
+
   // eval: every key, finite; linear blend skinning loses more of a twisted forearm than the rig.
   const auto ev = runCli("eval --quick --json " + shellQuoted(model), dir);
   ASSERT_EQ(ev.exitCode, 0) << ev.err;
@@ -87,12 +120,18 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   for (const char* key :
        {"body_mean_mm", "body_mean_mm_components_only", "body_max_mm", "face_mean_mm",
         "hand_mean_mm", "heldout_motion_mean_mm", "composite_mean_mm", "twist150_area_ratio",
-        "twist150_area_ratio_lbs", "twist90_area_ratio", "nnz_per_edge"}) {
+        "twist150_area_ratio_lbs", "twist90_area_ratio", "nnz_per_edge", "real_shape_mean_mm",
+        "real_shape_local_mean_mm", "joint_error_mm", "joint_error_max_mm",
+        "finger_joint_error_mm", "semantic_height_max_error_cm"}) {
     ASSERT_TRUE(e.contains(key)) << key;
     EXPECT_TRUE(std::isfinite(e.at(key).get<double>())) << key;
     EXPECT_GE(e.at(key).get<double>(), 0.0) << key;
   }
   EXPECT_LT(e.at("body_mean_mm").get<double>(), e.at("body_max_mm").get<double>());
+  EXPECT_LE(e.at("joint_error_mm").get<double>(), e.at("joint_error_max_mm").get<double>());
+  // The whole shape space holds the 10 slider components.
+  EXPECT_LE(e.at("real_shape_local_mean_mm").get<double>(),
+            e.at("real_shape_local_mean_mm_10").get<double>() + 1e-9);
   EXPECT_LT(e.at("twist150_area_ratio_lbs").get<double>(),
             e.at("twist150_area_ratio_rig").get<double>());
 
