@@ -57,6 +57,9 @@ find_package(pugixml REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(BLAS REQUIRED)
+# OpenMesh (libopenmesh-dev): Debian ships a CMake package file defining the target OpenMeshCore
+# (and OpenMeshTools, unused), for its one configuration "None".
+find_package(OpenMesh REQUIRED CONFIG)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 add_library(SuiteSparse::CHOLMOD UNKNOWN IMPORTED)

@@ -22,7 +22,7 @@ packages=(
   cmake g++ make pkg-config
   libeigen3-dev libsuitesparse-dev libopenblas0-pthread
   libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
-  libstb-dev libtinygltf-dev assimp-testmodels libcgal-dev
+  libstb-dev libtinygltf-dev libopenmesh-dev assimp-testmodels libcgal-dev
   libglfw3-dev libimgui-dev libglm-dev libepoxy-dev libgl-dev libgl1-mesa-dri libglx-mesa0
   xvfb xauth
 )
