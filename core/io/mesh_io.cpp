@@ -24,6 +24,7 @@
 #include "core/base/text.h"
 #include "core/io/atomic_file.h"
 #include "core/io/gltf_io.h"
+#include "core/io/openmesh_formats.h"
 #include "core/io/template_mesh.h"
 
 namespace panoman {
@@ -31,7 +32,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-enum class Format { Obj, Ply, Glb };
+// OBJ and PLY: our own readers and writers; OFF and STL: OpenMesh (core/io/openmesh_formats.h).
+enum class Format { Obj, Ply, Off, Stl, Glb };
 
 constexpr long long kMaxIndex = std::numeric_limits<int>::max();
 
@@ -40,9 +42,19 @@ Format formatOf(const std::string& path) {
   for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (ext == ".obj") return Format::Obj;
   if (ext == ".ply") return Format::Ply;
+  if (ext == ".off") return Format::Off;
+  if (ext == ".stl") return Format::Stl;
+  if (ext == ".om") {
+    // OpenMesh's OM reader copies the file's halfedge connectivity into the mesh unchecked: a
+    // damaged file fails an assertion inside OpenMesh (docs/formats.md).
+    throw Error(path + ": OpenMesh's .om files are not read or written (a damaged one crashes "
+                       "OpenMesh's reader); save the mesh as .off, .ply or .obj");
+  }
   if (ext == ".glb") return Format::Glb;
-  if (ext.empty()) throw Error(path + ": has no extension; name the mesh file .obj, .ply or .glb");
-  throw Error(path + ": unknown mesh extension '" + ext + "'; use .obj, .ply or .glb");
+  if (ext.empty()) {
+    throw Error(path + ": has no extension; name the mesh file .obj, .ply, .off, .stl or .glb");
+  }
+  throw Error(path + ": unknown mesh extension '" + ext + "'; use .obj, .ply, .off, .stl or .glb");
 }
 
 /// A token quoted for a one-line message: at most 32 characters, unprintables as '?'.
@@ -698,19 +710,31 @@ TriMesh readMesh(const std::string& path) {
     GlbMesh glb = readGlb(path);
     return TriMesh{std::move(glb.V), std::move(glb.F)};
   }
-  const std::string data = readFileBytes(path, "a .obj or .ply mesh");
-  return format == Format::Obj ? readObj(path, data) : readPly(path, data);
+  return parseMesh(readFileBytes(path, "a .obj, .ply, .off or .stl mesh"), path);
 }
 
 TriMesh parseMesh(const std::string& bytes, const std::string& name) {
-  const Format format = formatOf(name);
-  if (format == Format::Glb) {
-    GlbMesh glb = parseGlb(std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()),
-                                     bytes.size()),
-                           name);
-    return TriMesh{std::move(glb.V), std::move(glb.F)};
+  PolygonMesh polygons;
+  switch (formatOf(name)) {
+    case Format::Obj:
+      return readObj(name, bytes);
+    case Format::Ply:
+      return readPly(name, bytes);
+    case Format::Glb: {
+      GlbMesh glb = parseGlb(
+          std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()), name);
+      return TriMesh{std::move(glb.V), std::move(glb.F)};
+    }
+    case Format::Off:
+      polygons = readOffPolygons(name, bytes);
+      break;
+    case Format::Stl:
+      polygons = readStlPolygons(name, bytes);
+      break;
   }
-  return format == Format::Obj ? readObj(name, bytes) : readPly(name, bytes);
+  // OpenMesh's PolyMesh keeps polygons whole; they are split by our rule (the shorter
+  // diagonal), not OpenMesh's fan.
+  return TriMesh{polygons.V, triangulatePolygons(polygons.V, polygons.polygons)};
 }
 
 void writeMesh(const std::string& path, const TriMesh& mesh) {
@@ -720,7 +744,22 @@ void writeMesh(const std::string& path, const TriMesh& mesh) {
     return;
   }
   checkWritableMesh(path, mesh.V, mesh.F);
-  writeFileAtomically(path, format == Format::Obj ? objText(mesh) : plyBytes(mesh));
+  switch (format) {
+    case Format::Obj:
+      writeFileAtomically(path, objText(mesh));
+      return;
+    case Format::Ply:
+      writeFileAtomically(path, plyBytes(mesh));
+      return;
+    case Format::Off:
+      writeFileAtomically(path, openMeshBytes(path, ".off", mesh));
+      return;
+    case Format::Stl:
+      writeFileAtomically(path, openMeshBytes(path, ".stl", mesh));
+      return;
+    case Format::Glb:
+      return;
+  }
 }
 
 }  // namespace panoman

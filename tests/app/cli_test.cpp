@@ -5,6 +5,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <utility>
 
 #include "core/geometry/reconstruct.h"
 #include "core/io/mesh_io.h"
@@ -231,6 +232,37 @@ TEST_F(Cli, NonManifoldMeshIsRejected) {
   expectBadInput("rla " + path("fin.obj") + " " + path("fin.obj") + " --out " + path("f.npz"),
                  "manifold");
   EXPECT_FALSE(fs::exists(raw("f.npz")));
+}
+
+TEST_F(Cli, OffAndStlGoInAndOut) {
+  // OFF keeps the template's vertex order; STL is welded, so only its triangle count is the
+  // template's. Both are read back by the next command.
+  for (const char* name : {"T.off", "T.stl"}) {
+    ASSERT_EQ(panoman("template --out " + path(name)).exitCode, 0) << name;
+    const TriMesh t = readMesh(raw(name));
+    EXPECT_EQ(t.F.rows(), mesh->F.rows()) << name;
+    const auto r = panoman("rla " + path(name) + " " + path(name) + " --out " + path("x.npz"));
+    EXPECT_EQ(r.exitCode, 0) << name << "\n" << r.err;
+  }
+  EXPECT_EQ(readMesh(raw("T.off")).F, mesh->F);
+}
+
+TEST_F(Cli, BadOffStlAndOmAreRejectedWithOneLine) {
+  const std::pair<const char*, const char*> files[] = {
+      {"bad.off", "OFF\n3 1 0\n0 abc 0\n1 0 0\n0 1 0\n3 0 1 2\n"},
+      {"fin.off", "OFF\n5 3 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n0 -1 0\n3 0 1 2\n3 0 1 3\n"
+                  "3 0 1 4\n"},
+      {"bad.stl", "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\n"},
+      {"m.om", "OMP\x02"},
+  };
+  for (const auto& [name, text] : files) {
+    {
+      std::ofstream f(raw(name), std::ios::binary);
+      f << text;
+    }
+    expectBadInput("rla " + path(name) + " " + path(name) + " --out " + path("f.npz"), name);
+    EXPECT_FALSE(fs::exists(raw("f.npz")));
+  }
 }
 
 TEST_F(Cli, FaceLandmarksWritesTheAsset) {

@@ -321,12 +321,12 @@ TEST(MeshIo, MissingFile) {
 
 TEST(MeshIo, UnknownExtension) {
   const fs::path dir = scratch("extension");
-  writeFile(dir / "mesh.stl", "solid x\n");
-  expectError([&] { readMesh((dir / "mesh.stl").string()); },
-              {"mesh.stl", "'.stl'", ".obj, .ply or .glb"});
+  writeFile(dir / "mesh.3ds", "solid x\n");
+  expectError([&] { readMesh((dir / "mesh.3ds").string()); },
+              {"mesh.3ds", "'.3ds'", ".obj, .ply, .off, .stl or .glb"});
   expectError([&] { readMesh((dir / "mesh").string()); }, {"mesh", "no extension"});
-  expectError([&] { writeMesh((dir / "out.off").string(), awkwardMesh()); }, {"out.off", "'.off'"});
-  EXPECT_FALSE(fs::exists(dir / "out.off"));
+  expectError([&] { writeMesh((dir / "out.dxf").string(), awkwardMesh()); }, {"out.dxf", "'.dxf'"});
+  EXPECT_FALSE(fs::exists(dir / "out.dxf"));
 }
 
 TEST(MeshIo, ObjParseErrorsNameTheLine) {

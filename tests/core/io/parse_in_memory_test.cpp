@@ -131,10 +131,10 @@ TEST(ParseInMemory, NpzMatchesReadNpz) {
   }
 }
 
-TEST(ParseInMemory, ObjPlyAndGlbMatchReadMesh) {
+TEST(ParseInMemory, MeshFilesMatchReadMesh) {
   const fs::path dir = testfiles::freshScratch("parse_in_memory");
   const TriMesh mesh = testmesh::icosphere(1);
-  for (const char* name : {"mesh.obj", "mesh.ply", "mesh.glb"}) {
+  for (const char* name : {"mesh.obj", "mesh.ply", "mesh.off", "mesh.stl", "mesh.glb"}) {
     SCOPED_TRACE(name);
     const fs::path path = dir / name;
     writeMesh(path.string(), mesh);
@@ -144,10 +144,13 @@ TEST(ParseInMemory, ObjPlyAndGlbMatchReadMesh) {
         [](const std::string& bytes, const std::string& p) { return parseMesh(bytes, p); },
         sameMesh);
     EXPECT_GT(rejected, 0);
-    EXPECT_EQ(parseMesh(good, path.string()).F, mesh.F);
+    // STL is welded: its vertices are numbered in order of first appearance.
+    if (path.extension() != ".stl") {
+      EXPECT_EQ(parseMesh(good, path.string()).F, mesh.F);
+    }
   }
   // The format comes from the name, as for files.
-  testfiles::expectError([] { (void)parseMesh("v 0 0 0\n", "mesh.stl"); }, {"mesh.stl", ".stl"});
+  testfiles::expectError([] { (void)parseMesh("v 0 0 0\n", "mesh.3ds"); }, {"mesh.3ds", ".3ds"});
 }
 
 TEST(ParseInMemory, GlbMatchesReadGlb) {
