@@ -6,8 +6,8 @@
 # target's share of S x FUZZ_PARALLEL (model gets twice the others'). Prints one line per target
 # (executions, final corpus; with --runs, whether it reached N); exits 1 if any target found a
 # crash, a leak, a hang or a sanitizer report (its log and the input that did it are in
-# build-fuzz/fuzz/<target>/). At most 15 x SECONDS_PER_TARGET / FUZZ_PARALLEL plus the build
-# (14 targets; model gets twice the time).
+# build-fuzz/fuzz/<target>/). At most 17 x SECONDS_PER_TARGET / FUZZ_PARALLEL plus the build
+# (16 targets; model gets twice the time).
 # build-fuzz/ is the shared sanitizer build: after scripts/sanitize.sh (which builds the fuzz
 # targets with the unit tests) nothing is compiled again.
 # Usage: scripts/fuzz.sh [--runs N] [--budget S | SECONDS_PER_TARGET]
@@ -37,7 +37,7 @@ if ! [[ "$parallel" =~ ^[1-9][0-9]*$ ]]; then
   echo "error: FUZZ_PARALLEL must be a whole number > 0, not '$parallel'" >&2
   exit 2
 fi
-units=15  # 14 targets, model counts twice (the targets list below)
+units=17  # 16 targets, model counts twice (the targets list below)
 if [[ $budget -gt 0 ]]; then
   seconds=$(( budget * parallel / units ))
   [[ $seconds -ge 1 ]] || seconds=1
@@ -66,7 +66,7 @@ fi
 # target:max_len:time. Inputs grow to max_len bytes (the seeds fit well inside); a target gets
 # time x SECONDS_PER_TARGET. model gets twice the time: it runs at about a third of the others'
 # rate (its inputs are whole models, each checked and, when it loads, blended).
-targets=(npz:16384:1 model:32768:2 obj:4096:1 ply:4096:1 glb:8192:1 fit_targets:4096:1
+targets=(npz:16384:1 model:32768:2 obj:4096:1 ply:4096:1 off:4096:1 stl:4096:1 glb:8192:1 fit_targets:4096:1
   session:4096:1 editor_script:4096:1 bvh:8192:1 mh_target:4096:1 mh_base_mesh:4096:1
   mh_skeleton:4096:1 mh_weights:4096:1 mh_modifiers:4096:1)
 # A sanitizer report aborts (the build passes -fno-sanitize-recover); leaks are checked at the

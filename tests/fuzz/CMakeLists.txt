@@ -1,7 +1,7 @@
 # libFuzzer targets (PANOMAN_FUZZ=ON, clang; scripts/fuzz.sh builds and runs them). The
 # top-level CMakeLists.txt instruments everything with ASan, UBSan and coverage; here only the
 # targets link libFuzzer's main.
-set(PANOMAN_FUZZ_TARGETS npz model obj ply glb fit_targets session editor_script bvh
+set(PANOMAN_FUZZ_TARGETS npz model obj ply off stl glb fit_targets session editor_script bvh
   mh_target mh_base_mesh mh_skeleton mh_weights mh_modifiers)
 foreach(name IN LISTS PANOMAN_FUZZ_TARGETS)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
@@ -11,7 +11,7 @@ endforeach()
 target_link_libraries(session_fuzz PRIVATE editor_model)
 target_link_libraries(editor_script_fuzz PRIVATE editor_model)
 
-# Writes the binary seeds of tests/fuzz/corpus (npz, model, binary PLY, glb) with our own
+# Writes the binary seeds of tests/fuzz/corpus (npz, model, binary PLY, binary STL, glb) with our own
 # writers; run by hand when a format changes: build-fuzz/bin/panoman_fuzz_seeds tests/fuzz/corpus
 add_executable(panoman_fuzz_seeds make_seeds.cpp)
 target_link_libraries(panoman_fuzz_seeds PRIVATE core)

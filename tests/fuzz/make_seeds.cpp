@@ -2,8 +2,8 @@
 //   panoman_fuzz_seeds CORPUS_DIR      (normally tests/fuzz/corpus)
 // npz/  a small archive of every dtype, stored and deflated, and one .npy
 // model/ fuzz_support.h's synthetic model as a model file and as model_fuzz's .npy records
-// ply/  a binary PLY;  glb/  a .glb with normals and one morph target
-// The text seeds (OBJ, ASCII PLY, JSON, BVH) are written by hand in the corpus itself.
+// ply/  a binary PLY;  stl/  a binary STL;  glb/  a .glb with normals and one morph target
+// The text seeds (OBJ, ASCII PLY, OFF, ASCII STL, JSON, BVH) are written by hand in the corpus itself.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   }
   try {
     const fs::path root = argv[1];
-    for (const char* d : {"npz", "model", "ply", "glb"}) fs::create_directories(root / d);
+    for (const char* d : {"npz", "model", "ply", "stl", "glb"}) fs::create_directories(root / d);
 
     const double d6[] = {0.5, -1.25, 3.0, 1e-300, -0.0, 42.0};
     const float f3[] = {1.5f, -2.0f, 0.25f};
@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
 
     const TriMesh mesh = testmesh::icosphere(0);
     writeMesh((root / "ply" / "icosahedron_binary.ply").string(), mesh);
+    writeMesh((root / "stl" / "icosahedron_binary.stl").string(), mesh);
     GlbOptions options;
     options.morphTargets.emplace_back("grow", mesh.V * 1.5);
     writeGlb((root / "glb" / "icosahedron.glb").string(), mesh.V, mesh.F, options);

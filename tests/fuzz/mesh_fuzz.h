@@ -1,5 +1,5 @@
 #pragma once
-// The body of obj_fuzz and ply_fuzz: parseMesh (readMesh's parser, on the bytes in memory) with
+// The body of obj_fuzz, ply_fuzz, off_fuzz and stl_fuzz: parseMesh (readMesh's parser, on the bytes in memory) with
 // a name of `extension`, then readMesh's guarantees: at least one face, indices in range, finite
 // positions.
 #include <cstdint>
