@@ -9,6 +9,7 @@
 #include <array>
 #include <bit>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -246,6 +247,28 @@ TEST(OpenMeshFormats, StlErrors) {
     parts.push_back("bad.stl");
     expectError([&] { parseMesh(c.text, "bad.stl"); }, parts);
   }
+}
+
+TEST(OpenMeshFormats, AsciiStlIsWeldedLikeBinary) {
+  const TriMesh t = tetrahedron();
+  std::string text = "solid tetrahedron\n";
+  char number[32];
+  for (Eigen::Index f = 0; f < t.F.rows(); ++f) {
+    text += "  facet normal 0 0 0\n    outer loop\n";
+    for (int k = 0; k < 3; ++k) {
+      text += "      vertex";
+      for (int c = 0; c < 3; ++c) {
+        std::snprintf(number, sizeof number, " %.9g", t.V(t.F(f, k), c));
+        text += number;
+      }
+      text += "\n";
+    }
+    text += "    endloop\n  endfacet\n";
+  }
+  text += "endsolid tetrahedron\n";
+  const TriMesh ascii = parseMesh(text, "t.stl");
+  EXPECT_EQ(ascii.V.rows(), 4);  // 12 corners, 4 positions
+  expectSameCorners(ascii, t);
 }
 
 TEST(OpenMeshFormats, StlThreeTrianglesOnAnEdgeAreRefusedAfterWelding) {
