@@ -8,6 +8,7 @@
 #include "core/base/error.h"
 #include "core/io/makehuman_assets.h"
 #include "core/io/mesh_image.h"
+#include "core/io/template_mesh.h"
 #include "core/model/model.h"
 #include "core/model/model_eval.h"
 #include "core/model/shape_semantic.h"

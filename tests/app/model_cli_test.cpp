@@ -81,14 +81,14 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_GT(rigidAlignedMaxError(q.V, templ.V), 1e-3);
 
   // pose --shape: the asked height is the body's, in the report; a shape in words is one of α.
-  const fs::path tall = dir / "tall.glb", report = dir / "tall.json";
+  const fs::path tall = dir / "tall.glb", shapeReport = dir / "tall.json";
   const auto sh = runCli("pose " + shellQuoted(model) +
                              " --shape gender=1,age=40,height=182,weight=0.6 --out " +
-                             shellQuoted(tall.string()) + " --report " + shellQuoted(report.string()),
+                             shellQuoted(tall.string()) + " --report " + shellQuoted(shapeReport.string()),
                          dir);
   ASSERT_EQ(sh.exitCode, 0) << sh.err;
   {
-    const auto r = nlohmann::json::parse(testfiles::readFile(report));
+    const auto r = nlohmann::json::parse(testfiles::readFile(shapeReport));
     EXPECT_NEAR(r.at("height_cm").get<double>(), 182.0, 1.0);
     EXPECT_GT(r.at("weight_kg").get<double>(), 30.0);
     EXPECT_EQ(r.at("alpha").size(), 10u);
