@@ -63,6 +63,10 @@ add_library(SuiteSparse::CHOLMOD UNKNOWN IMPORTED)
 set_target_properties(SuiteSparse::CHOLMOD PROPERTIES
   IMPORTED_LOCATION ${CHOLMOD_LIBRARY}
   INTERFACE_INCLUDE_DIRECTORIES ${CHOLMOD_INCLUDE_DIR})
+# Ceres (libceres-dev, built with SuiteSparse): IK, the robust beta fit and the Ceres side of the
+# shell solver comparison (README, Dependencies).
+# After SuiteSparse::CHOLMOD: its FindSuiteSparse keeps a target already made.
+find_package(Ceres 2.1 REQUIRED)
 # stb (libstb-dev): headers only. We compile the parts we use ourselves (core/io/mesh_image.cpp for
 # stb_image_write, the tests for stb_image) and do not link Debian's libstb. An imported target,
 # so the headers are system headers and our warning flags do not apply to them.

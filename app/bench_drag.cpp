@@ -18,6 +18,7 @@ namespace {
 constexpr int kDragFrames = 30;
 constexpr double kDragBudgetMs = 30;
 constexpr int kStillUpdates = 10;
+constexpr int kShellComparisonRuns = 3;
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -85,6 +86,33 @@ nlohmann::json benchDrag(const std::string& modelPath) {
   const ShellSolveReport rep = solver.solve(converged, o);
   const double reference = rep.final.total();
 
+  // The same convergence from the held mesh by the own Gauss-Newton (a fresh solver: its
+  // symbolic analysis included) and by Ceres (docs/measurements.md, "Ceres against the own
+  // solvers"), alternately, three times each.
+  std::vector<double> ownMs, ceresMs, ownEnergy, ceresEnergy, ceresIterations;
+  for (int run = 0; run < kShellComparisonRuns; ++run) {
+    Points own = held, ceres = held;
+    ShellSolver fresh(session.shellEnergy());
+    const ShellSolveReport a = fresh.solve(own, o);
+    ShellSolveOptions oc = o;
+    oc.solver = Solver::Ceres;
+    const ShellSolveReport b = solveShellCeres(session.shellEnergy(), ceres, oc);
+    ownMs.push_back(1e3 * a.seconds);
+    ceresMs.push_back(1e3 * b.seconds);
+    ownEnergy.push_back(a.final.total() / reference);
+    ceresEnergy.push_back(b.final.total() / reference);
+    ceresIterations.push_back(b.iterations);
+  }
+  auto range = [](const std::vector<double>& x) {
+    return nlohmann::json::array({*std::min_element(x.begin(), x.end()), *std::max_element(x.begin(), x.end())});
+  };
+  const nlohmann::json shellSolvers = {
+      {"own_ms", median(ownMs)},       {"own_ms_range", range(ownMs)},
+      {"ceres_ms", median(ceresMs)},   {"ceres_ms_range", range(ceresMs)},
+      {"own_energy_ratio", range(ownEnergy)}, {"ceres_energy_ratio", range(ceresEnergy)},
+      {"own_iterations", rep.iterations}, {"ceres_iterations", median(ceresIterations)},
+      {"runs", kShellComparisonRuns}};
+
   session.refine();
   const double refineMs = session.lastStats().ms;
   const int refineIterations = session.lastStats().iterations;
@@ -109,6 +137,7 @@ nlohmann::json benchDrag(const std::string& modelPath) {
       {"drag_refine_iterations", refineIterations},
       {"drag_refine_energy_ratio", refined / reference},
       {"drag_pins", pins.size()},
+      {"shell_solvers", shellSolvers},
       {"drag_model", path},
       {"drag_path",
        "alpha (0.8, -0.5, 0.3), neutral beta; left hand 20 cm up, out and forward in "

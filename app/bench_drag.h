@@ -23,6 +23,10 @@ namespace panoman::app {
 ///   drag_pin_max_error_mm   the largest distance of a pin from where it was pinned
 ///   drag_refine_ms, drag_refine_iterations, drag_refine_energy_ratio   refine() after the still
 ///                           updates (its first call also makes ShellSolver's symbolic analysis)
+///   shell_solvers           the convergence of drag_converged_* from the held mesh, three times
+///                           alternately by a fresh own solver and by Ceres (solveShellCeres):
+///                           {own_ms, ceres_ms (medians), own/ceres_ms_range, own/ceres_energy_ratio
+///                           (final energy / drag_converged_energy, min and max), iterations}
 ///   arap_cgal_preprocess_ms, arap_cgal_iteration_ms (median of one iteration per frame on the
 ///   same path), arap_cgal_shell_energy_ratio (the shell energy of ARAP's mesh after the path
 ///   and 10 still iterations / the converged one)

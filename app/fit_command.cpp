@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -11,7 +12,9 @@
 #include "app/progress.h"
 #include "core/base/error.h"
 #include "core/io/atomic_file.h"
+#include "core/geometry/rla.h"
 #include "core/io/mesh_io.h"
+#include "core/model/beta_fit.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/template_rig.h"
 #include "core/solve/feature_points.h"
@@ -98,6 +101,8 @@ void runEvalFit(const std::string& model, const std::string& templatePath, bool 
   const FitEvalReport r = evaluateFits(m, rig, o, options);
   nlohmann::json j = toJson(r);
   j["model"] = path;
+  j["solver"] = solverName(options.ik.solver);
+  j["shell_solver"] = solverName(options.shellSolver);
   if (json) {
     std::cout << j.dump(2) << "\n";
     return;
@@ -132,7 +137,24 @@ nlohmann::json benchFit(const std::string& modelPath, const std::string& templat
   const std::vector<FeaturePoint> features =
       totalCaptureFeatures(model, readFaceLandmarks(defaultAssetsDir() + "/face_landmarks.json"));
   Fitter fitter(model);
-  std::vector<double> seconds;
+  // The own solvers, then the same targets with Ceres for IK and for the last shell step
+  // (docs/measurements.md, "Ceres against the own solvers"), interleaved so that the machine's
+  // load falls on all three alike.
+  struct Variant {
+    const char* key;
+    FitOptions options;
+    std::vector<double> seconds, ikSeconds, shellSeconds, featureMm;
+  };
+  std::vector<Variant> variants(3);
+  variants[0].key = "own";
+  variants[0].options.ik.solver = Solver::Own;
+  variants[0].options.shellSolver = Solver::Own;
+  variants[1].key = "ik_ceres";
+  variants[1].options.ik.solver = Solver::Ceres;
+  variants[2].key = "shell_ceres";
+  variants[2].options.shellSolver = Solver::Ceres;
+  const FitOptions defaults;
+  const std::size_t dflt = defaults.ik.solver == Solver::Ceres ? 1 : defaults.shellSolver == Solver::Ceres ? 2 : 0;
   nlohmann::json stages;
   const int n = std::max(1, std::min(runs, 5));
   for (int i = 0; i < n; ++i) {
@@ -141,13 +163,61 @@ nlohmann::json benchFit(const std::string& modelPath, const std::string& templat
     FitTargets t;
     for (std::size_t k = 0; k < features.size(); ++k)
       t.points.push_back({features[k].vertex, features[k].joint, tp.row(static_cast<Eigen::Index>(k)).transpose(), 1.0, features[k].name});
-    const FitReport r = fitter.fit(t, FitOptions{});
-    seconds.push_back(r.seconds);
-    for (const FitStage& s : r.stages) stages[s.name] = s.seconds;  // of the last run
+    for (Variant& v : variants) {
+      const FitReport r = fitter.fit(t, v.options);
+      v.seconds.push_back(r.seconds);
+      double feature = 0;
+      for (double e : r.pointResidual_mm) feature += e;
+      v.featureMm.push_back(feature / static_cast<double>(std::max<std::size_t>(1, r.pointResidual_mm.size())));
+      for (const FitStage& s : r.stages) {
+        if (s.name == "ik") v.ikSeconds.push_back(s.seconds);
+        if (s.name == "hand") v.shellSeconds.push_back(s.seconds);
+        if (&v == &variants[dflt]) stages[s.name] = s.seconds;  // of the last run
+      }
+    }
   }
-  std::sort(seconds.begin(), seconds.end());
-  return {{"fit_s", seconds[seconds.size() / 2]}, {"fit_stage_s", stages}, {"fit_runs", n},
-          {"fit_feature_points", features.size()}};
+  auto median = [](std::vector<double> x) {
+    if (x.empty()) return 0.0;
+    std::sort(x.begin(), x.end());
+    return x[x.size() / 2];
+  };
+  auto range = [](const std::vector<double>& x) {
+    if (x.empty()) return nlohmann::json::array();
+    return nlohmann::json::array({*std::min_element(x.begin(), x.end()), *std::max_element(x.begin(), x.end())});
+  };
+  nlohmann::json out = {{"fit_s", median(variants[dflt].seconds)}, {"fit_stage_s", stages}, {"fit_runs", n},
+                        {"fit_feature_points", features.size()}};
+  nlohmann::json cmp;
+  for (const Variant& v : variants)
+    cmp[v.key] = {{"fit_s", median(v.seconds)},           {"fit_s_range", range(v.seconds)},
+                  {"ik_s", median(v.ikSeconds)},          {"ik_s_range", range(v.ikSeconds)},
+                  {"hand_stage_s", median(v.shellSeconds)}, {"feature_mean_mm", median(v.featureMm)}};
+  out["fit_solvers"] = cmp;
+
+  // The robust beta fits of `panoman eval` on the composite poses' RL / RA, both kinds: time
+  // per pose and the Huber objective each solver reaches.
+  const BetaFitter fitRl(model, kKindRl), fitRa(model, kKindRa);
+  std::vector<double> ownMs, ceresMs, objectiveRatio;
+  for (const HeldOutSample& s : data.composite) {
+    const Rla x = computeRla(rig.topo, data.people[static_cast<std::size_t>(s.identity)].rest, s.V);
+    ModelParams own = neutralParams(model), ceres = own;
+    auto t0 = std::chrono::steady_clock::now();
+    fitRl.fit(x.rl, own, true, Solver::Own);
+    fitRa.fit(x.ra, own, true, Solver::Own);
+    auto t1 = std::chrono::steady_clock::now();
+    fitRl.fit(x.rl, ceres, true, Solver::Ceres);
+    fitRa.fit(x.ra, ceres, true, Solver::Ceres);
+    auto t2 = std::chrono::steady_clock::now();
+    ownMs.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    ceresMs.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    objectiveRatio.push_back((fitRl.huberObjective(x.rl, ceres) + fitRa.huberObjective(x.ra, ceres)) /
+                             (fitRl.huberObjective(x.rl, own) + fitRa.huberObjective(x.ra, own)));
+  }
+  out["beta_fit_solvers"] = {{"own_ms", median(ownMs)},     {"own_ms_range", range(ownMs)},
+                             {"ceres_ms", median(ceresMs)}, {"ceres_ms_range", range(ceresMs)},
+                             {"ceres_over_own_objective", range(objectiveRatio)},
+                             {"poses", data.composite.size()}};
+  return out;
 }
 
 }  // namespace panoman::app

@@ -35,9 +35,12 @@ void runFit(const FitArgs& args);
 void runEvalFit(const std::string& model, const std::string& templatePath, bool json, bool quick,
                 std::uint64_t seed, int threads, const FitOptions& options = {});
 
-/// The fitting benchmark: median seconds of fitting `runs` held-out composite poses from their
-/// 127 feature points on the model. {"fit_s", "fit_stage_s": {...}} or {"fit_s": null,
-/// "fit_note"} when the model file does not exist.
+/// The fitting benchmark: median seconds of fitting `runs` (at most 5) held-out composite poses
+/// from their 127 feature points on the model with the default options. {"fit_s", "fit_stage_s":
+/// {...}, "fit_solvers": {"own" | "ik_ceres" | "shell_ceres": {"fit_s", "fit_s_range", "ik_s",
+/// "ik_s_range", "hand_stage_s", "feature_mean_mm"}}} (the same targets with the own solvers,
+/// Ceres for IK, Ceres for the last shell step; fit_s is that of the variant the defaults are),
+/// or {"fit_s": null, "fit_note"} when the model file does not exist.
 nlohmann::json benchFit(const std::string& modelPath, const std::string& templatePath, int runs);
 
 }  // namespace panoman::app

@@ -254,11 +254,13 @@ void runEval(const EvalArgs& a) {
   o.quick = a.quick;
   o.seed = a.seed;
   o.threads = a.threads;
+  o.betaSolver = a.solver;
   ProgressBar bar;
   o.progress = std::ref(bar);
   const HeldOutReport r = evaluateHeldOut(model, rig, o);
   nlohmann::json j = toJson(r);
   j["model"] = path;
+  j["solver"] = solverName(a.solver);
   if (a.json) {
     std::cout << j.dump(2) << "\n";
     return;

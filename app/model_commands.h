@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "core/base/solver_choice.h"
+
 namespace panoman::app {
 
 struct BuildModelArgs {
@@ -51,6 +53,7 @@ struct EvalArgs {
   bool quick = false;  ///< fewer held-out samples (tests)
   std::uint64_t seed = 7;
   int threads = 2;
+  Solver solver = Solver::Own;  ///< of the robust beta fits
 };
 void runEval(const EvalArgs& args);
 

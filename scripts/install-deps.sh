@@ -20,7 +20,7 @@ done
 
 packages=(
   cmake g++ make pkg-config
-  libeigen3-dev libsuitesparse-dev libopenblas0-pthread
+  libeigen3-dev libsuitesparse-dev libopenblas0-pthread libceres-dev
   libzip-dev zipcmp zipmerge ziptool libpugixml-dev nlohmann-json3-dev libcli11-dev
   libstb-dev libtinygltf-dev assimp-testmodels libcgal-dev
   libglfw3-dev libimgui-dev libglm-dev libepoxy-dev libgl-dev libgl1-mesa-dri libglx-mesa0

@@ -8,6 +8,7 @@
 #include <Eigen/QR>
 #include <Eigen/SparseCore>
 
+#include "core/base/solver_choice.h"
 #include "core/model/model.h"
 
 namespace panoman {
@@ -27,13 +28,21 @@ class BetaFitter {
   /// Writes the weights of x (#E) into p.beta[kind][*]. With `robust`, iteratively reweighted
   /// least squares with Huber weights (kHuberRl / kHuberRa): entries the components cannot
   /// represent (a crease folded by nearly pi in an extreme pose) do not pull the weights of the
-  /// rest of the body.
-  void fit(const Eigen::VectorXd& x, ModelParams& p, bool robust = false) const;
+  /// rest of the body. With Solver::Ceres the robust fit is Ceres' Levenberg-Marquardt from the
+  /// least-squares weights, one residual x_e - (mean + M w)_e per edge under ceres::HuberLoss of
+  /// the same threshold (the same objective; SPARSE_NORMAL_CHOLESKY); the plain fit does not
+  /// depend on the solver.
+  void fit(const Eigen::VectorXd& x, ModelParams& p, bool robust = false,
+           Solver solver = Solver::Own) const;
+  /// The robust objective sum_e huber(x_e - blend(p)_e) of the fit for p (Ceres' HuberLoss:
+  /// r^2 within the threshold c, 2 c |r| - c^2 beyond): what both solvers minimise.
+  double huberObjective(const Eigen::VectorXd& x, const ModelParams& p) const;
 
   /// sum_g mean_g + M_g p.beta[kind][g] (#E): what the components give for p.
   Eigen::VectorXd blend(const ModelParams& p) const;
 
  private:
+  Eigen::VectorXd ceresRobust(const Eigen::VectorXd& y, Eigen::VectorXd w) const;
   using RowMajor = Eigen::SparseMatrix<double, Eigen::RowMajor>;
   const PanoManModel& model_;
   int kind_;
@@ -48,6 +57,6 @@ class BetaFitter {
 /// `robust`, iteratively reweighted with Huber weights (BetaFitter::fit). alpha is zero.
 /// Throws Error if rl or ra do not have #E entries.
 ModelParams fitBeta(const PanoManModel& model, const Eigen::VectorXd& rl, const Eigen::VectorXd& ra,
-                    bool robust = false);
+                    bool robust = false, Solver solver = Solver::Own);
 
 }  // namespace panoman

@@ -269,8 +269,8 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
       const Points& rest = people[static_cast<std::size_t>(s.identity)].rest;
       const Rla r = computeRla(topo, rest, s.V);
       ModelParams p = neutralParams(model);
-      fitRl.fit(r.rl, p, true);
-      fitRa.fit(r.ra, p, true);
+      fitRl.fit(r.rl, p, true, o.betaSolver);
+      fitRa.fit(r.ra, p, true, o.betaSolver);
       p.alpha = fitAlpha(model, rest);
       const AlignedError a = rigidAlignedError(withMlp.evaluate(p), s.V, region);
       const AlignedError b = rigidAlignedError(componentsOnly.evaluate(p), s.V);
@@ -309,8 +309,8 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
     const Points lbs = linearBlendSkin(rig.skin, rig.mesh.V, pose);
     const Rla r = computeRla(topo, rig.mesh.V, target);
     ModelParams p = neutralParams(model);
-    fitRl.fit(r.rl, p, true);
-    fitRa.fit(r.ra, p, true);
+    fitRl.fit(r.rl, p, true, o.betaSolver);
+    fitRa.fit(r.ra, p, true, o.betaSolver);
     p.alpha = fitAlpha(model, rig.mesh.V);
     const Points ours = rigidlyAligned(withMlp.evaluate(p), target);
     TwistResult t;

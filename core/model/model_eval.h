@@ -36,6 +36,7 @@ struct HeldOutOptions {
   int threads = 2;
   std::string bvhDir = "/usr/share/assimp/models/BVH";
   std::string assetsDir;  ///< empty: defaultAssetsDir()
+  Solver betaSolver = Solver::Own;  ///< of the robust beta fits (BetaFitter::fit)
   std::function<void(const std::string&, int, int)> progress;
 };
 

@@ -323,6 +323,7 @@ FitReport Fitter::fit(const FitTargets& t, const FitOptions& o) {
       s.arapTowards(G, V, rest, cons, o.arapIterations);
       ShellSolveOptions step;
       step.maxIterations = o.shellIterations;
+      step.solver = o.shellSolver;
       const Points beforeShell = V;
       const ShellSolveReport sr = s.solver.solve(V, step);
       if (!V.allFinite() || invertedTriangleFraction(s.topo, rest, V) > kFitMaxFolds) {

@@ -95,6 +95,7 @@ struct FitOptions {
   int handIterations = 1;
   int arapIterations = 20;    ///< local/global steps per iteration
   int shellIterations = 1;    ///< Gauss-Newton steps on Eq. 6 at the end
+  Solver shellSolver = Solver::Own;  ///< of those steps (ShellSolveOptions::solver)
   bool useThetaMlp = true;    ///< initialise beta from theta when the model can
   /// Parts no point target observes (unobservedPartTargets: the feet, for the 127 feature
   /// points) are held weakly where IK's skeleton carries them, by this many vertices per joint

@@ -1,5 +1,9 @@
 #include "core/solve/ik.h"
 
+#include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
+#include <ceres/rotation.h>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -257,6 +261,125 @@ void shapeStep(const Problem& P, State& s, const IkOptions& o) {
   setShape(P.model, s);
 }
 
+/// One target's residual sqrt(w) (x(T, alpha, theta) - target) for Ceres' automatic
+/// derivatives. Parameter blocks: root translation (3), alpha (10), then the axis-angle local
+/// rotation (3) of every joint of the target's chain that is not fixed, root first. Forward
+/// kinematics as skeletonTransforms: a joint goes to posed_p + R_p (c_j - c_p) and turns to
+/// R_j = R_p L_j; the rest joints c_j = c0_j + G_j alpha and the rest vertex v0 + S alpha are
+/// linear in alpha (the shape space B_S).
+struct IkTargetResidual {
+  const Problem& P;
+  std::size_t target;
+  const Points& rest0;    ///< rest shape at alpha = 0
+  const Points& joints0;  ///< its joints
+  double sqrtWeight;
+
+  template <typename T>
+  bool operator()(T const* const* p, T* r) const {
+    using V3 = Eigen::Matrix<T, 3, 1>;
+    using M3 = Eigen::Matrix<T, 3, 3>;
+    const Eigen::Map<const Eigen::Matrix<T, kModelShapeComponents, 1>> alpha(p[1]);
+    const IkTarget& q = P.targets[target];
+    const int k = P.attach[target];
+    auto restJoint = [&](int j) {
+      return V3(joints0.row(j).transpose().cast<T>() + P.G[static_cast<std::size_t>(j)].cast<T>() * alpha);
+    };
+    M3 R = M3::Identity();
+    V3 posed = V3::Zero(), c = V3::Zero();
+    int block = 2;
+    bool first = true;
+    for (int a : P.chain[static_cast<std::size_t>(k)]) {
+      const V3 ca = restJoint(a);
+      posed = first ? V3(ca + Eigen::Map<const V3>(p[0])) : V3(posed + R * (ca - c));
+      c = ca;
+      first = false;
+      if (P.fixed[static_cast<std::size_t>(a)]) continue;
+      M3 L;
+      ceres::AngleAxisToRotationMatrix(p[block++], L.data());  // column-major, as Eigen's
+      R = (R * L).eval();
+    }
+    V3 x = posed;
+    if (q.joint < 0)
+      x += R * (rest0.row(q.vertex).transpose().cast<T>() + P.S[target].cast<T>() * alpha - c);
+    for (int d = 0; d < 3; ++d) r[d] = sqrtWeight * (x[d] - q.position[d]);
+    return true;
+  }
+};
+
+/// Ceres on the energy of rotationSteps and shapeStep at once (the rotation prior on the
+/// axis-angle itself, |log L_j|^2). Returns the successful steps.
+int ceresSteps(const Problem& P, State& s, const IkOptions& o) {
+  const int nj = P.nj;
+  const Points rest0 = modelRestShape(P.model, VectorXd::Zero(kModelShapeComponents));
+  const Points joints0 = P.model.jointRegressor * rest0;
+  std::vector<double> translation(s.pose.rootTranslation.data(), s.pose.rootTranslation.data() + 3);
+  std::vector<double> alpha(s.alpha.data(), s.alpha.data() + kModelShapeComponents);
+  std::vector<double> theta(3 * static_cast<std::size_t>(nj), 0.0);
+  for (int j = 0; j < nj; ++j) {
+    const Vec3 w = logRotation(s.pose.local[static_cast<std::size_t>(j)]);
+    for (int d = 0; d < 3; ++d) theta[3 * static_cast<std::size_t>(j) + static_cast<std::size_t>(d)] = w[d];
+  }
+  ceres::Problem problem;
+  std::vector<char> used(static_cast<std::size_t>(nj), 0);
+  for (std::size_t i = 0; i < P.targets.size(); ++i) {
+    if (P.targets[i].weight <= 0) continue;
+    auto* f = new ceres::DynamicAutoDiffCostFunction<IkTargetResidual, 16>(
+        new IkTargetResidual{P, i, rest0, joints0, std::sqrt(P.targets[i].weight)});
+    std::vector<double*> blocks = {translation.data(), alpha.data()};
+    f->AddParameterBlock(3);
+    f->AddParameterBlock(kModelShapeComponents);
+    for (int a : P.chain[static_cast<std::size_t>(P.attach[i])]) {
+      if (P.fixed[static_cast<std::size_t>(a)]) continue;
+      f->AddParameterBlock(3);
+      blocks.push_back(theta.data() + 3 * a);
+      used[static_cast<std::size_t>(a)] = 1;
+    }
+    f->SetNumResiduals(3);
+    problem.AddResidualBlock(f, nullptr, blocks);
+  }
+  if (problem.NumResidualBlocks() == 0) return 0;
+  const double sr = std::sqrt(o.rotationPrior), sa = std::sqrt(o.shapePrior);
+  for (int j = 0; j < nj; ++j) {
+    if (!used[static_cast<std::size_t>(j)]) continue;
+    double* w = theta.data() + 3 * j;
+    problem.AddResidualBlock(new ceres::NormalPrior(sr * MatrixXd::Identity(3, 3), VectorXd::Zero(3)), nullptr, w);
+    if (P.model.jointParents[static_cast<std::size_t>(j)] < 0) continue;  // the root turns freely
+    const Vec3 limit = static_cast<std::size_t>(j) < o.jointLimits_rad.size()
+                           ? o.jointLimits_rad[static_cast<std::size_t>(j)]
+                           : Vec3::Constant(kIkJointLimit_rad);
+    for (int d = 0; d < 3; ++d) {
+      w[d] = std::clamp(w[d], -limit[d], limit[d]);
+      problem.SetParameterLowerBound(w, d, -limit[d]);
+      problem.SetParameterUpperBound(w, d, limit[d]);
+    }
+  }
+  problem.AddResidualBlock(new ceres::NormalPrior(sa * MatrixXd::Identity(kModelShapeComponents, kModelShapeComponents),
+                                                  VectorXd::Zero(kModelShapeComponents)),
+                           nullptr, alpha.data());
+  for (int d = 0; d < kModelShapeComponents; ++d) {
+    alpha[static_cast<std::size_t>(d)] = std::clamp(alpha[static_cast<std::size_t>(d)], -kIkAlphaLimit, kIkAlphaLimit);
+    problem.SetParameterLowerBound(alpha.data(), d, -kIkAlphaLimit);
+    problem.SetParameterUpperBound(alpha.data(), d, kIkAlphaLimit);
+  }
+  if (!o.fitShape) problem.SetParameterBlockConstant(alpha.data());
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  so.max_num_iterations = std::max(1, o.iterations * (std::max(1, o.rounds) + 1));
+  so.function_tolerance = 1e-10;  // the own solver's stopping gain
+  so.logging_type = ceres::SILENT;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  s.pose.rootTranslation = Vec3(translation[0], translation[1], translation[2]);
+  s.alpha = Eigen::Map<const VectorXd>(alpha.data(), kModelShapeComponents);
+  for (int j = 0; j < nj; ++j)
+    s.pose.local[static_cast<std::size_t>(j)] = expRotation(Eigen::Map<const Vec3>(theta.data() + 3 * j));
+  setShape(P.model, s);
+  return summary.num_successful_steps;
+}
+
 /// Bones are chosen on the mean shape, so the attachment does not depend on the start.
 void attachOnMeanShape(Problem& P) {
   const Points rest = modelRestShape(P.model, VectorXd::Zero(kModelShapeComponents));
@@ -289,6 +412,13 @@ IkResult solveIk(const PanoManModel& model, const std::vector<IkTarget>& targets
       throw Error("ik: the start alpha must have at most 10 finite entries");
     s.alpha.head(o.alpha.size()) = o.alpha;
   }
+  if (!o.jointLimits_rad.empty()) {
+    if (static_cast<int>(o.jointLimits_rad.size()) != P.nj)
+      throw Error("ik: " + std::to_string(o.jointLimits_rad.size()) + " joint limits, the model has " +
+                  std::to_string(P.nj) + " joints");
+    for (const Vec3& l : o.jointLimits_rad)
+      if (!l.allFinite() || l.minCoeff() < 0) throw Error("ik: a joint limit is negative or not finite");
+  }
   s.joints.names = model.jointNames;
   s.joints.parents = model.jointParents;
   setShape(model, s);
@@ -308,11 +438,15 @@ IkResult solveIk(const PanoManModel& model, const std::vector<IkTarget>& targets
     if (wsum > 0) s.pose.rootTranslation = d / wsum;
   }
   IkResult res;
-  for (int round = 0; round < std::max(1, o.rounds); ++round) {
+  if (o.solver == Solver::Ceres) {
+    res.iterations = ceresSteps(P, s, o);
+  } else {
+    for (int round = 0; round < std::max(1, o.rounds); ++round) {
+      res.iterations += rotationSteps(P, s, o);
+      if (o.fitShape) shapeStep(P, s, o);
+    }
     res.iterations += rotationSteps(P, s, o);
-    if (o.fitShape) shapeStep(P, s, o);
   }
-  res.iterations += rotationSteps(P, s, o);
   std::vector<Matrix3d> R;
   std::vector<Vec3> t;
   const Points p = posed(P, s, R, t);

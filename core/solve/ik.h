@@ -14,8 +14,14 @@
 // chain (the spine between pelvis and neck) shares the bend evenly, and (b) with the rotations
 // fixed, the posed targets are linear in alpha and the translation, solved in closed form with
 // the prior alpha ~ N(0, I).
+//
+// With IkOptions::solver = Solver::Ceres the same energy is minimised by Ceres in one problem
+// over the translation, every joint's rest-relative axis-angle rotation and alpha at once:
+// automatic derivatives through forward kinematics (ceres/rotation.h), alpha within
+// +-kIkAlphaLimit and each joint's rotation within its limits as bounds of the parameters.
 #include <Eigen/Core>
 #include <vector>
+#include "core/base/solver_choice.h"
 #include "core/model/model.h"
 #include "core/rig/skinning.h"
 
@@ -24,6 +30,12 @@ namespace panoman {
 /// alpha stays within +-kIkAlphaLimit standard deviations (the training population spans 2.5):
 /// targets no body can reach must not be met by an impossible shape.
 inline constexpr double kIkAlphaLimit = 3.0;
+
+/// The Ceres solve's default joint limit: every component of a joint's rest-relative axis-angle
+/// rotation (world axes) within +-kIkJointLimit_rad. About pi: keeps the axis-angle in its
+/// principal range; the sampled poses' largest single turns (knee 2.0, shoulder 1.7 rad) lie
+/// inside it.
+inline constexpr double kIkJointLimit_rad = 3.0;
 
 /// One target: exactly one of joint (index into model.jointNames) or vertex is >= 0.
 struct IkTarget {
@@ -40,6 +52,11 @@ struct IkOptions {
   double shapePrior = 1e-4;     ///< weight (m^2) of |alpha|^2
   bool fitShape = true;         ///< false: alpha stays at the given start
   Eigen::VectorXd alpha;        ///< start (empty: zero)
+  Solver solver = Solver::Own;  ///< the alternation above, or one Ceres problem
+  /// Ceres only (the own solver has no limits): per joint, the bound of each component of its
+  /// axis-angle rotation (rad, >= 0); empty: kIkJointLimit_rad for every joint. The root's
+  /// rotation (the body's orientation) is never bounded.
+  std::vector<Eigen::Vector3d> jointLimits_rad;
 };
 
 struct IkResult {
@@ -48,7 +65,7 @@ struct IkResult {
   Eigen::VectorXd theta;     ///< 3 #J axis-angle of pose.local, joint-major (the dataset's layout)
   Joints joints;             ///< the skeleton of rest shape alpha
   double rmsError_m = 0;     ///< over the targets, unweighted
-  int iterations = 0;        ///< accepted LM steps over all rounds
+  int iterations = 0;        ///< accepted LM steps over all rounds (Ceres: successful steps)
   double seconds = 0;
 };
 

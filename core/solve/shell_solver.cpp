@@ -55,6 +55,7 @@ ShellSolveReport ShellSolver::solve(Points& V, const ShellSolveOptions& o) {
   if (V.rows() != s.energy.topology().numVertices() || !V.allFinite())
     throw Error("shell solver: the start mesh must be " +
                 std::to_string(s.energy.topology().numVertices()) + " finite points");
+  if (o.solver == Solver::Ceres) return solveShellCeres(s.energy, V, o);
   if (s.analyzedVersion != s.energy.patternVersion()) s.analyze();
   ShellSolveReport rep;
   auto t = Clock::now();

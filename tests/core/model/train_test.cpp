@@ -257,20 +257,26 @@ TEST(BetaFit, RecoversBlendsAndIgnoresSpikesWhenRobust) {
   const BetaFitter fit(m, kKindRa);
   const Eigen::VectorXd x = fit.blend(p);
 
-  // Exact data: both fits reproduce it.
-  for (bool robust : {false, true}) {
-    ModelParams q = neutralParams(m);
-    fit.fit(x, q, robust);
-    EXPECT_LT((fit.blend(q) - x).norm(), 1e-8 * x.norm()) << robust;
+  for (const Solver solver : {Solver::Own, Solver::Ceres}) {
+    SCOPED_TRACE(solverName(solver));
+    // Exact data: both fits reproduce it.
+    for (bool robust : {false, true}) {
+      ModelParams q = neutralParams(m);
+      fit.fit(x, q, robust, solver);
+      EXPECT_LT((fit.blend(q) - x).norm(), 1e-8 * x.norm()) << robust;
+    }
+    // A few spikes (a crease the components cannot make): the robust fit stays closer, and its
+    // Huber objective is below the least-squares weights'.
+    Eigen::VectorXd spiked = x;
+    for (int e : {3, 40, 77}) spiked[e] += 3.0;
+    ModelParams plain = neutralParams(m), robust = neutralParams(m);
+    fit.fit(spiked, plain, false, solver);
+    fit.fit(spiked, robust, true, solver);
+    EXPECT_LT((fit.blend(robust) - x).norm(), (fit.blend(plain) - x).norm());
+    EXPECT_LT(fit.huberObjective(spiked, robust), fit.huberObjective(spiked, plain));
   }
-  // A few spikes (a crease the components cannot make): the robust fit stays closer.
-  Eigen::VectorXd spiked = x;
-  for (int e : {3, 40, 77}) spiked[e] += 3.0;
-  ModelParams plain = neutralParams(m), robust = neutralParams(m);
-  fit.fit(spiked, plain, false);
-  fit.fit(spiked, robust, true);
-  EXPECT_LT((fit.blend(robust) - x).norm(), (fit.blend(plain) - x).norm());
-  testfiles::expectError([&] { fit.fit(Eigen::VectorXd::Zero(3), plain); }, {"beta fit", "edges"});
+  ModelParams q = neutralParams(m);
+  testfiles::expectError([&] { fit.fit(Eigen::VectorXd::Zero(3), q); }, {"beta fit", "edges"});
 }
 
 TEST(HeldOut, RigidAlignmentRemovesRigidMotionOnly) {

@@ -103,23 +103,71 @@ TEST(Ik, ReachesTheJointsOfAKnownPoseAndShape) {
   const Points target = posedJoints(J, pose);
   std::vector<IkTarget> targets;
   for (int j = 0; j < m.numJoints(); ++j) targets.push_back({j, -1, target.row(j).transpose(), 1.0});
-  // With a negligible prior the solver meets exact targets (the default prior, which keeps
+  // With a negligible prior either solver meets exact targets (the default prior, which keeps
   // unseen joints at rest, biases them by about a millimetre).
-  IkOptions o;
-  o.rotationPrior = 1e-9;
-  o.shapePrior = 1e-9;
-  o.rounds = 10;
-  o.iterations = 100;
-  const IkResult r = solveIk(m, targets, o);
-  EXPECT_LT(r.rmsError_m, 5e-4);
-  EXPECT_LT(solveIk(m, targets).rmsError_m, 5e-3);
-  const Points reached = ikPositions(m, r, targets);
-  EXPECT_LT((reached - target).rowwise().norm().maxCoeff(), 5e-3);
-  EXPECT_EQ(r.theta.size(), 3 * m.numJoints());
+  for (const Solver solver : {Solver::Own, Solver::Ceres}) {
+    SCOPED_TRACE(solverName(solver));
+    IkOptions o;
+    o.solver = solver;
+    o.rotationPrior = 1e-9;
+    o.shapePrior = 1e-9;
+    o.rounds = 10;
+    o.iterations = 100;
+    const IkResult r = solveIk(m, targets, o);
+    EXPECT_LT(r.rmsError_m, 5e-4);
+    IkOptions defaults;
+    defaults.solver = solver;
+    EXPECT_LT(solveIk(m, targets, defaults).rmsError_m, 5e-3);
+    const Points reached = ikPositions(m, r, targets);
+    EXPECT_LT((reached - target).rowwise().norm().maxCoeff(), 5e-3);
+    EXPECT_EQ(r.theta.size(), 3 * m.numJoints());
+    EXPECT_LE(r.alpha.cwiseAbs().maxCoeff(), kIkAlphaLimit);
+  }
   // A vertex target rides its bone: the IK of a pose reaches the vertex's own posed place.
   const std::vector<IkTarget> bad = {{-1, m.numVertices(), Eigen::Vector3d::Zero(), 1.0}};
   testfiles::expectError([&] { solveIk(m, bad); }, {"target 0", "out of range"});
   testfiles::expectError([&] { solveIk(m, {}); }, {"no targets"});
+}
+
+TEST(Ik, CeresKeepsEveryJointWithinItsLimits) {
+  const PanoManModel m = templateModel();
+  const int elbow = joint(m, "elbow_l"), wrist = joint(m, "wrist_l");
+  ASSERT_LT(wrist, m.numJoints());
+  // The left forearm bent by 1.2 rad about a skew axis; the targets are the wrist and the hand's
+  // joints of that pose, the elbow may turn by at most 0.25 rad about each axis.
+  Joints J;
+  J.names = m.jointNames;
+  J.parents = m.jointParents;
+  J.rest = m.jointRegressor * modelRestShape(m, Eigen::VectorXd::Zero(kModelShapeComponents));
+  SkeletonPose pose;
+  pose.local.assign(J.names.size(), Eigen::Matrix3d::Identity());
+  pose.local[static_cast<std::size_t>(elbow)] =
+      Eigen::AngleAxisd(1.2, Eigen::Vector3d(1, 1, 0.5).normalized()).toRotationMatrix();
+  const Points target = posedJoints(J, pose);
+  std::vector<IkTarget> targets;
+  for (int j = 0; j < m.numJoints(); ++j) targets.push_back({j, -1, target.row(j).transpose(), 1.0});
+  IkOptions o;
+  o.solver = Solver::Ceres;
+  o.fitShape = false;
+  o.jointLimits_rad.assign(static_cast<std::size_t>(m.numJoints()), Eigen::Vector3d::Constant(kIkJointLimit_rad));
+  o.jointLimits_rad[static_cast<std::size_t>(elbow)] = Eigen::Vector3d::Constant(0.25);
+  const IkResult bounded = solveIk(m, targets, o);
+  for (int j = 1; j < m.numJoints(); ++j)
+    EXPECT_LE(bounded.theta.segment<3>(3 * j).cwiseAbs().maxCoeff(),
+              o.jointLimits_rad[static_cast<std::size_t>(j)].maxCoeff() + 1e-9)
+        << m.jointNames[static_cast<std::size_t>(j)];
+  // The limit costs reach: without it the same solve meets the wrist.
+  o.jointLimits_rad.clear();
+  const IkResult free = solveIk(m, targets, o);
+  const Eigen::Vector3d want = target.row(wrist).transpose();
+  const double missBounded = (ikPositions(m, bounded, targets).row(wrist).transpose() - want).norm();
+  const double missFree = (ikPositions(m, free, targets).row(wrist).transpose() - want).norm();
+  EXPECT_LT(missFree, 1e-3);
+  EXPECT_GT(missBounded, 10 * missFree);
+  o.jointLimits_rad.assign(3, Eigen::Vector3d::Zero());
+  testfiles::expectError([&] { solveIk(m, targets, o); }, {"ik", "joint limits"});
+  o.jointLimits_rad.assign(static_cast<std::size_t>(m.numJoints()), Eigen::Vector3d(-1, 0, 0));
+  testfiles::expectError([&] { solveIk(m, targets, o); }, {"ik", "joint limit", "negative"});
 }
 
 TEST(FitTargets, ParsesEveryKindAndRejectsBadEntries) {

@@ -117,7 +117,8 @@ TEST(ShellSolver, RecoversThePoseFromAStartFarAway) {
   std::vector<PointConstraint> c;
   for (int v : {0, 17, 60}) c.push_back({{{v, 1.0}}, f.pose.row(v).transpose(), 1.0, ""});
   energy.setConstraints(c, 100.0);
-  Points V = testmesh::smoothNoise(f.pose, 0.1, 9);
+  const Points start = testmesh::smoothNoise(f.pose, 0.1, 9);
+  Points V = start;
   ShellSolver solver(energy);
   ShellSolveOptions o;
   o.maxIterations = 50;
@@ -125,6 +126,18 @@ TEST(ShellSolver, RecoversThePoseFromAStartFarAway) {
   const ShellSolveReport rep = solver.solve(V, o);
   EXPECT_LT(rep.final.total(), 1e-10 * rep.initial.total());
   EXPECT_LT((V - f.pose).rowwise().norm().maxCoeff(), 1e-5);
+  // Ceres on the same problem (the energy's analytic Jacobian as its cost functions') also
+  // reaches the pose, through ShellSolver and by itself.
+  for (const bool direct : {false, true}) {
+    Points W = start;
+    ShellSolveOptions withCeres = o;
+    withCeres.solver = Solver::Ceres;
+    const ShellSolveReport cr = direct ? solveShellCeres(energy, W, withCeres) : solver.solve(W, withCeres);
+    EXPECT_LT(cr.final.total(), 1e-10 * cr.initial.total()) << direct;
+    EXPECT_NEAR(cr.final.total(), energy.energy(W).total(), 1e-12) << direct;
+    EXPECT_LT((W - f.pose).rowwise().norm().maxCoeff(), 1e-5) << direct;
+    EXPECT_GT(cr.iterations, 0) << direct;
+  }
   // A second call reuses the symbolic analysis.
   solver.solve(V, o);
   EXPECT_EQ(solver.analyses(), 1);
@@ -141,10 +154,15 @@ TEST(ShellSolver, NeverRaisesTheEnergyAndStaysFiniteOnUnreachableHandles) {
   Points V = f.mesh.V;
   ShellSolver solver(energy);
   const double before = energy.energy(V).total();
-  const ShellSolveReport rep = solver.solve(V, {});
-  EXPECT_TRUE(V.allFinite());
-  EXPECT_LE(rep.final.total(), before);
-  EXPECT_NEAR(rep.final.total(), energy.energy(V).total(), 1e-9 * before);
+  for (const Solver s : {Solver::Own, Solver::Ceres}) {
+    Points W = V;
+    ShellSolveOptions o;
+    o.solver = s;
+    const ShellSolveReport rep = solver.solve(W, o);
+    EXPECT_TRUE(W.allFinite()) << solverName(s);
+    EXPECT_LE(rep.final.total(), before) << solverName(s);
+    EXPECT_NEAR(rep.final.total(), energy.energy(W).total(), 1e-9 * before) << solverName(s);
+  }
 }
 
 TEST(ShellEnergy, RejectsBadInput) {
