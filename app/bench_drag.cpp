@@ -80,6 +80,7 @@ nlohmann::json benchDrag(const std::string& modelPath) {
   Points converged = held;
   ShellSolver solver(session.shellEnergy());
   ShellSolveOptions o;
+  o.solver = Solver::Own;
   o.maxIterations = 100;
   o.damping = 1e-9;
   o.relativeTolerance = 1e-10;
@@ -89,28 +90,48 @@ nlohmann::json benchDrag(const std::string& modelPath) {
   // The same convergence from the held mesh by the own Gauss-Newton (a fresh solver: its
   // symbolic analysis included) and by Ceres (docs/measurements.md, "Ceres against the own
   // solvers"), alternately, three times each.
-  std::vector<double> ownMs, ceresMs, ownEnergy, ceresEnergy, ceresIterations;
+  // The warm own solver (`solver` above, its analysis and damping kept from the last call) is
+  // what the fit and the drag session's refine() have after their first call.
+  std::vector<double> ownMs, warmMs, ceresMs, ownEnergy, ceresEnergy, ceresIterations;
+  std::vector<double> stepOwnMs, stepCeresMs, stepEnergy;
+  ShellSolveOptions ownOptions = o, ceresOptions = o;
+  ownOptions.solver = Solver::Own;
+  ceresOptions.solver = Solver::Ceres;
   for (int run = 0; run < kShellComparisonRuns; ++run) {
-    Points own = held, ceres = held;
+    Points own = held, warm = held, ceres = held;
     ShellSolver fresh(session.shellEnergy());
-    const ShellSolveReport a = fresh.solve(own, o);
-    ShellSolveOptions oc = o;
-    oc.solver = Solver::Ceres;
-    const ShellSolveReport b = solveShellCeres(session.shellEnergy(), ceres, oc);
+    const ShellSolveReport a = fresh.solve(own, ownOptions);
+    warmMs.push_back(1e3 * solver.solve(warm, ownOptions).seconds);
+    const ShellSolveReport b = solveShellCeres(session.shellEnergy(), ceres, ceresOptions);
     ownMs.push_back(1e3 * a.seconds);
     ceresMs.push_back(1e3 * b.seconds);
     ownEnergy.push_back(a.final.total() / reference);
     ceresEnergy.push_back(b.final.total() / reference);
     ceresIterations.push_back(b.iterations);
+    // One step from the held mesh, as the fit's last stage takes: the warm own solver against
+    // Ceres.
+    ShellSolveOptions one = ownOptions;
+    one.maxIterations = 1;
+    Points ownStep = held, ceresStep = held;
+    const ShellSolveReport c = solver.solve(ownStep, one);
+    one.solver = Solver::Ceres;
+    const ShellSolveReport d = solveShellCeres(session.shellEnergy(), ceresStep, one);
+    stepOwnMs.push_back(1e3 * c.seconds);
+    stepCeresMs.push_back(1e3 * d.seconds);
+    stepEnergy.push_back(d.final.total() / c.final.total());
   }
   auto range = [](const std::vector<double>& x) {
     return nlohmann::json::array({*std::min_element(x.begin(), x.end()), *std::max_element(x.begin(), x.end())});
   };
   const nlohmann::json shellSolvers = {
       {"own_ms", median(ownMs)},       {"own_ms_range", range(ownMs)},
+      {"own_warm_ms", median(warmMs)}, {"own_warm_ms_range", range(warmMs)},
       {"ceres_ms", median(ceresMs)},   {"ceres_ms_range", range(ceresMs)},
       {"own_energy_ratio", range(ownEnergy)}, {"ceres_energy_ratio", range(ceresEnergy)},
       {"own_iterations", rep.iterations}, {"ceres_iterations", median(ceresIterations)},
+      {"step_own_warm_ms", median(stepOwnMs)}, {"step_own_warm_ms_range", range(stepOwnMs)},
+      {"step_ceres_ms", median(stepCeresMs)}, {"step_ceres_ms_range", range(stepCeresMs)},
+      {"step_ceres_over_own_energy", range(stepEnergy)},
       {"runs", kShellComparisonRuns}};
 
   session.refine();

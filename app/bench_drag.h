@@ -24,9 +24,12 @@ namespace panoman::app {
 ///   drag_refine_ms, drag_refine_iterations, drag_refine_energy_ratio   refine() after the still
 ///                           updates (its first call also makes ShellSolver's symbolic analysis)
 ///   shell_solvers           the convergence of drag_converged_* from the held mesh, three times
-///                           alternately by a fresh own solver and by Ceres (solveShellCeres):
-///                           {own_ms, ceres_ms (medians), own/ceres_ms_range, own/ceres_energy_ratio
-///                           (final energy / drag_converged_energy, min and max), iterations}
+///                           alternately by a fresh own solver, the warm one (analysis and
+///                           damping kept) and by Ceres (solveShellCeres): {own_ms, own_warm_ms,
+///                           ceres_ms (medians), their _range, own/ceres_energy_ratio
+///                           (final energy / drag_converged_energy, min and max), iterations,
+///                           step_own_warm_ms, step_ceres_ms (one step, as the fit's last stage
+///                           takes), step_ceres_over_own_energy}
 ///   arap_cgal_preprocess_ms, arap_cgal_iteration_ms (median of one iteration per frame on the
 ///   same path), arap_cgal_shell_energy_ratio (the shell energy of ARAP's mesh after the path
 ///   and 10 still iterations / the converged one)

@@ -151,10 +151,14 @@ nlohmann::json benchFit(const std::string& modelPath, const std::string& templat
   variants[0].options.shellSolver = Solver::Own;
   variants[1].key = "ik_ceres";
   variants[1].options.ik.solver = Solver::Ceres;
+  variants[1].options.shellSolver = Solver::Own;
   variants[2].key = "shell_ceres";
+  variants[2].options.ik.solver = Solver::Own;
   variants[2].options.shellSolver = Solver::Ceres;
   const FitOptions defaults;
-  const std::size_t dflt = defaults.ik.solver == Solver::Ceres ? 1 : defaults.shellSolver == Solver::Ceres ? 2 : 0;
+  const std::size_t dflt = defaults.ik.solver == Solver::Ceres && defaults.shellSolver == Solver::Own ? 1
+                           : defaults.ik.solver == Solver::Own && defaults.shellSolver == Solver::Ceres ? 2
+                                                                                                      : 0;
   nlohmann::json stages;
   const int n = std::max(1, std::min(runs, 5));
   for (int i = 0; i < n; ++i) {

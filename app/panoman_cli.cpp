@@ -436,9 +436,9 @@ int main(int argc, char** argv) {
   eval->add_option("--pose-prior-shrink", evalFitOptions.posePrior.shrink,
                    "With --fit: as fit's --pose-prior-shrink (100)")
       ->check(CLI::Range(0.0, 1e6));
-  std::string evalSolver = "own", evalShellSolver = "own";
+  std::string evalSolver, evalShellSolver;
   eval->add_option("--solver", evalSolver,
-                   "own or ceres: of the robust beta fits; with --fit, of IK (own)")
+                   "own or ceres: of the robust beta fits (own); with --fit, of IK (ceres)")
       ->check(CLI::IsMember({"own", "ceres"}));
   eval->add_option("--shell-solver", evalShellSolver,
                    "With --fit: own or ceres, of the fit's last Gauss-Newton step (own)")
@@ -470,9 +470,12 @@ int main(int argc, char** argv) {
     if (*pose) app::runPose(poseArgs);
     if (*eval) {
       evalArgs.templatePath = templatePath;
-      evalArgs.solver = parseSolver(evalSolver, "eval --solver");
-      evalFitOptions.ik.solver = evalArgs.solver;
-      evalFitOptions.shellSolver = parseSolver(evalShellSolver, "eval --shell-solver");
+      if (!evalSolver.empty()) {
+        evalArgs.solver = parseSolver(evalSolver, "eval --solver");
+        evalFitOptions.ik.solver = evalArgs.solver;
+      }
+      if (!evalShellSolver.empty())
+        evalFitOptions.shellSolver = parseSolver(evalShellSolver, "eval --shell-solver");
       if (evalFit)
         app::runEvalFit(evalArgs.model, templatePath, evalArgs.json, evalArgs.quick, evalArgs.seed,
                         evalArgs.threads, evalFitOptions);

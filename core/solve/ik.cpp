@@ -261,6 +261,10 @@ void shapeStep(const Problem& P, State& s, const IkOptions& o) {
   setShape(P.model, s);
 }
 
+/// Derivatives per pass of the automatic differentiation: a target's chain has at most 11 joints
+/// (pelvis to a fingertip), 13 + 3 * 11 = 46 parameters, so one pass serves every target.
+constexpr int kIkJetStride = 48;
+
 /// One target's residual sqrt(w) (x(T, alpha, theta) - target) for Ceres' automatic
 /// derivatives. Parameter blocks: root translation (3), alpha (10), then the axis-angle local
 /// rotation (3) of every joint of the target's chain that is not fixed, root first. Forward
@@ -323,7 +327,7 @@ int ceresSteps(const Problem& P, State& s, const IkOptions& o) {
   std::vector<char> used(static_cast<std::size_t>(nj), 0);
   for (std::size_t i = 0; i < P.targets.size(); ++i) {
     if (P.targets[i].weight <= 0) continue;
-    auto* f = new ceres::DynamicAutoDiffCostFunction<IkTargetResidual, 16>(
+    auto* f = new ceres::DynamicAutoDiffCostFunction<IkTargetResidual, kIkJetStride>(
         new IkTargetResidual{P, i, rest0, joints0, std::sqrt(P.targets[i].weight)});
     std::vector<double*> blocks = {translation.data(), alpha.data()};
     f->AddParameterBlock(3);
@@ -366,7 +370,9 @@ int ceresSteps(const Problem& P, State& s, const IkOptions& o) {
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = std::max(1, o.iterations * (std::max(1, o.rounds) + 1));
-  so.function_tolerance = 1e-10;  // the own solver's stopping gain
+  // Stops when a step gains less than this fraction of the cost: 1e-10 (the own solver's gain)
+  // reaches the same cost to seven digits in about 40 % more steps.
+  so.function_tolerance = 1e-7;
   so.logging_type = ceres::SILENT;
   so.num_threads = 1;
   ceres::Solver::Summary summary;

@@ -8,17 +8,19 @@
 // (the segment from a joint to its child, or the joint itself for a leaf) — enough to orient a
 // head from face points or a fingertip's last phalanx from its tip.
 //
-// The solve alternates (a) Levenberg-Marquardt on the root translation and every joint's
+// The own solve (IkOptions::solver = Solver::Own) alternates (a) Levenberg-Marquardt on the root translation and every joint's
 // rotation (increments about the posed joint, in world axes), with a weak prior pulling each
 // local rotation towards the rest so joints no target reaches stay put and an under-determined
 // chain (the spine between pelvis and neck) shares the bend evenly, and (b) with the rotations
 // fixed, the posed targets are linear in alpha and the translation, solved in closed form with
 // the prior alpha ~ N(0, I).
 //
-// With IkOptions::solver = Solver::Ceres the same energy is minimised by Ceres in one problem
+// The default, Solver::Ceres, minimises the same energy by Ceres in one problem
 // over the translation, every joint's rest-relative axis-angle rotation and alpha at once:
 // automatic derivatives through forward kinematics (ceres/rotation.h), alpha within
-// +-kIkAlphaLimit and each joint's rotation within its limits as bounds of the parameters.
+// +-kIkAlphaLimit and each joint's rotation within its limits as bounds of the parameters. It
+// fits the held-out poses better at about the same time per fit (docs/measurements.md, "Ceres
+// against the own solvers").
 #include <Eigen/Core>
 #include <vector>
 #include "core/base/solver_choice.h"
@@ -52,7 +54,7 @@ struct IkOptions {
   double shapePrior = 1e-4;     ///< weight (m^2) of |alpha|^2
   bool fitShape = true;         ///< false: alpha stays at the given start
   Eigen::VectorXd alpha;        ///< start (empty: zero)
-  Solver solver = Solver::Own;  ///< the alternation above, or one Ceres problem
+  Solver solver = Solver::Ceres;  ///< one Ceres problem, or the own alternation above
   /// Ceres only (the own solver has no limits): per joint, the bound of each component of its
   /// axis-angle rotation (rad, >= 0); empty: kIkJointLimit_rad for every joint. The root's
   /// rotation (the body's orientation) is never bounded.
