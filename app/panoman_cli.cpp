@@ -70,10 +70,12 @@ void runSkeleton(const std::string& templatePath, const std::string& out, const 
                  bool table, bool geometric) {
   const TriMesh mesh = loadTemplate(templatePath);
   Skeleton skeleton = computeTemplateSkeleton(mesh.V, mesh.F);
-  if (!geometric) {
-    MhJointFitReport report;
+  MhJointFitReport report;
+  if (!geometric)
     skeleton = fitMhJointRegressor(
         skeleton, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"), mesh.V, {}, &report);
+  writeSkeleton(out, skeleton);
+  if (!geometric) {  // after the write, so a bad --out gives its one line only
     double fitted = 0, before = 0;
     for (std::size_t j = 0; j < report.joints.size(); ++j) {
       fitted += report.validationMm[j];
@@ -85,7 +87,6 @@ void runSkeleton(const std::string& templatePath, const std::string& out, const 
                  "mean on the validation people (geometric joints: %.2f mm)\n",
                  report.joints.size(), fitted / n, before / n);
   }
-  writeSkeleton(out, skeleton);
   const Points J = regressJoints(skeleton, mesh.V);
   if (!obj.empty()) {
     const double r = 0.004;  // octahedron half-size (m)

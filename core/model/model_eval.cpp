@@ -96,7 +96,9 @@ double minForearmRatio(const Points& rest, const Points& posed, const Triangles&
                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist) {
   const Eigen::Vector3d axis = (wrist - elbow).normalized();
   double worst = std::numeric_limits<double>::infinity();
-  for (double f = 0.2; f <= 0.801; f += 0.1) {
+  // From just past the elbow, where the skin of a linear blend passes from the upper arm's
+  // weights to the forearm's, to 80 % of the way to the wrist.
+  for (const double f : {0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8}) {
     const Eigen::Vector3d c = elbow + f * (wrist - elbow);
     const double a0 = crossSectionArea(rest, F, c, axis, 0.06);
     if (a0 > 0) worst = std::min(worst, crossSectionArea(posed, F, c, axis, 0.06) / a0);

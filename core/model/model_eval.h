@@ -126,7 +126,8 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
 nlohmann::json toJson(const HeldOutReport& report);
 
 /// Smallest ratio of posed to rest cross-section area over planes across the forearm from
-/// `elbow` to `wrist` (at 20 %, 30 %, ..., 80 % of its length): the twist test's measure.
+/// `elbow` to `wrist` (at 5, 10, 15, 20, 30, ..., 80 % of its length: from just past the elbow, where a linear blend
+/// collapses): the twist test's measure.
 double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
                         const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist);
 
