@@ -477,3 +477,38 @@ TEST(MeshWorker, AFoldingEvaluationKeepsTheLastGoodMesh) {
   EXPECT_NE(res->error.find("fold"), std::string::npos) << res->error;
   EXPECT_EQ(res->V, good);
 }
+
+TEST(EditorState, SemanticControlsFollowAlphaAndSetIt) {
+  EditorState s;
+  s.model = std::make_unique<PanoManModel>(smallModel());
+  s.doc = neutralDoc(*s.model);
+  s.history.reset(s.doc);
+  // Without a semantic map: the body's measures only; setting controls changes nothing.
+  syncSemantic(s);
+  const Points rest = modelRestShape(*s.model, s.doc.params.alpha);
+  EXPECT_DOUBLE_EQ(s.bodyHeight_cm, bodyHeightCm(rest));
+  EXPECT_DOUBLE_EQ(s.bodyWeight_kg, bodyWeightKg(rest, s.model->faces));
+  s.semantic.gender = 1;
+  applySemantic(s);
+  EXPECT_TRUE(s.doc.params.alpha.isZero());
+
+  // With a map: the controls set alpha through it, and read back from an alpha set otherwise.
+  std::mt19937 rng(5);
+  s.model->semanticMap = testmodel::randomDense(kModelShapeComponents, kSemanticFeatures, 0.5, rng);
+  s.semantic = SemanticShape{};
+  s.semantic.gender = 0.9;
+  s.semantic.ageYears = 60;
+  applySemantic(s);
+  const Eigen::VectorXd expected =
+      s.model->semanticMap * semanticFeatures(0.9, mhAgeFromYears(60), 0.5, 0.5, 0.5);
+  EXPECT_LT((s.doc.params.alpha - expected).norm(), 1e-12);
+  EXPECT_TRUE(s.docDirty);
+  syncSemantic(s);  // alpha came from the controls: they stay as the user set them
+  EXPECT_DOUBLE_EQ(s.semantic.gender, 0.9);
+  EXPECT_DOUBLE_EQ(s.semantic.ageYears, 60);
+  s.doc.params.alpha[0] += 0.5;  // a component slider moves
+  syncSemantic(s);
+  ASSERT_TRUE(s.semantic.height_cm.has_value());
+  EXPECT_DOUBLE_EQ(*s.semantic.height_cm, bodyHeightCm(modelRestShape(*s.model, s.doc.params.alpha)));
+  EXPECT_EQ(s.semanticAlpha, s.doc.params.alpha);
+}
