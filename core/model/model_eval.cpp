@@ -249,9 +249,9 @@ HeldOutData makeHeldOutData(const PanoManModel& model, const TemplateRig& rig,
 
   // Held-out identities. The pose figures use people drawn from the model's own shape space
   // (alpha ~ N(0, I), clamped to 2.5 standard deviations, as the population), so they measure
-  // the pose model alone; bodyGenerator repeats the body figure on people made by the identity
-  // generator with another seed than the training data's, whose rest shapes the 10 shape
-  // components only approximate (the full path, shape fit included).
+  // the pose model alone; bodyGenerator repeats the body figure on MakeHuman people of another
+  // seed than the training data's (every second with local variation), whose rest shapes the 10
+  // shape components only approximate (the full path, shape fit included).
   const MakeHumanAssets mh = loadMakeHumanAssets(assets + "/makehuman");
   const MhBodyMaker maker(mh, rig.mesh.V.col(1).minCoeff());
   const FaceLandmarks landmarks = readFaceLandmarks(assets + "/face_landmarks.json");

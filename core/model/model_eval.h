@@ -9,8 +9,9 @@
 // rigid alignment (the model places the mesh at face 0, the rig anywhere).
 //
 // Identities: the pose figures use people drawn from the model's own shape space (so they measure
-// the pose model), and the body figure is repeated on people of the identity generator, whose
-// rest shapes the 10 shape components only approximate.
+// the pose model), and the body figure is repeated on MakeHuman people the training never drew
+// (every second with local variation), whose rest shapes the 10 shape components only
+// approximate. evaluateRealShapes measures shapes and joints on MakeHuman people too.
 //
 // The twist test poses the template's left forearm twisted by 90 and 150 degrees with the
 // twist-distributing rig, evaluates the model on its projection, and compares the smallest
@@ -81,7 +82,7 @@ struct HeldOutReport {
   RealShapeFigures real;
   /// Pose figures on identities drawn from the model's shape space.
   SubsetErrors body, face, hand, motion, composite;
-  /// The body poses again on identities of the identity generator (shape fit included).
+  /// The body poses again on held-out MakeHuman people (shape fit included).
   SubsetErrors bodyGenerator;
   std::vector<TwistResult> twist;  ///< 90 and 150 degrees
   double nonzerosPerEdge = 0;
@@ -103,7 +104,7 @@ struct HeldOutIdentity {
 
 /// The held-out samples evaluateHeldOut measures, for other evaluations (fitting) to use the
 /// same data: people[0, modelSpaceIdentities) are drawn from the model's shape space, the rest
-/// by the identity generator (bodyGenerator's).
+/// are MakeHuman people (bodyGenerator's).
 struct HeldOutData {
   std::vector<HeldOutIdentity> people;
   int modelSpaceIdentities = 0;
