@@ -312,6 +312,13 @@ MhClothes parseMhClothes(std::string_view text, const std::string& source, int v
           const int a = c.deleteVertices.back();
           const int b = readIndex(tok[k + 1], source, lineNo, vertexCount);
           if (b < a) failAt(source, lineNo, "range " + std::to_string(a) + " - " + std::to_string(b) + " is empty");
+          // A range expands to its vertices: bounded by the mesh, or without one by a count no
+          // base mesh comes near, so a file cannot ask for gigabytes.
+          const std::size_t limit = vertexCount >= 0 ? static_cast<std::size_t>(vertexCount)
+                                                     : std::size_t{1} << 22;
+          if (c.deleteVertices.size() + static_cast<std::size_t>(b - a) > limit)
+            failAt(source, lineNo, "delete_verts names more than " + std::to_string(limit) +
+                                       " vertices");
           for (int i = a + 1; i <= b; ++i) c.deleteVertices.push_back(i);
           ++k;
         } else {

@@ -99,6 +99,9 @@ TEST(MhClothes, RejectsBadInput) {
   expectRejected("obj_file a.obj\nx_scale 1 2 -1\nverts 0\n1\n", "> 0");
   expectRejected("5\nobj_file a.obj\nverts 0\n1\n", "outside");
   expectRejected(head + "1\ndelete_verts\n5 - 3\n", "empty");
+  // A range expands to its vertices: never beyond the mesh, and without a mesh not to gigabytes.
+  expectRejected(head + "1\ndelete_verts\n2 - 9 0 - 9\n", "more than 10");
+  expectRejected(head + "1\ndelete_verts\n0 - 999999999\n", "more than", -1);
   expectRejected(head + "1\ndelete_verts\n- 3\n", "a - b");
   expectRejected(head + "1\ndelete_verts\n3 -\n", "a - b");
   testfiles::expectError([] { readMhClothes("/nonexistent/eyes.mhclo"); },
