@@ -31,7 +31,7 @@ CLI::App* addFitCommand(CLI::App& app, FitArgs& a) {
       "fit", "Fit the model to vertex, joint and parameter targets (paper §5)");
   c->add_option("MODEL", a.model, "Model file (.npz); default the built-in model");
   c->add_option("--targets", a.targets, "Targets JSON {\"constraints\": [...]}")->required();
-  c->add_option("--out", a.out, "Fitted mesh (.obj, .ply or .glb)")->required();
+  c->add_option("--out", a.out, "Fitted mesh (.obj, .ply, .off, .stl or .glb)")->required();
   c->add_option("--report", a.report, "Write the fit report (JSON) here");
   c->add_option("--lambda", a.lambda, "Weight of the point constraints (1e4)")
       ->check(CLI::PositiveNumber);

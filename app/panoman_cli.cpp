@@ -318,7 +318,7 @@ int main(int argc, char** argv) {
 
   auto* tmpl = app.add_subcommand("template", "Write the built-in template as a triangle mesh");
   std::string tmplOut;
-  tmpl->add_option("--out", tmplOut, "Output mesh (.obj, .ply or .glb)")->required();
+  tmpl->add_option("--out", tmplOut, "Output mesh (.obj, .ply, .off, .stl or .glb)")->required();
   tmpl->add_option("--template", templatePath, "Template file (.zae or .dae)");
 
   auto* skel = app.add_subcommand(
@@ -345,20 +345,20 @@ int main(int argc, char** argv) {
   expr->add_option("SETTING", exprSettings, "NAME=WEIGHT (WEIGHT 1 if left out), e.g. smile_L=0.5")
       ->required();
   expr->add_option("--rest", exprRest,
-                   "Rest shape of the template (.obj/.ply/.glb); default the template");
-  expr->add_option("--out", exprOut, "Output mesh (.obj, .ply or .glb)")->required();
+                   "Rest shape of the template (.obj/.ply/.off/.stl/.glb); default the template");
+  expr->add_option("--out", exprOut, "Output mesh (.obj, .ply, .off, .stl or .glb)")->required();
   expr->add_option("--template", templatePath, "Template file (.zae or .dae)");
 
   auto* rla = app.add_subcommand("rla", "RL / RA vectors of POSE against REST (paper Eq. 1)");
   std::string restPath, posePath, rlaOut;
-  rla->add_option("REST", restPath, "Rest mesh (.obj, .ply or .glb)")->required();
+  rla->add_option("REST", restPath, "Rest mesh (.obj, .ply, .off, .stl or .glb)")->required();
   rla->add_option("POSE", posePath, "Pose of the same mesh")->required();
   rla->add_option("--out", rlaOut, "Output .npz with rl, ra (float64) and edges (int32)")
       ->required();
 
   auto* rec = app.add_subcommand("reconstruct", "g: a mesh from REST and RL / RA vectors");
   std::string recRest, recRla, recOut;
-  rec->add_option("REST", recRest, "Rest mesh (.obj, .ply or .glb)")->required();
+  rec->add_option("REST", recRest, "Rest mesh (.obj, .ply, .off, .stl or .glb)")->required();
   rec->add_option("RLA", recRla, ".npz written by `panoman rla`")->required();
   rec->add_option("--out", recOut, "Output mesh, same vertex order as REST")->required();
 
@@ -436,7 +436,8 @@ int main(int argc, char** argv) {
                    "Shape by gender=0..1,age=YEARS,muscle=0..1,weight=0..1,height=CM (any of "
                    "them), in place of --alpha");
   pose->add_option("--beta", poseArgs.betas, "GROUP.KIND.INDEX=VALUE, e.g. body.ra.3=0.8");
-  pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply or .glb)")->required();
+  pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply, .off, .stl or .glb)")
+      ->required();
   pose->add_option("--report", poseArgs.report,
                    "Also write a JSON report: height_cm, weight_kg and alpha of the body");
 

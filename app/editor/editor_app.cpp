@@ -325,10 +325,10 @@ void frameAll(EditorState& s) {
 void exportMesh(const EditorState& s, const std::string& path) {
   if (!s.model) throw Error(path + ": no model loaded, nothing to export");
   const std::string ext = std::filesystem::path(path).extension().string();
-  if (ext == ".glb" || ext == ".obj" || ext == ".ply") {
+  if (ext == ".glb" || ext == ".obj" || ext == ".ply" || ext == ".off" || ext == ".stl") {
     writeBody(path, TriMesh{s.V, s.model->faces}, s.dressing ? &*s.dressing : nullptr);
   } else {
-    throw Error(path + ": export to .glb, .obj or .ply");
+    throw Error(path + ": export to .glb, .obj, .ply, .off or .stl");
   }
 }
 

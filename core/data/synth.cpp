@@ -1,5 +1,6 @@
 #include "core/data/synth.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -7,20 +8,22 @@
 #include <filesystem>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <thread>
 
 #include "core/base/error.h"
 #include "core/base/parallel.h"
 #include "core/geometry/mesh_measure.h"
+#include "core/geometry/rla.h"
 #include "core/geometry/triangle_bvh.h"
 #include "core/io/atomic_file.h"
 #include "core/io/bvh.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/mesh_image.h"
 #include "core/io/npy_file.h"
 #include "core/model/shape_pca.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
-#include "core/io/makehuman_assets.h"
 #include "core/rig/mh_body.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
@@ -62,11 +65,6 @@ struct Quality {
   bool ok() const { return finite && inverted <= 1e-3 && minRatio >= 0.5 && maxRatio <= 2.0; }
 };
 
-/// A pose whose every joint rotation is scaled towards the rest by `s` (on the axis-angle).
-SkeletonPose attenuated(const SkeletonPose& pose, double s) {
-  return s >= 1.0 ? pose : axisAngleToPose(s * poseToAxisAngle(pose));
-}
-
 /// Draws that fail the checks are redrawn; from the third on, also toned down, so every sample
 /// ends with a pose the skin can take (at worst the rest).
 double attenuation(int attempt) { return attempt < 3 ? 1.0 : std::pow(0.85, attempt - 2); }
@@ -82,6 +80,80 @@ Quality check(const Topology& topo, const Points& rest, const Points& V) {
   q.inverted = invertedTriangleFraction(topo, rest, V);
   std::tie(q.minRatio, q.maxRatio) = edgeLengthRatioRange(topo, rest, V);
   return q;
+}
+
+/// How much of a drawn pose a sample keeps, per joint (1 = as drawn): `swing` scales the
+/// axis-angle of a joint's rotation; at a twisting joint (skin.twistChild) it scales the swing
+/// only, and `twist` the turn about the bone, split as skinMesh splits them.
+struct JointTone {
+  Eigen::VectorXd swing, twist;
+  explicit JointTone(Eigen::Index nj) : swing(Eigen::VectorXd::Ones(nj)), twist(swing) {}
+};
+
+Eigen::Matrix3d scaledRotation(const Eigen::Matrix3d& R, double s) {
+  const Eigen::AngleAxisd a(R);
+  return Eigen::AngleAxisd(s * a.angle(), a.axis()).toRotationMatrix();
+}
+
+SkeletonPose attenuatedJoints(const SkeletonPose& pose, const JointTone& tone,
+                              const SkinningRig& skin) {
+  SkeletonPose out = pose;
+  for (std::size_t j = 0; j < pose.local.size(); ++j) {
+    const Eigen::Index k = static_cast<Eigen::Index>(j);
+    const int c = j < skin.twistChild.size() ? skin.twistChild[j] : -1;
+    if (c < 0) {
+      out.local[j] = scaledRotation(pose.local[j], tone.swing[k]);
+      continue;
+    }
+    const Eigen::Vector3d axis =
+        (skin.joints.rest.row(c) - skin.joints.rest.row(k)).normalized().transpose();
+    const Eigen::Quaterniond q(pose.local[j]);
+    const double angle = 2.0 * std::atan2(q.vec().dot(axis), q.w());
+    const Eigen::Matrix3d twist = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+    const Eigen::Matrix3d swing = pose.local[j] * twist.transpose();
+    out.local[j] = scaledRotation(swing, tone.swing[k]) *
+                   Eigen::AngleAxisd(tone.twist[k] * angle, axis).toRotationMatrix();
+  }
+  return out;
+}
+
+/// One failed check's toning of joint j: 0.85 of its swing; its twist only once the swing is
+/// down to 0.3 and the skin still fails, because bending is what creases a joint's skin and a
+/// twisted forearm that keeps its cross-section is what the model must learn.
+void toneDown(JointTone& tone, Eigen::Index j) {
+  tone.swing[j] *= 0.85;
+  if (tone.swing[j] < 0.3) tone.twist[j] *= 0.85;
+}
+
+/// The rotated joints whose skin fails the check in V: those carrying (weight >= 0.1) a vertex of
+/// an edge stretched or shrunk beyond Quality's range or of a flipped triangle, and their parents
+/// (a forearm's twist moves the hand's skin, which the wrist carries). A joint counts only when it
+/// is rotated (a turn below 0.5 degrees changes nothing); with none found, all do.
+std::vector<char> failingJoints(const Topology& topo, const Points& rest, const Points& V,
+                                const SkinningRig& skin, const SkeletonPose& pose) {
+  const Eigen::VectorXd r =
+      computeEdgeLengths(topo, V).cwiseQuotient(computeEdgeLengths(topo, rest));
+  std::vector<char> bad(static_cast<std::size_t>(V.rows()), 0);
+  for (Eigen::Index e = 0; e < r.size(); ++e)
+    if (!(r[e] >= 0.5 && r[e] <= 2.0)) bad[topo.edges()(e, 0)] = bad[topo.edges()(e, 1)] = 1;
+  for (int f : flippedTriangles(topo, rest, V))
+    for (int k = 0; k < 3; ++k) bad[topo.faces()(f, k)] = 1;
+  const Eigen::Index nj = skin.weights.cols();
+  std::vector<char> joints(static_cast<std::size_t>(nj), 0);
+  auto rotated = [&](Eigen::Index j) {
+    return Eigen::AngleAxisd(pose.local[static_cast<std::size_t>(j)]).angle() >
+           0.5 * std::numbers::pi / 180;
+  };
+  bool any = false;
+  for (int v = 0; v < skin.weights.outerSize(); ++v) {
+    if (!bad[v]) continue;
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skin.weights, v); it; ++it)
+      if (it.value() >= 0.1)
+        for (Eigen::Index j = it.col(), up = 0; j >= 0 && up < 2; j = skin.joints.parents[j], ++up)
+          if (rotated(j)) joints[j] = any = true;
+  }
+  if (!any) std::fill(joints.begin(), joints.end(), 1);
+  return joints;
 }
 
 void accumulate(SubsetQuality& s, const Quality& q) {
@@ -208,32 +280,48 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   }
   const int mocapPoses = static_cast<int>(poses.size());
 
-  // Identities: MakeHuman's macro bodies, every second one with local variation of our own on
-  // top (core/rig/mh_body.h). Draws that cross themselves more than the template are redrawn,
-  // from the third on toned down towards the default human.
+  // Identities: MakeHuman's macro bodies as MakeHuman makes them (children to the old, every
+  // gender, weight, muscle, height and ethnic mix), every second one with local variation of our
+  // own on top (core/rig/mh_body.h). A macro body is never redrawn: its self-crossings are
+  // MakeHuman's own (a 1-year-old's arms touch its body; the default human crosses itself more
+  // than human.zae does), and rejecting them narrowed the population (no one under 9 years; ages
+  // toned towards 25). Local variation that crosses the body more than its macro body does is
+  // redrawn, from the third try on toned down.
   const MakeHumanAssets mh = loadMakeHumanAssets(assets + "/makehuman");
   const MhBodyMaker maker(mh, rig.mesh.V.col(1).minCoeff());
-  const TriangleBvh templateBvh(rig.mesh.V, rig.mesh.F);
-  const int templateCrossings = templateBvh.countSelfIntersections(rig.mesh.V, rig.topo.edges());
   std::vector<MhPerson> params(n.identities);
   std::vector<Points> rests(n.identities), joints(n.identities);
+  const int templateCrossings =
+      TriangleBvh(rig.mesh.V, rig.mesh.F).countSelfIntersections(rig.mesh.V, rig.topo.edges());
   std::vector<int> crossings(n.identities, 0);
   parallelFor(n.identities, options.threads, "identities", options.progress, [&](int i) {
-    for (int attempt = 0;; ++attempt) {
-      auto rng = streamRng(options.seed, 1, i, attempt);
-      const double s = attenuation(attempt);
-      MhPerson person;
-      person.macro = tonedMhMacro(sampleMhMacro(rng), s);
-      if (i % 2 == 1) person.local = sampleMhLocalVariation(rng, kLocalVariation).scaled(s);
-      Points V = maker.personRest(person, rig.mesh.F, rig.skeleton, rig.skin.weights);
-      const int c = TriangleBvh(V, rig.mesh.F).countSelfIntersections(V, rig.topo.edges());
-      if (c > templateCrossings && attempt < kMaxAttempts) continue;
-      params[i] = person;
-      joints[i] = regressJoints(rig.skeleton, V);
-      rests[i] = std::move(V);
-      crossings[i] = std::max(0, c - templateCrossings);
-      return;
+    auto crossingsOf = [&](const Points& V) {
+      return TriangleBvh(V, rig.mesh.F).countSelfIntersections(V, rig.topo.edges());
+    };
+    MhPerson person;
+    {
+      auto rng = streamRng(options.seed, 1, i);
+      person.macro = sampleMhMacro(rng);
     }
+    Points V = maker.personRest(person, rig.mesh.F, rig.skeleton, rig.skin.weights);
+    const int macroCrossings = crossingsOf(V);
+    int c = macroCrossings;
+    for (int attempt = 0; i % 2 == 1; ++attempt) {
+      auto rng = streamRng(options.seed, 6, i, attempt);
+      MhPerson varied = person;
+      varied.local = sampleMhLocalVariation(rng, kLocalVariation).scaled(attenuation(attempt));
+      Points W = maker.personRest(varied, rig.mesh.F, rig.skeleton, rig.skin.weights);
+      const int cw = crossingsOf(W);
+      if (cw > macroCrossings && attempt < kMaxAttempts) continue;
+      person = varied;
+      V = std::move(W);
+      c = cw;
+      break;
+    }
+    params[i] = person;
+    joints[i] = regressJoints(rig.skeleton, V);
+    rests[i] = std::move(V);
+    crossings[i] = std::max(0, c - templateCrossings);
   });
   const ShapePca pca = computeShapePca(rests, std::min(10, n.identities - 1));
 
@@ -291,19 +379,48 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
                 });
   };
 
+  // Posed samples: a random identity and one pose draw. A pose the identity's skin cannot take
+  // (the checks above) is toned down only at the joints whose skin fails (toneDown), so a raised
+  // arm that stretches the armpit beyond 2 x does not also straighten the elbow or untwist the
+  // forearm (with MakeHuman's sharp artist weights nearly every full pose fails somewhere; toning
+  // the whole pose left a median elbow turn of 12 degrees).
+  auto fillPosed = [&](Subset& s, int ids, std::uint64_t purpose, const auto& drawPose) {
+    parallelFor(static_cast<int>(s.identity.size()), options.threads, s.name, options.progress,
+                [&](int i) {
+                  auto rng = streamRng(options.seed, purpose, i);
+                  const int id = std::uniform_int_distribution<int>(0, ids - 1)(rng);
+                  const SkeletonPose drawn = drawPose(rng, id);
+                  JointTone tone(nj);
+                  for (int attempt = 0;; ++attempt) {
+                    const SkeletonPose pose = attenuatedJoints(drawn, tone, rigs[id]);
+                    const Points V = skinMesh(rigs[id], rests[id], pose);
+                    const Quality q = check(rig.topo, rests[id], V);
+                    if (!q.ok() && attempt < kMaxAttempts) {
+                      const std::vector<char> failing =
+                          failingJoints(rig.topo, rests[id], V, rigs[id], pose);
+                      // Past half the attempts, everything: a pose always ends within the checks.
+                      for (int j = 0; j < nj; ++j)
+                        if (failing[j] || 2 * attempt >= kMaxAttempts) toneDown(tone, j);
+                      continue;
+                    }
+                    s.store(i, V, poseToAxisAngle(pose), std::vector<double>(ne, 0.0));
+                    s.identity[i] = id;
+                    s.quality[i] = q;
+                    s.attempts[i] = attempt;
+                    return;
+                  }
+                });
+  };
+
   Subset body = makeSubset("body", n.body, n.bodyIds);
-  fill(
-      body, n.bodyIds, 3,
-      [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd& theta, std::vector<double>&) {
-        // Half motion capture, half poses within joint limits.
-        const bool mocap = std::uniform_int_distribution<int>(0, 1)(rng) == 0;
-        const int last = static_cast<int>(poses.size()) - 1;
-        const int k = mocap ? std::uniform_int_distribution<int>(0, mocapPoses - 1)(rng)
-                            : std::uniform_int_distribution<int>(mocapPoses, last)(rng);
-        const SkeletonPose pose = attenuated(poses[k], tone);
-        theta = poseToAxisAngle(pose);
-        return skinMesh(rigs[id], rests[id], pose);
-      });
+  fillPosed(body, n.bodyIds, 3, [&](std::mt19937_64& rng, int) {
+    // Half motion capture, half poses within joint limits.
+    const bool mocap = std::uniform_int_distribution<int>(0, 1)(rng) == 0;
+    const int last = static_cast<int>(poses.size()) - 1;
+    const int k = mocap ? std::uniform_int_distribution<int>(0, mocapPoses - 1)(rng)
+                        : std::uniform_int_distribution<int>(mocapPoses, last)(rng);
+    return poses[k];
+  });
 
   Subset face = makeSubset("face", n.face, n.faceIds);
   fill(face, n.faceIds, 4,
@@ -317,14 +434,9 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
        });
 
   Subset hand = makeSubset("hand", n.hand, n.handIds);
-  fill(
-      hand, n.handIds, 5,
-      [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd& theta, std::vector<double>&) {
-        const SkeletonPose pose =
-            attenuated(sampleHandPose(rigs[id].joints, identityFrames[id], rng), tone);
-        theta = poseToAxisAngle(pose);
-        return skinMesh(rigs[id], rests[id], pose);
-      });
+  fillPosed(hand, n.handIds, 5, [&](std::mt19937_64& rng, int id) {
+    return sampleHandPose(rigs[id].joints, identityFrames[id], rng);
+  });
 
   // Write everything; each file appears complete or not at all.
   SynthReport report;
@@ -346,6 +458,14 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
     writeFloats(out + "/shape/rest.npy", all, {n.identities, nv, 3});
     writeFloats(out + "/shape/params.npy", p,
                 {n.identities, static_cast<std::int64_t>(mhPersonParameterNames().size())});
+    // The sliders span MakeHuman's macro bodies first; the local variation comes after them.
+    std::vector<std::int32_t> macroOnly;
+    for (int i = 0; i < n.identities; ++i)
+      if (params[i].local.toVector().isZero()) macroOnly.push_back(i);
+    NpyStreamWriter w(out + "/shape/slider_identities.npy", DType::Int32, 4,
+                      {static_cast<std::int64_t>(macroOnly.size())});
+    w.append(macroOnly.data(), macroOnly.size() * sizeof(std::int32_t));
+    w.commit();
   }
 
   std::vector<std::string> thetaNames;

@@ -39,7 +39,7 @@ double crossSectionArea(const Points& V, const Triangles& F, const Eigen::Vector
   return std::abs(area);
 }
 
-double invertedTriangleFraction(const Topology& topo, const Points& rest, const Points& pose) {
+std::vector<int> flippedTriangles(const Topology& topo, const Points& rest, const Points& pose) {
   const Triangles& F = topo.faces();
   auto normals = [&](const Points& V) {
     Points n(F.rows(), 3);
@@ -57,9 +57,15 @@ double invertedTriangleFraction(const Topology& topo, const Points& rest, const 
       if (topo.faceNeighbors()(f, k) >= 0) around += n.row(topo.faceNeighbors()(f, k));
     return n.row(f).dot(around) > 0;
   };
-  Eigen::Index flipped = 0;
-  for (int f = 0; f < topo.numFaces(); ++f) flipped += agrees(n0, f) && !agrees(n1, f);
-  return F.rows() ? static_cast<double>(flipped) / static_cast<double>(F.rows()) : 0.0;
+  std::vector<int> flipped;
+  for (int f = 0; f < topo.numFaces(); ++f)
+    if (agrees(n0, f) && !agrees(n1, f)) flipped.push_back(f);
+  return flipped;
+}
+
+double invertedTriangleFraction(const Topology& topo, const Points& rest, const Points& pose) {
+  const auto F = topo.numFaces();
+  return F ? static_cast<double>(flippedTriangles(topo, rest, pose).size()) / F : 0.0;
 }
 
 std::pair<double, double> edgeLengthRatioRange(const Topology& topo, const Points& rest,

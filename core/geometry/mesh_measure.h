@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <utility>
+#include <vector>
 
 #include "core/geometry/mesh.h"
 #include "core/geometry/topology.h"
@@ -17,9 +18,12 @@ namespace panoman {
 double crossSectionArea(const Points& V, const Triangles& F, const Eigen::Vector3d& point,
                         const Eigen::Vector3d& normal, double radius);
 
-/// Fraction of triangles, in [0, 1], that are flipped in `pose`: a triangle's normal agrees with
-/// (has a positive dot product with) the sum of its neighbours' normals at rest but not in the
-/// pose. Local, so a limb turned as a whole does not count. Precondition: a manifold mesh.
+/// Triangles flipped in `pose`, in increasing order: a triangle's normal agrees with (has a
+/// positive dot product with) the sum of its neighbours' normals at rest but not in the pose.
+/// Local, so a limb turned as a whole does not count. Precondition: a manifold mesh.
+std::vector<int> flippedTriangles(const Topology& topo, const Points& rest, const Points& pose);
+
+/// Fraction of triangles, in [0, 1], that flippedTriangles lists.
 double invertedTriangleFraction(const Topology& topo, const Points& rest, const Points& pose);
 
 /// Smallest and largest ratio of posed to rest edge length.

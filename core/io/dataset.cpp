@@ -141,6 +141,16 @@ Dataset readDataset(const std::string& dir, const Topology& topo) {
     checkRegistered(topo, d.identityRest(i), nullptr, shapePath,
                     "identity " + std::to_string(i));
   }
+  if (const std::string sPath = dir + "/shape/slider_identities.npy"; fs::exists(sPath)) {
+    const NpyArray a = readChecked(sPath, DType::Int32, {-1}, "(identities,)");
+    d.sliderIdentities = a.asInt32();
+    for (std::size_t k = 0; k < d.sliderIdentities.size(); ++k) {
+      const int id = d.sliderIdentities[k];
+      if (id < 0 || id >= d.identities || (k > 0 && id <= d.sliderIdentities[k - 1]))
+        throw Error(sPath + ": element " + std::to_string(k) + " is " + std::to_string(id) +
+                    ", not an increasing identity index below " + std::to_string(d.identities));
+    }
+  }
   for (int g = 0; g < 3; ++g) {
     DatasetSubset& s = d.subsets[static_cast<std::size_t>(g)];
     s.name = kDatasetSubsets[g];

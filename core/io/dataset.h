@@ -39,6 +39,9 @@ struct Dataset {
   int numVertices = 0;
   int identities = 0;
   std::vector<float> shapeRest;  ///< identities x #V x 3 (shape/rest.npy)
+  /// Identities whose shapes the 10 slider components span first (shape/slider_identities.npy,
+  /// int32, increasing, each in [0, identities)); empty when the file is absent: all of them.
+  std::vector<std::int32_t> sliderIdentities;
   /// subsets[g] for g in ModelGroup order: body, face, hand.
   std::array<DatasetSubset, 3> subsets;
 

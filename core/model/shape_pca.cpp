@@ -62,6 +62,44 @@ ShapePca computeShapePcaAbout(const std::vector<Points>& shapes, const Points& c
   return pcaAbout(shapes, &centre, k);
 }
 
+ShapePca sliderFirstShapePca(const std::vector<Points>& shapes,
+                             const std::vector<std::int32_t>& first, const Points& centre, int k,
+                             int kFirst) {
+  const int k1 = std::min(k, kFirst);
+  if (static_cast<int>(first.size()) <= k1) return computeShapePcaAbout(shapes, centre, k);
+  std::vector<Points> chosen;
+  for (const std::int32_t i : first) {
+    if (i < 0 || i >= static_cast<std::int32_t>(shapes.size()))
+      throw Error("shape PCA: slider identity " + std::to_string(i) + " outside the " +
+                  std::to_string(shapes.size()) + " shapes");
+    chosen.push_back(shapes[static_cast<std::size_t>(i)]);
+  }
+  ShapePca a = computeShapePcaAbout(chosen, centre, k1);
+  if (k == k1) return a;
+  // Unit directions of the first stage (rows of basis / stddev; a zero row stays zero).
+  Eigen::MatrixXd U = a.basis;
+  for (int i = 0; i < k1; ++i) U.row(i) /= a.stddev[i] > 0 ? a.stddev[i] : 1.0;
+  const Eigen::Index d = centre.size();
+  const Eigen::Map<const Eigen::VectorXd> c(centre.data(), d);
+  std::vector<Points> rest;
+  for (const Points& s : shapes) {
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(s.data(), d) - c;
+    x -= U.transpose() * (U * x);
+    x += c;
+    rest.push_back(Eigen::Map<const Points>(x.data(), centre.rows(), 3));
+  }
+  const ShapePca b = computeShapePcaAbout(rest, centre, k - k1);
+  ShapePca out;
+  out.mean = centre;
+  out.basis.resize(k, d);
+  out.basis << a.basis, b.basis;
+  out.stddev.resize(k);
+  out.stddev << a.stddev, b.stddev;
+  out.explainedVariance.resize(k);
+  out.explainedVariance << a.explainedVariance, b.explainedVariance;
+  return out;
+}
+
 Points shapeFromAlpha(const ShapePca& pca, const Eigen::VectorXd& alpha) {
   if (alpha.size() > pca.basis.rows())
     throw Error("shape: " + std::to_string(alpha.size()) + " coefficients, the model has " +

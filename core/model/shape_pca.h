@@ -2,6 +2,7 @@
 // Shape PCA of rest shapes (paper Eq. 2): B_S(alpha) = mean + S alpha.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "core/geometry/mesh.h"
@@ -27,6 +28,17 @@ ShapePca computeShapePca(const std::vector<Points>& shapes, int k);
 /// root-mean-square extents. pca.mean is `centre`; explainedVariance is relative to the total
 /// second moment. Same preconditions as computeShapePca.
 ShapePca computeShapePcaAbout(const std::vector<Points>& shapes, const Points& centre, int k);
+
+/// The shape PCA of the model file (paper Eq. 2, about `centre`), in two stages when `first`
+/// names at least kFirst + 1 of the shapes (indices into `shapes`): the first min(k, kFirst)
+/// components are the PCA of those shapes alone, the rest the PCA of what every shape keeps
+/// after its projection onto them (so they are orthogonal to the first). With `first` empty,
+/// or too short, computeShapePcaAbout(shapes, centre, k). The built-in data lists MakeHuman's
+/// macro bodies, so the 10 sliders span MakeHuman's people and the local variation follows.
+/// explainedVariance is relative to each stage's own total.
+ShapePca sliderFirstShapePca(const std::vector<Points>& shapes,
+                             const std::vector<std::int32_t>& first, const Points& centre, int k,
+                             int kFirst = 10);
 
 /// mean + sum_i alpha_i S_i.  alpha  up to k coefficients (missing ones are 0).
 Points shapeFromAlpha(const ShapePca& pca, const Eigen::VectorXd& alpha);

@@ -976,7 +976,8 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     for (int i = 0; i < data.identities; ++i) shapes.push_back(data.identityRest(i));
     const int k = std::min({std::max(o.shapeComponents, 1), kModelMaxShapeComponents,
                             data.identities - 1});
-    const ShapePca pca = computeShapePcaAbout(shapes, templateV, k);
+    const ShapePca pca =
+        sliderFirstShapePca(shapes, data.sliderIdentities, templateV, k, kModelShapeComponents);
     m.shapeMean = templateV;
     const int k10 = std::min(k, kModelShapeComponents);
     m.shapeBasis = MatrixXd::Zero(kModelShapeComponents, 3 * nv);

@@ -4,6 +4,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 
 #include "core/base/error.h"
@@ -77,11 +78,20 @@ Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& e
     head.row(static_cast<Eigen::Index>(k)) = body.row(rig.headVertices[k]);
   const Eigen::Matrix3d R =
       rig.headRest.rows() >= 3 ? bestRotation(rig.headRest, head) : Eigen::Matrix3d::Identity();
+  // The eyes scale with the flesh around them (the rms distance of those vertices from their
+  // centroid), so a child's or a larger head keeps its eyeballs in their sockets.
+  double scale = 1.0;
+  if (rig.headRest.rows() >= 3) {
+    const double r0 = (rig.headRest.rowwise() - rig.headRest.colwise().mean()).squaredNorm();
+    const double r1 = (head.rowwise() - head.colwise().mean()).squaredNorm();
+    if (r0 > 0 && r1 > 0) scale = std::sqrt(r1 / r0);
+  }
   const std::array<Eigen::Vector3d, 2> joint{eyeL, eyeR};
   Points out(rig.rest.V.rows(), 3);
   for (Eigen::Index i = 0; i < out.rows(); ++i) {
     const auto s = static_cast<std::size_t>(rig.side[static_cast<std::size_t>(i)]);
-    out.row(i) = (R * (rig.rest.V.row(i).transpose() - rig.restJoint[s]) + joint[s]).transpose();
+    out.row(i) =
+        (scale * R * (rig.rest.V.row(i).transpose() - rig.restJoint[s]) + joint[s]).transpose();
   }
   return out;
 }

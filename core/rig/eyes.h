@@ -44,7 +44,8 @@ EyeRig makeEyeRig(const MhFittedMesh& eyes, const Points& restBody, const Eigen:
                   const Eigen::Vector3d& eyeR);
 
 /// The eyes of a body with the rest body's vertex order: #E by 3 positions, each eyeball moved
-/// rigidly (the head's rotation, its joint's translation).
+/// by a similarity: the head's rotation, its joint's translation, and the scale of the flesh
+/// around the eyes (1 for a pose of the rest body; a smaller head, smaller eyes).
 ///   body  #V by 3;  eyeL, eyeR  its eye joints (m)
 Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
                  const Eigen::Vector3d& eyeR);

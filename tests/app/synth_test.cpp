@@ -60,6 +60,11 @@ for sub in ['body', 'face', 'hand']:
         folded = (agrees(normals(rest)) & ~agrees(normals(pose))).mean()
         assert folded <= 1e-3, (sub, k, folded)
     assert (th != 0).any(), sub
+# The slider identities are exactly MakeHuman's macro bodies: no local variation on top.
+s = np.load(d + '/shape/slider_identities.npy'); P = np.load(d + '/shape/params.npy')
+macro = np.where(~(P[:, 8:] != 0).any(1))[0]
+assert s.dtype == np.int32 and len(s) == len(macro) and (s == macro).all(), (s, macro)
+assert 0 < len(s) < len(P)
 print('ok')
 )";
 
@@ -76,9 +81,9 @@ TEST(Synth, QuickDatasetIsCompleteValidAndDeterministic) {
   ASSERT_EQ(rb.exitCode, 0) << rb.err;
   // Same seed: the same bytes, whatever the thread count (meta.json holds a timing, so compare
   // the arrays and images).
-  for (const char* f :
-       {"shape/rest.npy", "shape/params.npy", "body/vertices.npy", "body/theta.npy",
-        "face/vertices.npy", "hand/vertices.npy", "hand/identity.npy", "body/contact_sheet.png"}) {
+  for (const char* f : {"shape/rest.npy", "shape/params.npy", "shape/slider_identities.npy",
+                        "body/vertices.npy", "body/theta.npy", "face/vertices.npy",
+                        "hand/vertices.npy", "hand/identity.npy", "body/contact_sheet.png"}) {
     ASSERT_TRUE(fs::exists(a / f)) << f;
     EXPECT_EQ(panoman::testproc::slurp(a / f), panoman::testproc::slurp(b / f)) << f;
   }

@@ -3,7 +3,9 @@
 // npz/  a small archive of every dtype, stored and deflated, and one .npy
 // model/ fuzz_support.h's synthetic model as a model file and as model_fuzz's .npy records
 // ply/  a binary PLY;  stl/  a binary STL;  glb/  a .glb with normals and one morph target
-// The text seeds (OBJ, ASCII PLY, OFF, ASCII STL, JSON, BVH) are written by hand in the corpus itself.
+// mh_targets_npz/  two MakeHuman targets as targets.npz holds them
+// The text seeds (OBJ, ASCII PLY, OFF, ASCII STL, JSON, BVH) are written by hand in the corpus
+// itself.
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +13,7 @@
 
 #include "core/base/error.h"
 #include "core/io/gltf_io.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/mesh_io.h"
 #include "core/io/npz.h"
 #include "core/model/model.h"
@@ -42,7 +45,8 @@ int main(int argc, char** argv) {
   }
   try {
     const fs::path root = argv[1];
-    for (const char* d : {"npz", "model", "ply", "stl", "glb"}) fs::create_directories(root / d);
+    for (const char* d : {"npz", "model", "ply", "stl", "glb", "mh_targets_npz"})
+      fs::create_directories(root / d);
 
     const double d6[] = {0.5, -1.25, 3.0, 1e-300, -0.0, 42.0};
     const float f3[] = {1.5f, -2.0f, 0.25f};
@@ -61,6 +65,14 @@ int main(int argc, char** argv) {
     writeNpz((root / "npz" / "small.npz").string(), small, false);
     writeNpz((root / "npz" / "small_deflated.npz").string(), small, true);
     writeText(root / "npz" / "array.npy", npyBytes(small["d"]));
+
+    // Two MakeHuman targets in the form of assets/makehuman/targets.npz.
+    std::map<std::string, MhTarget> targets;
+    targets["expression/units/caucasian/mouth-open"].indices = {1, 5, 9};
+    targets["expression/units/caucasian/mouth-open"].offsets = MhOffsets::Constant(3, 3, 0.25f);
+    targets["macrodetails/universal"].indices = {0, 63};
+    targets["macrodetails/universal"].offsets = MhOffsets::Constant(2, 3, -1.5f);
+    writeNpz((root / "mh_targets_npz" / "targets.npz").string(), mhTargetsToNpz(targets), true);
 
     const PanoManModel& model = fuzz::fuzzModel();
     const std::string modelPath = (root / "model" / "model.npz").string();

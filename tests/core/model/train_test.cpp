@@ -109,6 +109,23 @@ TEST(Dataset, RejectsFoldersItCannotTrainOn) {
     testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
                            {"hand/vertices.npy", "sample 0", "not registered"});
   }
+  {
+    // The slider identities the synthesis lists: each an identity, in increasing order.
+    EXPECT_FALSE(d.sliderIdentities.empty());
+    for (std::size_t k = 0; k < d.sliderIdentities.size(); ++k) {
+      EXPECT_LT(d.sliderIdentities[k], d.identities);
+      if (k > 0) {
+        EXPECT_GT(d.sliderIdentities[k], d.sliderIdentities[k - 1]);
+      }
+    }
+    const fs::path p = damaged("sliders");
+    std::vector<std::int32_t> bad = d.sliderIdentities;
+    bad.back() = d.identities;
+    writeNpy((p / "shape" / "slider_identities.npy").string(),
+             NpyArray::fromInt32(bad, {static_cast<std::int64_t>(bad.size())}));
+    testfiles::expectError([&] { loadDataset(p.string(), rig.topo); },
+                           {"shape/slider_identities.npy", std::to_string(d.identities)});
+  }
   // Too few samples for the components asked.
   TrainOptions o = quickTrainOptions();
   o.groups[kGroupFace].components = d.subsets[kGroupFace].samples + 1;

@@ -109,6 +109,18 @@ TEST(Eyes, MoveRigidlyWithTheBodyAndWithTheHead) {
   EXPECT_LT((turned - want).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST(Eyes, ScaleWithTheHead) {
+  // The body scaled by 0.6 about a point (a smaller person): the eyes are the rest eyes scaled
+  // by the same similarity, so each eyeball stays in its socket.
+  const Fixture& f = fixture();
+  const Points rest = eyesOf(f.dressing, f.t.V);
+  const Eigen::RowVector3d c(0.1, 0.9, -0.05);
+  const Points small = (0.6 * (f.t.V.rowwise() - c)).rowwise() + c;
+  const Points eyes = eyesOf(f.dressing, small);
+  const Points want = (0.6 * (rest.rowwise() - c)).rowwise() + c;
+  EXPECT_LT((eyes - want).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 TEST(Eyes, NoDressingForAMeshThatIsNotTheTemplate) {
   const TriMesh m = testmesh::icosphere(2);
   Eigen::SparseMatrix<double> regressor(2, m.V.rows());
