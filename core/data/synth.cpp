@@ -25,6 +25,7 @@
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
 #include "core/rig/mh_body.h"
+#include "core/rig/plausible_pose.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
 
@@ -80,80 +81,6 @@ Quality check(const Topology& topo, const Points& rest, const Points& V) {
   q.inverted = invertedTriangleFraction(topo, rest, V);
   std::tie(q.minRatio, q.maxRatio) = edgeLengthRatioRange(topo, rest, V);
   return q;
-}
-
-/// How much of a drawn pose a sample keeps, per joint (1 = as drawn): `swing` scales the
-/// axis-angle of a joint's rotation; at a twisting joint (skin.twistChild) it scales the swing
-/// only, and `twist` the turn about the bone, split as skinMesh splits them.
-struct JointTone {
-  Eigen::VectorXd swing, twist;
-  explicit JointTone(Eigen::Index nj) : swing(Eigen::VectorXd::Ones(nj)), twist(swing) {}
-};
-
-Eigen::Matrix3d scaledRotation(const Eigen::Matrix3d& R, double s) {
-  const Eigen::AngleAxisd a(R);
-  return Eigen::AngleAxisd(s * a.angle(), a.axis()).toRotationMatrix();
-}
-
-SkeletonPose attenuatedJoints(const SkeletonPose& pose, const JointTone& tone,
-                              const SkinningRig& skin) {
-  SkeletonPose out = pose;
-  for (std::size_t j = 0; j < pose.local.size(); ++j) {
-    const Eigen::Index k = static_cast<Eigen::Index>(j);
-    const int c = j < skin.twistChild.size() ? skin.twistChild[j] : -1;
-    if (c < 0) {
-      out.local[j] = scaledRotation(pose.local[j], tone.swing[k]);
-      continue;
-    }
-    const Eigen::Vector3d axis =
-        (skin.joints.rest.row(c) - skin.joints.rest.row(k)).normalized().transpose();
-    const Eigen::Quaterniond q(pose.local[j]);
-    const double angle = 2.0 * std::atan2(q.vec().dot(axis), q.w());
-    const Eigen::Matrix3d twist = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
-    const Eigen::Matrix3d swing = pose.local[j] * twist.transpose();
-    out.local[j] = scaledRotation(swing, tone.swing[k]) *
-                   Eigen::AngleAxisd(tone.twist[k] * angle, axis).toRotationMatrix();
-  }
-  return out;
-}
-
-/// One failed check's toning of joint j: 0.85 of its swing; its twist only once the swing is
-/// down to 0.3 and the skin still fails, because bending is what creases a joint's skin and a
-/// twisted forearm that keeps its cross-section is what the model must learn.
-void toneDown(JointTone& tone, Eigen::Index j) {
-  tone.swing[j] *= 0.85;
-  if (tone.swing[j] < 0.3) tone.twist[j] *= 0.85;
-}
-
-/// The rotated joints whose skin fails the check in V: those carrying (weight >= 0.1) a vertex of
-/// an edge stretched or shrunk beyond Quality's range or of a flipped triangle, and their parents
-/// (a forearm's twist moves the hand's skin, which the wrist carries). A joint counts only when it
-/// is rotated (a turn below 0.5 degrees changes nothing); with none found, all do.
-std::vector<char> failingJoints(const Topology& topo, const Points& rest, const Points& V,
-                                const SkinningRig& skin, const SkeletonPose& pose) {
-  const Eigen::VectorXd r =
-      computeEdgeLengths(topo, V).cwiseQuotient(computeEdgeLengths(topo, rest));
-  std::vector<char> bad(static_cast<std::size_t>(V.rows()), 0);
-  for (Eigen::Index e = 0; e < r.size(); ++e)
-    if (!(r[e] >= 0.5 && r[e] <= 2.0)) bad[topo.edges()(e, 0)] = bad[topo.edges()(e, 1)] = 1;
-  for (int f : flippedTriangles(topo, rest, V))
-    for (int k = 0; k < 3; ++k) bad[topo.faces()(f, k)] = 1;
-  const Eigen::Index nj = skin.weights.cols();
-  std::vector<char> joints(static_cast<std::size_t>(nj), 0);
-  auto rotated = [&](Eigen::Index j) {
-    return Eigen::AngleAxisd(pose.local[static_cast<std::size_t>(j)]).angle() >
-           0.5 * std::numbers::pi / 180;
-  };
-  bool any = false;
-  for (int v = 0; v < skin.weights.outerSize(); ++v) {
-    if (!bad[v]) continue;
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skin.weights, v); it; ++it)
-      if (it.value() >= 0.1)
-        for (Eigen::Index j = it.col(), up = 0; j >= 0 && up < 2; j = skin.joints.parents[j], ++up)
-          if (rotated(j)) joints[j] = any = true;
-  }
-  if (!any) std::fill(joints.begin(), joints.end(), 1);
-  return joints;
 }
 
 void accumulate(SubsetQuality& s, const Quality& q) {
@@ -380,35 +307,23 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   };
 
   // Posed samples: a random identity and one pose draw. A pose the identity's skin cannot take
-  // (the checks above) is toned down only at the joints whose skin fails (toneDown), so a raised
-  // arm that stretches the armpit beyond 2 x does not also straighten the elbow or untwist the
-  // forearm (with MakeHuman's sharp artist weights nearly every full pose fails somewhere; toning
-  // the whole pose left a median elbow turn of 12 degrees).
+  // (the checks above) is toned down only at the joints whose skin fails (makePlausible), so a
+  // raised arm that stretches the armpit beyond 2 x does not also straighten the elbow or untwist
+  // the forearm (with MakeHuman's sharp artist weights nearly every full pose fails somewhere;
+  // toning the whole pose left a median elbow turn of 12 degrees).
   auto fillPosed = [&](Subset& s, int ids, std::uint64_t purpose, const auto& drawPose) {
     parallelFor(static_cast<int>(s.identity.size()), options.threads, s.name, options.progress,
                 [&](int i) {
                   auto rng = streamRng(options.seed, purpose, i);
                   const int id = std::uniform_int_distribution<int>(0, ids - 1)(rng);
                   const SkeletonPose drawn = drawPose(rng, id);
-                  JointTone tone(nj);
-                  for (int attempt = 0;; ++attempt) {
-                    const SkeletonPose pose = attenuatedJoints(drawn, tone, rigs[id]);
-                    const Points V = skinMesh(rigs[id], rests[id], pose);
-                    const Quality q = check(rig.topo, rests[id], V);
-                    if (!q.ok() && attempt < kMaxAttempts) {
-                      const std::vector<char> failing =
-                          failingJoints(rig.topo, rests[id], V, rigs[id], pose);
-                      // Past half the attempts, everything: a pose always ends within the checks.
-                      for (int j = 0; j < nj; ++j)
-                        if (failing[j] || 2 * attempt >= kMaxAttempts) toneDown(tone, j);
-                      continue;
-                    }
-                    s.store(i, V, poseToAxisAngle(pose), std::vector<double>(ne, 0.0));
-                    s.identity[i] = id;
-                    s.quality[i] = q;
-                    s.attempts[i] = attempt;
-                    return;
-                  }
+                  const PlausiblePose p =
+                      makePlausible(rig.topo, rests[id], rests[id], rigs[id], drawn);
+                  const Quality q = check(rig.topo, rests[id], p.V);
+                  s.store(i, p.V, poseToAxisAngle(p.pose), std::vector<double>(ne, 0.0));
+                  s.identity[i] = id;
+                  s.quality[i] = q;
+                  s.attempts[i] = p.attempts;
                 });
   };
 
