@@ -109,6 +109,7 @@ void runBuildModel(const BuildModelArgs& a) {
   if (a.mlpEpochs >= 0) options.mlpEpochs = a.mlpEpochs;
   if (a.mlpHidden >= 0) options.mlpHidden = a.mlpHidden;
   if (a.mlpClip >= 0) options.mlpClip = a.mlpClip;
+  if (a.mlpWeightDecay >= 0) options.mlpWeightDecay = a.mlpWeightDecay;
   if (!a.mlpLoss.empty()) options.mlpVertexLoss = a.mlpLoss == "vertex";
   if (a.mlpVertexRidge >= 0) options.mlpVertexRidge = a.mlpVertexRidge;
   if (a.mlpHeadPool >= 0) options.mlpHeadPool = a.mlpHeadPool;
@@ -333,9 +334,14 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   const Points target = skinMesh(rig.skin, applyExpressions(face, rig.mesh.V, w), pose);
   const Rla r = computeRla(rig.topo, rig.mesh.V, target);
   ModelParams p = fitBeta(model, r.rl, r.ra);
-  ModelEvaluator evaluator(model);
+  // The editor's evaluator (warm-started frames, incremental blend) and, interleaved in the same
+  // run so that both see the same load, a cold one (every call from the tree-propagated frames,
+  // as fits and training evaluate) for comparison.
+  ModelEvaluator evaluator(model, interactiveReconstructorOptions());
+  ModelEvaluator cold(model, modelReconstructorOptions());
   evaluator.evaluate(p);  // builds the rest shape once, as the editor does on start
-  std::vector<double> total, blend, mlp, g, iterations;
+  cold.evaluate(p);
+  std::vector<double> total, blend, mlp, g, iterations, coldTotal, coldG, coldIterations;
   const double start = p.beta[kKindRa][kGroupBody][0];
   for (int i = 0; i < runs; ++i) {
     p.beta[kKindRa][kGroupBody][0] = start + 0.3 * std::sin(0.2 * i);
@@ -346,6 +352,11 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
     mlp.push_back(t.mlp_ms);
     g.push_back(t.g_ms);
     iterations.push_back(t.g.frame_iterations);
+    cold.evaluate(p);
+    const ModelTimings& c = cold.lastTimings();
+    coldTotal.push_back(c.total_ms);
+    coldG.push_back(c.g_ms);
+    coldIterations.push_back(c.g.frame_iterations);
   }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -378,9 +389,14 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
           {"mlp_head_ms", {{"compressed", compressedMs}, {"full", fullMs}}},
           {"eval_parts_ms", {{"blend", median(blend)}, {"mlp", median(mlp)}, {"g", median(g)}}},
           {"eval_frame_iterations", median(iterations)},
+          {"eval_cold_ms", median(coldTotal)},
+          {"eval_cold_parts_ms", {{"g", median(coldG)}}},
+          {"eval_cold_frame_iterations", median(coldIterations)},
           {"eval_model", path},
-          {"eval_pose", "template; sampled body pose, hand gesture and an expression, projected; "
-                        "beta.body.ra.0 swept like a dragged slider"}};
+          {"eval_pose",
+           "template; sampled body pose, hand gesture and an expression, projected; "
+           "beta.body.ra.0 swept like a dragged slider; eval_ms warm-started as in the editor, "
+           "eval_cold_ms from scratch every call"}};
 }
 
 }  // namespace panoman::app

@@ -23,6 +23,7 @@ struct BuildModelArgs {
   int mlpCoefficients = -1;     ///< -1: the default
   int mlpEpochs = -1, mlpHidden = -1;
   double mlpClip = -1;
+  double mlpWeightDecay = -1;  ///< < 0: the default
   std::string mlpLoss;         ///< "vertex" or "rla"; empty: the default (vertex)
   double mlpVertexRidge = -1;
   int mlpHeadPool = -1;        ///< -1: the default

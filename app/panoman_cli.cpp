@@ -397,6 +397,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 100000));
   build->add_option("--mlp-hidden", buildArgs.mlpHidden, "MLP hidden units (1500; 0: no MLP)")
       ->check(CLI::Range(0, 100000));
+  build
+      ->add_option("--mlp-weight-decay", buildArgs.mlpWeightDecay,
+                   "The MLP's decoupled weight decay (AdamW)")
+      ->check(CLI::Range(0.0, 10.0));
   build->add_option("--mlp-clip", buildArgs.mlpClip,
                     "Clip MLP targets at this many Huber thresholds (2; 0: no clipping)")
       ->check(CLI::Range(0.0, 1000.0));

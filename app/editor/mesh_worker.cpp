@@ -45,13 +45,17 @@ struct MeshWorker::Impl {
   std::thread thread;
 
   Impl(const PanoManModel& m, std::function<void()> n, double b, int u)
-      : model(m), notify(std::move(n)), budget_ms(b), maxUpdates(u), evaluator(m),
+      : model(m),
+        notify(std::move(n)),
+        budget_ms(b),
+        maxUpdates(u),
+        evaluator(m, interactiveReconstructorOptions()),
         draftEvaluator(m, draftOptions()) {
     thread = std::thread([this] { run(); });
   }
 
   static ReconstructorOptions draftOptions() {
-    ReconstructorOptions o = modelReconstructorOptions();
+    ReconstructorOptions o = interactiveReconstructorOptions();
     o.maxFrameIterations = kDraftFrameIterations;
     return o;
   }

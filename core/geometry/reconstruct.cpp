@@ -231,6 +231,7 @@ struct Reconstructor::Impl {
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> edgeTorque;  // per edge: c_e
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> localTri;  // per face: |ab|, cx, cy
   Frames Q, R, trial, trial2;
+  bool haveWarm = false;  // R holds the previous call's solved frames for this rest shape
   Eigen::Matrix<double, Eigen::Dynamic, 3> grad, precGrad, prevGrad, prevPrec, dir;
   Eigen::Matrix<double, Eigen::Dynamic, 3> solveIn, solveOut;  // right-hand sides and solutions
   ReconstructTimings timings;
@@ -268,6 +269,7 @@ struct Reconstructor::Impl {
     for (int e = 0; e < topo.numEdges(); ++e)
       if (!(lengths[e] > 0)) throw Error(what + ": edge " + std::to_string(e) + " has zero length");
     rest = x;
+    haveWarm = false;
     restLength = std::move(lengths);
     restAngle = computeDihedralAngles(topo, rest);
     const auto& F = topo.faces();
@@ -450,10 +452,19 @@ struct Reconstructor::Impl {
   void solveFrames() {
     const int nf = topo.numFaces();
     const auto& EF = topo.edgeFaces();
-    R[0] = rootFrame;
+    // The tree start goes to `trial` so that R can still hold the previous frames.
+    Frames& tree = trial;
+    tree[0] = rootFrame;
     for (size_t i = 1; i < treeOrder.size(); ++i) {
       const int c = treeOrder[i], e = treeParentEdge[c];
-      R[c] = EF(e, 1) == c ? Mat3(R[EF(e, 0)] * Q[e]) : Mat3(R[EF(e, 1)] * Q[e].transpose());
+      tree[c] =
+          EF(e, 1) == c ? Mat3(tree[EF(e, 0)] * Q[e]) : Mat3(tree[EF(e, 1)] * Q[e].transpose());
+    }
+    timings.warm_start = false;
+    if (options.warmStart && haveWarm && frameEnergy(R, nullptr) < frameEnergy(tree, nullptr)) {
+      timings.warm_start = true;  // keep the previous frames in R
+    } else {
+      std::swap(R, tree);
     }
     auto precondition = [&](const Eigen::Matrix<double, Eigen::Dynamic, 3>& g,
                             Eigen::Matrix<double, Eigen::Dynamic, 3>& out) {
@@ -506,6 +517,7 @@ struct Reconstructor::Impl {
     }
     timings.frame_iterations = it;
     timings.frame_residual = grad.cwiseAbs().maxCoeff();
+    haveWarm = options.warmStart;
   }
 
   /// Rounding drift only: the Gauss-Newton updates are exact rotations.
@@ -570,7 +582,10 @@ struct Reconstructor::Impl {
     timings.orthonormal_ms = std::chrono::duration<double, std::milli>(t3 - t2).count();
     timings.poisson_ms = msSince(t3);
     timings.total_ms = msSince(t0);
-    if (!V.allFinite()) throw Error("reconstruction produced non-finite positions");
+    if (!V.allFinite()) {
+      haveWarm = false;
+      throw Error("reconstruction produced non-finite positions");
+    }
     return V;
   }
 };

@@ -34,6 +34,7 @@ struct ReconstructTimings {
   double total_ms = 0;
   int frame_iterations = 0;   ///< nonlinear CG steps of the frame solve
   double frame_residual = 0;  ///< final max-abs gradient of the frame energy
+  bool warm_start = false;    ///< the frame solve started from the previous call's frames
 };
 
 struct ReconstructorOptions {
@@ -43,6 +44,12 @@ struct ReconstructorOptions {
   /// per-face loop (for the interactive paths; leave 1 where callers already run one g per core).
   /// The result does not depend on it: both split each loop at the same place.
   int threads = 1;
+  /// Start the frame solve from the better (lower frame energy) of the tree-propagated frames and
+  /// the previous call's solved frames. For a sequence of nearby inputs (a dragged slider, an
+  /// animation) the previous frames are already close to the minimiser, so the nonlinear CG
+  /// needs fewer steps; the result then depends on the call history within `frameTolerance`
+  /// (and, for inputs with several minimisers, may land in another one). setRest forgets them.
+  bool warmStart = false;
 };
 
 /// Reusable g for one topology and rest shape (STYLE.md item 2): build once, call many times.

@@ -539,6 +539,12 @@ ReconstructorOptions modelReconstructorOptions() {
   return o;
 }
 
+ReconstructorOptions interactiveReconstructorOptions() {
+  ReconstructorOptions o = modelReconstructorOptions();
+  o.warmStart = true;
+  return o;
+}
+
 Rla modelRla(const PanoManModel& model, const ModelParams& params) {
   checkParams(model, params);
   Eigen::VectorXd x(2 * model.numComponents(kKindRl, kGroupBody));
@@ -582,16 +588,70 @@ ModelEvaluator::ModelEvaluator(const PanoManModel& model, const ReconstructorOpt
   alpha_ = Eigen::VectorXd::Zero(kModelShapeComponents);
 }
 
+namespace {
+
+// How many weights may change for an update to be incremental, and how many incremental updates
+// run before a full product again (rounding drift of the running sums stays near 1e-13).
+constexpr Eigen::Index kIncrementalMaxChanges = 24;
+constexpr int kFullEvery = 256;
+
+/// Indices where a and b differ (sizes equal), or nullopt once more than `limit` do.
+std::optional<std::vector<Eigen::Index>> changedEntries(const Eigen::VectorXd& a,
+                                                        const Eigen::VectorXd& b,
+                                                        Eigen::Index limit) {
+  std::vector<Eigen::Index> out;
+  for (Eigen::Index i = 0; i < a.size(); ++i)
+    if (a[i] != b[i]) {
+      if (static_cast<Eigen::Index>(out.size()) == limit) return std::nullopt;
+      out.push_back(i);
+    }
+  return out;
+}
+
+}  // namespace
+
 void ModelEvaluator::blendInto(const ModelParams& params) {
-  // Blend of means and components.
+  // Blend of means and components: sum_g mean_g + M_g beta_g (Eq. 2). While only a few weights
+  // change from the previous call, only their columns are added (a slider drag touches one).
   auto t = Clock::now();
+  bool incremental = haveBlend_ && blendUpdates_ < kFullEvery;
+  std::vector<Eigen::Index> changed[kModelKinds][kModelGroups];
+  Eigen::Index total = 0;
+  for (int k = 0; k < kModelKinds && incremental; ++k)
+    for (int g = 0; g < kModelGroups && incremental; ++g) {
+      auto c =
+          changedEntries(params.beta[k][g], blendBeta_.beta[k][g], kIncrementalMaxChanges - total);
+      if (!c) {
+        incremental = false;
+        break;
+      }
+      total += static_cast<Eigen::Index>(c->size());
+      changed[k][g] = std::move(*c);
+    }
   for (int k = 0; k < kModelKinds; ++k) {
-    Eigen::VectorXd& v = k == kKindRl ? rl_ : ra_;
+    Eigen::VectorXd& v = blendSum_[k];
+    if (incremental) {
+      for (int g = 0; g < kModelGroups; ++g) {
+        const Eigen::SparseMatrix<double>& M = model_.components[k][g].comp;
+        for (const Eigen::Index j : changed[k][g]) {
+          const double d = params.beta[k][g][j] - blendBeta_.beta[k][g][j];
+          for (Eigen::SparseMatrix<double>::InnerIterator it(M, j); it; ++it)
+            v[it.row()] += it.value() * d;
+        }
+      }
+      continue;
+    }
     v = model_.components[k][0].mean;
     for (int g = 1; g < kModelGroups; ++g) v += model_.components[k][g].mean;
     for (int g = 0; g < kModelGroups; ++g)
       v.noalias() += model_.components[k][g].comp * params.beta[k][g];
   }
+  blendUpdates_ = incremental ? blendUpdates_ + 1 : 0;
+  for (int k = 0; k < kModelKinds; ++k)
+    for (int g = 0; g < kModelGroups; ++g) blendBeta_.beta[k][g] = params.beta[k][g];
+  haveBlend_ = true;
+  rl_ = blendSum_[kKindRl];
+  ra_ = blendSum_[kKindRa];
   timings_.blend_ms = msSince(t);
 
   // MLP correction.
@@ -600,8 +660,10 @@ void ModelEvaluator::blendInto(const ModelParams& params) {
     const Eigen::Index nb = model_.numComponents(kKindRl, kGroupBody), ne = model_.numEdges();
     mlpIn_.head(nb) = params.beta[kKindRl][kGroupBody];
     mlpIn_.tail(nb) = params.beta[kKindRa][kGroupBody];
-    mlpForwardFloatHead(model_.mlp, mlpHead_, mlpIn_, mlpHidden_, mlpCoeff_, mlpCoeffF_, mlpOutF_,
-                        mlpOut_);
+    mlpCoefficientsInto();
+    mlpCoeffF_ = mlpCoeff_.cast<float>();
+    mlpOutF_.noalias() = mlpHead_.transpose() * mlpCoeffF_;
+    mlpOut_ = model_.mlp.basisMean + mlpOutF_.cast<double>();
     rl_ += mlpOut_.head(ne);
     ra_ += mlpOut_.tail(ne);
   }
@@ -610,6 +672,29 @@ void ModelEvaluator::blendInto(const ModelParams& params) {
   rl_ = rl_.cwiseMax(kModelMinRl);
   if (model_.mlp.numHidden() == 0)
     mlpOut_.setZero(2 * static_cast<Eigen::Index>(model_.numEdges()));
+}
+
+/// mlpCoefficients of the current mlpIn_, its first layer updated by the changed inputs' columns
+/// only when few changed since the previous call.
+void ModelEvaluator::mlpCoefficientsInto() {
+  const ModelMlp& mlp = model_.mlp;
+  const Eigen::VectorXd x = mlpIn_.cwiseMax(-kMlpInputLimit).cwiseMin(kMlpInputLimit);
+  std::optional<std::vector<Eigen::Index>> changed;
+  if (haveMlp_ && mlpUpdates_ < kFullEvery)
+    changed = changedEntries(x, mlpInPrev_, kIncrementalMaxChanges);
+  if (changed) {
+    for (const Eigen::Index j : *changed) mlpPre_ += mlp.w1.col(j) * (x[j] - mlpInPrev_[j]);
+    ++mlpUpdates_;
+  } else {
+    mlpPre_ = mlp.b1;
+    mlpPre_.noalias() += mlp.w1 * x;
+    mlpUpdates_ = 0;
+  }
+  mlpInPrev_ = x;
+  haveMlp_ = true;
+  mlpHidden_ = mlpPre_.cwiseMax(0.0);
+  mlpCoeff_ = mlp.b2;
+  mlpCoeff_.noalias() += mlp.w2 * mlpHidden_;
 }
 
 const Rla& ModelEvaluator::blend(const ModelParams& params) {

@@ -242,6 +242,12 @@ struct ModelTimings {
 /// evaluator per core should set threads to 1.
 ReconstructorOptions modelReconstructorOptions();
 
+/// modelReconstructorOptions with the frame solve warm-started from the previous call
+/// (ReconstructorOptions::warmStart): for evaluators that follow one edit through nearby
+/// parameters (the editor's worker, a dragged slider, an animation). The result then depends on
+/// the call history within the frame tolerance, so fits and training keep the cold options.
+ReconstructorOptions interactiveReconstructorOptions();
+
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest
 /// replaced with setRest only when alpha changes), and scratch buffers, so that the blend and
 /// the MLP allocate nothing. Gives the same result as evaluateModel (up to rounding).
@@ -285,7 +291,17 @@ class ModelEvaluator {
   ModelTimings timings_;
   Rla last_;
   int restBuilds_ = 0;
+  // Incremental updates (a dragged slider changes one weight): the blend before the MLP per
+  // kind, the MLP's clamped input and hidden pre-activation, with the weights they were made
+  // from. `incremental_` counts updates since the last full product (drift is bounded by
+  // redoing the full product every kFullEvery updates).
+  Eigen::VectorXd blendSum_[kModelKinds];
+  ModelParams blendBeta_;
+  Eigen::VectorXd mlpInPrev_, mlpPre_;
+  bool haveBlend_ = false, haveMlp_ = false;
+  int blendUpdates_ = 0, mlpUpdates_ = 0;
   void blendInto(const ModelParams& params);
+  void mlpCoefficientsInto();
 };
 
 /// Counts of a model, what `panoman info` prints.

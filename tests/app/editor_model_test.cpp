@@ -456,12 +456,15 @@ TEST(MeshWorker, AFoldingEvaluationKeepsTheLastGoodMesh) {
   const PanoManModel& m = smallModel();
   const Topology topo(m.faces, m.numVertices());
   const Points rest = modelRestShape(m, Eigen::VectorXd::Zero(kModelShapeComponents));
-  // Find parameters whose mesh folds: one RA component pushed far outside its range.
+  // Find parameters whose mesh folds: the RA components pushed far outside their range, as the
+  // worker's refining evaluator (warm-started from the neutral mesh it shows first) evaluates them.
   ModelParams bad = neutralParams(m);
   bool found = false;
   for (double w : {5.0, 20.0, 80.0, 300.0}) {
     bad.beta[kKindRa][kGroupBody].setConstant(w);
-    if (invertedTriangleFraction(topo, rest, evaluateModel(m, bad)) > kFitMaxFolds) {
+    ModelEvaluator ev(m, interactiveReconstructorOptions());
+    ev.evaluate(neutralParams(m));
+    if (invertedTriangleFraction(topo, rest, ev.evaluate(bad)) > kFitMaxFolds) {
       found = true;
       break;
     }

@@ -142,3 +142,39 @@ TEST(Reconstruct, TwoThreadsGiveTheSameBitsAsOneAndBadCountsAreRejected) {
     EXPECT_THROW(Reconstructor(l.topo, l.mesh.V, o), Error);
   }
 }
+
+// A sequence of nearby unrealisable inputs (a dragged slider): the warm-started solve lands where
+// the cold one does, within what the frame tolerance allows, in no more frame iterations; and
+// setRest forgets the previous frames (the first call after it is the cold solve, bit for bit).
+TEST(Reconstruct, WarmStartFollowsASequenceLikeTheColdSolveAndForgetsOnSetRest) {
+  Limb l;
+  ReconstructorOptions coldOptions, warmOptions;
+  coldOptions.frameTolerance = warmOptions.frameTolerance = 1e-10;
+  warmOptions.warmStart = true;
+  Reconstructor cold(l.topo, l.mesh.V, coldOptions), warm(l.topo, l.mesh.V, warmOptions);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1e-2, 1e-2);
+  Eigen::VectorXd noise(l.topo.numEdges());
+  for (Eigen::Index e = 0; e < noise.size(); ++e) noise[e] = u(rng);
+  int coldIterations = 0, warmIterations = 0, warmStarts = 0;
+  for (int step = 0; step < 8; ++step) {
+    const double bend = 0.6 + 0.05 * step;
+    Rla x = computeRla(l.topo, l.mesh.V, testmesh::bendAndTwist(l.mesh.V, bend, 0.4));
+    x.ra += noise;  // never exactly realisable: the frame solve iterates
+    const Points a = cold.reconstruct(x), b = warm.reconstruct(x);
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6) << "step " << step;
+    coldIterations += cold.lastTimings().frame_iterations;
+    warmIterations += warm.lastTimings().frame_iterations;
+    warmStarts += warm.lastTimings().warm_start ? 1 : 0;
+    EXPECT_FALSE(cold.lastTimings().warm_start);
+  }
+  EXPECT_GT(warmStarts, 0);
+  EXPECT_LE(warmIterations, coldIterations);
+
+  const Points other = testmesh::smoothNoise(l.mesh.V, 0.2, 21);
+  const Rla y = computeRla(l.topo, other, testmesh::bendAndTwist(other, 1.0, 0.7));
+  warm.setRest(other);
+  Reconstructor fresh(l.topo, other, coldOptions);
+  EXPECT_EQ(warm.reconstruct(y), fresh.reconstruct(y));
+  EXPECT_FALSE(warm.lastTimings().warm_start);
+}

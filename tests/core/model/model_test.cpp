@@ -528,6 +528,34 @@ TEST(ModelEval, CachedEqualsOneShot) {
   }
 }
 
+// A slider drag: one weight at a time, then a few, then many (the incremental blend and MLP
+// first layer, then the full products). The cached RL / RA stay those of the one-shot blend to
+// rounding, and the interactive (warm-started) evaluator's mesh stays the cold one's within what
+// the frame tolerance allows.
+TEST(ModelEval, IncrementalUpdatesMatchTheOneShotBlend) {
+  const PanoManModel m = syntheticModel(testmesh::icosphere(2), {}, 7);
+  ASSERT_GT(m.mlp.numHidden(), 0);
+  ModelEvaluator ev(m, interactiveReconstructorOptions());
+  std::mt19937 rng(12);
+  ModelParams p = randomParams(m, rng, 0.5);
+  ev.evaluate(p);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  for (int step = 0; step < 300; ++step) {
+    const int k = step % kModelKinds, g = (step / 2) % kModelGroups;
+    Eigen::VectorXd& b = p.beta[k][g];
+    const int changes = step < 280 ? 1 : (step < 290 ? 3 : static_cast<int>(b.size()));
+    for (int c = 0; c < changes; ++c) b[(step * 7 + c * 3) % b.size()] += u(rng);
+    const Points& V = ev.evaluate(p);
+    if (step % 37 != 0 && step < 280) continue;
+    const Rla one = modelRla(m, p);
+    const double scale = 1.0 + one.ra.cwiseAbs().maxCoeff();
+    EXPECT_LE((ev.lastRl() - one.rl).cwiseAbs().maxCoeff(), 1e-10 * scale) << "step " << step;
+    EXPECT_LE((ev.lastRa() - one.ra).cwiseAbs().maxCoeff(), 1e-10 * scale) << "step " << step;
+    const Points cold = evaluateModel(m, p);
+    EXPECT_LE((V - cold).cwiseAbs().maxCoeff(), 1e-4) << "step " << step;
+  }
+}
+
 TEST(ModelEval, ChangingOnlyBetaKeepsTheRest) {
   const PanoManModel m = syntheticModel(testmesh::icosphere(2), {}, 9);
   ModelEvaluator ev(m);
