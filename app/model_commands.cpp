@@ -1,19 +1,21 @@
 #include "app/model_commands.h"
-#include "app/body_export.h"
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <iostream>
-#include <optional>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <sstream>
-#include <chrono>
 
+#include "app/body_export.h"
 #include "app/progress.h"
 #include "core/base/error.h"
 #include "core/data/synth.h"
@@ -23,16 +25,19 @@
 #include "core/io/mesh_io.h"
 #include "core/io/template_mesh.h"
 #include "core/model/model.h"
-#include "core/model/shape_semantic.h"
 #include "core/model/model_eval.h"
+#include "core/model/shape_semantic.h"
 #include "core/model/sploc.h"
 #include "core/model/train.h"
 #include "core/rig/articulation.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
+#include "core/rig/joint_angles.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/skeleton.h"
 #include "core/rig/template_rig.h"
+#include "core/solve/joint_pose.h"
+#include "core/solve/joint_pose_eval.h"
 
 namespace panoman::app {
 
@@ -253,7 +258,38 @@ void runPose(const PoseArgs& a) {
       throw Error(a.report + ": cannot write the report, folder " + dir.string() +
                   " does not exist");
   }
-  const Points V = evaluateModel(model, p);
+  Points V;
+  nlohmann::json jointReport;
+  if (!a.joints.empty()) {
+    // Posing by joints: beta from the rotations (core/solve/joint_pose.h), not from --beta.
+    if (!a.betas.empty()) throw Error("--beta and --joint both set the pose: give one of them");
+    std::map<std::string, Eigen::Vector3d> angles;
+    for (const std::string& item : a.joints) {
+      const auto [name, degrees] = parseJointAngles(item, "--joint");
+      if (std::find(model.jointNames.begin(), model.jointNames.end(), name) ==
+          model.jointNames.end())
+        throw Error("--joint '" + item + "': unknown joint '" + name +
+                    "' (the joints are listed in README.md, Posing by joints)");
+      angles[name] = degrees;
+    }
+    const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
+    JointPoser poser(model, rig, p.alpha);
+    const SkeletonPose pose = poseFromAngles(poser.joints(), poser.axes(), angles);
+    JointPoseOptions options;
+    options.refine = !a.draft;
+    const JointPoseResult r = poser.pose(pose, options);
+    V = r.V;
+    p = r.params;
+    for (const auto& [name, degrees] : angles) {
+      const auto j = static_cast<std::size_t>(
+          std::find(model.jointNames.begin(), model.jointNames.end(), name) -
+          model.jointNames.begin());
+      const Eigen::Vector3d d = anglesFromRotation(poser.axes()[j], pose.local[j]);
+      jointReport[name] = {d.x(), d.y(), d.z()};
+    }
+  } else {
+    V = evaluateModel(model, p);
+  }
   writeModelBody(a.out, V, model);
   if (!a.report.empty()) {
     // Height and weight are the body's, measured on its rest shape (a pose does not change them).
@@ -263,6 +299,7 @@ void runPose(const PoseArgs& a) {
                         {"weight_density_kg_m3", kBodyDensity_kgm3},
                         {"alpha", std::vector<double>(p.alpha.data(), p.alpha.data() + p.alpha.size())}};
     if (semantic) j["height_modifier"] = semantic->heightModifier;
+    if (!jointReport.is_null()) j["joints_deg"] = jointReport;  // as applied, within the limits
     writeFileAtomically(a.report, j.dump(2) + "\n");
   }
 }
@@ -284,6 +321,13 @@ void runEval(const EvalArgs& a) {
   o.progress = std::ref(bar);
   const HeldOutReport r = evaluateHeldOut(model, rig, o);
   nlohmann::json j = toJson(r);
+  JointPosingOptions jo;
+  jo.quick = a.quick;
+  jo.seed = a.seed;
+  jo.betaSolver = a.solver;
+  jo.progress = std::ref(bar);
+  const JointPosingReport jp = evaluateJointPosing(model, rig, jo);
+  j.update(toJson(jp));
   j["model"] = path;
   j["solver"] = solverName(a.solver);
   if (a.json) {
@@ -299,6 +343,16 @@ void runEval(const EvalArgs& a) {
   for (const TwistResult& t : r.twist)
     std::printf("forearm twist %3.0f deg: min section area %.3f (PanoMan), %.3f (LBS), %.3f (rig)\n",
                 t.degrees, t.areaRatio, t.areaRatioLbs, t.areaRatioRig);
+  std::printf(
+      "posing by joints, %d poses: refined joints %.2f mm mean, %.2f max, vertices %.2f mm "
+      "mean (the rest mesh's joints %.2f mm)\n",
+      jp.poses, jp.refined.jointMeanMm, jp.refined.jointMaxMm, jp.refined.vertexMeanMm,
+      jp.restJointMeanMm);
+  if (jp.hasDraft)
+    std::printf(
+        "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "
+        "%.2f mm mean\n",
+        jp.draft.jointMeanMm, jp.draft.jointMaxMm, jp.draft.vertexMeanMm);
   std::printf("non-zeros per edge %.2f; %.1f s\n", r.nonzerosPerEdge, r.seconds);
 }
 

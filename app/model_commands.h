@@ -45,6 +45,9 @@ struct PoseArgs {
   std::vector<std::string> betas;  ///< "GROUP.KIND.INDEX=VALUE"
   std::string out;
   std::string report;  ///< JSON with height_cm, weight_kg and alpha of the body; empty: none
+  std::string templatePath;         ///< the template (for the rig when posing by joints)
+  std::vector<std::string> joints;  ///< "NAME=x,y,z" (degrees, core/rig/joint_angles.h)
+  bool draft = false;               ///< with joints: the theta MLP's draft only, not refined
 };
 void runPose(const PoseArgs& args);
 

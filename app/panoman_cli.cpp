@@ -438,6 +438,12 @@ int main(int argc, char** argv) {
   pose->add_option("--beta", poseArgs.betas, "GROUP.KIND.INDEX=VALUE, e.g. body.ra.3=0.8");
   pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply, .off, .stl or .glb)")
       ->required();
+  pose->add_option("--joint", poseArgs.joints,
+                   "NAME=x,y,z: rotate a joint by angles in degrees in its own frame (README, "
+                   "Posing by joints), e.g. elbow_l=90,0,0; repeatable");
+  pose->add_flag("--draft", poseArgs.draft,
+                 "With --joint: the theta MLP's draft, not refined by fitting the rig's pose");
+  pose->add_option("--template", templatePath, "Template file (.zae or .dae)");
   pose->add_option("--report", poseArgs.report,
                    "Also write a JSON report: height_cm, weight_kg and alpha of the body");
 
@@ -507,7 +513,10 @@ int main(int argc, char** argv) {
       buildArgs.templatePath = templatePath;
       app::runBuildModel(buildArgs);
     }
-    if (*pose) app::runPose(poseArgs);
+    if (*pose) {
+      poseArgs.templatePath = templatePath;
+      app::runPose(poseArgs);
+    }
     if (*eval) {
       evalArgs.templatePath = templatePath;
       if (!evalSolver.empty()) {

@@ -113,16 +113,45 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                  {"r.json"});
   EXPECT_FALSE(fs::exists(dir / "x.glb"));
 
+  // pose --joint: the elbow bent as asked (reported within its limits), a mesh written.
+  const fs::path bent = dir / "bent.obj", bentReport = dir / "bent.json";
+  const auto pj = runCli("pose " + shellQuoted(model) + " --joint elbow_l=90,0,0 --joint " +
+                             "knee_r=400,0,0 --out " + shellQuoted(bent.string()) + " --report " +
+                             shellQuoted(bentReport.string()),
+                         dir);
+  ASSERT_EQ(pj.exitCode, 0) << pj.err;
+  EXPECT_TRUE(fs::exists(bent));
+  const auto bentJson = nlohmann::json::parse(testfiles::readFile(bentReport));
+  EXPECT_NEAR(bentJson.at("joints_deg").at("elbow_l").at(0).get<double>(), 90.0, 1e-9);
+  EXPECT_LT(bentJson.at("joints_deg").at("knee_r").at(0).get<double>(), 400.0);
+
   // eval: every key, finite; linear blend skinning loses more of a twisted forearm than the rig.
   const auto ev = runCli("eval --quick --json " + shellQuoted(model), dir);
   ASSERT_EQ(ev.exitCode, 0) << ev.err;
   const auto e = nlohmann::json::parse(ev.out);
-  for (const char* key :
-       {"body_mean_mm", "body_mean_mm_components_only", "body_max_mm", "face_mean_mm",
-        "hand_mean_mm", "heldout_motion_mean_mm", "composite_mean_mm", "twist150_area_ratio",
-        "twist150_area_ratio_lbs", "twist90_area_ratio", "nnz_per_edge", "real_shape_mean_mm",
-        "real_shape_local_mean_mm", "joint_error_mm", "joint_error_max_mm",
-        "finger_joint_error_mm", "semantic_height_max_error_cm"}) {
+  for (const char* key : {"body_mean_mm",
+                          "body_mean_mm_components_only",
+                          "body_max_mm",
+                          "face_mean_mm",
+                          "hand_mean_mm",
+                          "heldout_motion_mean_mm",
+                          "composite_mean_mm",
+                          "twist150_area_ratio",
+                          "twist150_area_ratio_lbs",
+                          "twist90_area_ratio",
+                          "nnz_per_edge",
+                          "real_shape_mean_mm",
+                          "real_shape_local_mean_mm",
+                          "joint_error_mm",
+                          "joint_error_max_mm",
+                          "finger_joint_error_mm",
+                          "semantic_height_max_error_cm",
+                          "joint_pose_joint_mm",
+                          "joint_pose_joint_max_mm",
+                          "joint_pose_vertex_mm",
+                          "joint_pose_draft_joint_mm",
+                          "joint_pose_draft_vertex_mm",
+                          "joint_pose_rest_joint_mm"}) {
     ASSERT_TRUE(e.contains(key)) << key;
     EXPECT_TRUE(std::isfinite(e.at(key).get<double>())) << key;
     EXPECT_GE(e.at(key).get<double>(), 0.0) << key;
@@ -264,7 +293,10 @@ TEST(ModelCli, BadInputIsRejectedWithOneLine) {
            {"--beta body.rl.0=nan", "not a finite number"},
            {"--beta body.rl=1", "GROUP.KIND.INDEX=VALUE"},
            {"--alpha 1,2,x", "--alpha"},
-           {"--alpha 1,2,3,4,5,6,7,8,9,10,11", "10 shape components"}}) {
+           {"--alpha 1,2,3,4,5,6,7,8,9,10,11", "10 shape components"},
+           {"--joint elbow_l=1,2", "NAME=x,y,z"},
+           {"--joint elbow_q=1,2,3", "unknown joint 'elbow_q'"},
+           {"--joint elbow_l=1,2,3 --beta body.rl.0=1", "--beta and --joint"}}) {
     expectBadInput(runCli("pose " + shellQuoted(model) + " " + arg + " --out " + shellQuoted(out), dir),
                    {part});
     EXPECT_FALSE(fs::exists(out)) << arg;

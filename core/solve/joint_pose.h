@@ -1,0 +1,93 @@
+#pragma once
+// Posing the model by its joints (forward kinematics), as an artist does: rotations of the
+// skeleton's joints (core/rig/joint_angles.h gives them from angles in degrees) -> beta -> V.
+//
+// This is PanoMan, not skinning: the mesh is always g(alpha, beta) (Eq. 3-5). Two ways to beta:
+//   draft    beta = the model's theta -> beta MLP (the paper's second MLP, Fig. 9) at alpha and
+//            the pose; one network evaluation, for live feedback while a joint is dragged.
+//   refined  the identity's rest shape B_S(alpha) (Eq. 2) is skinned at the pose with the
+//            template's artist weights (skinMesh, core/rig/skinning.h: the rig that made the
+//            training poses), its RL / RA against the rest (Eq. 1) are fitted by the robust beta
+//            fit (Huber, core/model/beta_fit.h: creases the components cannot represent do not
+//            pull the rest of the body), and g reconstructs the mesh. The beta then realises the
+//            asked rotations as closely as the components can.
+// Either way the mesh is placed rigidly (rotation and translation, no scale) so that its
+// regressed joints best meet where the rotations put the skeleton's joints: the global
+// orientation and the root translation are the root's, which RL / RA do not see.
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "core/base/solver_choice.h"
+#include "core/model/model.h"
+#include "core/rig/joint_angles.h"
+#include "core/rig/skinning.h"
+#include "core/rig/template_rig.h"
+
+namespace panoman {
+
+struct JointPoseOptions {
+  /// false: the draft only (the theta MLP). A model without a theta MLP is always refined.
+  bool refine = true;
+  /// Solver of the robust beta fit (BetaFitter::fit).
+  Solver betaSolver = Solver::Own;
+};
+
+struct JointPoseResult {
+  Points V;            ///< #V by 3, g(alpha, beta) placed on the posed skeleton (m)
+  ModelParams params;  ///< alpha and beta of V
+  Points joints;       ///< #J by 3: where the rotations put the skeleton's joints (m)
+  Points rigV;         ///< #V by 3 rig-posed mesh the refined beta was fitted to; empty for
+                       ///< a draft
+  bool refined = false;
+  double seconds = 0;
+};
+
+/// Poses one identity (shape alpha) by its joints, many times: the rest shape, its skeleton,
+/// its rig and a ModelEvaluator are kept between calls. Not thread-safe; one per thread.
+class JointPoser {
+ public:
+  /// `model` and `rig` must outlive the poser; the model's joints must be the rig's (the same
+  /// names in the same order, the template's vertex count), else Error. alpha: <= 10 entries.
+  JointPoser(const PanoManModel& model, const TemplateRig& rig,
+             const Eigen::VectorXd& alpha = Eigen::VectorXd());
+  ~JointPoser();
+  JointPoser(const JointPoser&) = delete;
+  JointPoser& operator=(const JointPoser&) = delete;
+
+  /// Changes the identity (rebuilds the rest shape, the skeleton and the rig when alpha changed).
+  void setAlpha(const Eigen::VectorXd& alpha);
+  const Eigen::VectorXd& alpha() const;
+  /// The identity's rest shape B_S(alpha) (#V by 3) and its skeleton (rest joints regressed from
+  /// it by the model's joint regressor).
+  const Points& rest() const;
+  const Joints& joints() const;
+  /// The joints' frames and limits on this identity's skeleton (core/rig/joint_angles.h).
+  const std::vector<JointAxes>& axes() const;
+  /// The identity's rig (the template's artist weights on its skeleton).
+  const SkinningRig& skin() const;
+
+  /// `pose` (#J local rotations, rest-relative, rest-world axes, and the root translation) ->
+  /// mesh, as options say. Throws Error if pose.local does not have #J entries or is not finite.
+  JointPoseResult pose(const SkeletonPose& pose, const JointPoseOptions& options = {});
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// One-shot JointPoser(model, rig, alpha).pose(pose, options).
+JointPoseResult poseFromJoints(const PanoManModel& model, const TemplateRig& rig,
+                               const Eigen::VectorXd& alpha, const SkeletonPose& pose,
+                               const JointPoseOptions& options = {});
+
+/// theta of `pose` as the theta MLP takes it (thetaMlpThetaSize: the #J x 3 axis-angle,
+/// joint-major, then #X expression weights, here zero).
+Eigen::VectorXd thetaOfPose(const PanoManModel& model, const SkeletonPose& pose);
+
+/// V moved by the rigid motion (no scale) that best takes its regressed joints (the model's
+/// regressor) onto `joints` (#J by 3), in the least-squares sense (Umeyama / Kabsch).
+Points placeOnJoints(const PanoManModel& model, const Points& V, const Points& joints);
+
+}  // namespace panoman
