@@ -17,6 +17,7 @@
 
 #include "app/bench_drag.h"
 #include "app/curve_command.h"
+#include "app/export_commands.h"
 #include "app/fit_command.h"
 #include "app/makehuman_command.h"
 #include "app/model_commands.h"
@@ -34,12 +35,12 @@
 #include "core/io/template_mesh.h"
 #include "core/model/model.h"
 #include "core/rig/articulation.h"
-#include "core/rig/face_landmarks.h"
 #include "core/rig/eyes.h"
+#include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
 #include "core/rig/mh_body.h"
-#include "core/rig/template_rig.h"
 #include "core/rig/skeleton.h"
+#include "core/rig/template_rig.h"
 
 namespace {
 
@@ -493,6 +494,10 @@ int main(int argc, char** argv) {
   auto* importMh = app::addImportMakeHumanCommand(app, mhArgs);
   app::ShapesArgs shapesArgs;
   auto* shapes = app::addShapesCommand(app, shapesArgs);
+  app::ExportRigArgs exportRigArgs;
+  auto* exportRig = app::addExportRigCommand(app, exportRigArgs);
+  app::AnimateArgs animateArgs;
+  auto* animate = app::addAnimateCommand(app, animateArgs);
 
   try {
     app.parse(argc, argv);
@@ -536,6 +541,8 @@ int main(int argc, char** argv) {
     if (*fit) app::runFit(fitArgs);
     if (*importMh) app::runImportMakeHuman(mhArgs);
     if (*shapes) app::runShapes(shapesArgs);
+    if (*exportRig) app::runExportRig(exportRigArgs);
+    if (*animate) app::runAnimate(animateArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

@@ -3,7 +3,8 @@
 # Usage: scripts/install-deps.sh [--tests] [--fuzz]
 # Runs apt-get as root, or through sudo when not root. Installs nothing that is already there.
 # With --tests it also installs the test tools: GoogleTest, numpy, and Node.js with the npm
-# packages of tests/js (the Khronos glTF-Validator), pinned by tests/js/package-lock.json.
+# packages of tests/js (the Khronos glTF-Validator), pinned by tests/js/package-lock.json, and
+# Blender (Debian's, 3.4), whose glTF importer scripts/blender-check.sh runs on the exports.
 # With --fuzz it also installs clang and its runtime libraries (libFuzzer, ASan, UBSan) for the
 # fuzz targets of tests/fuzz (scripts/fuzz.sh).
 set -euo pipefail
@@ -27,7 +28,7 @@ packages=(
   xvfb xauth
 )
 if $tests; then
-  packages+=(libgtest-dev python3-numpy)
+  packages+=(libgtest-dev python3-numpy blender)
   if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
     packages+=(nodejs npm)
   fi

@@ -67,6 +67,7 @@ set(PANOMAN_XVFB_DIR ${CMAKE_CURRENT_BINARY_DIR}/xvfb)
 target_compile_definitions(panoman_e2e_tests PRIVATE ${PANOMAN_TEST_DEFINITIONS}
   PANOMAN_CLI="$<TARGET_FILE:panoman>"
   PANOMAN_EDITOR="$<TARGET_FILE:panoman-editor>"
+  PANOMAN_BLENDER_CHECK="${PROJECT_SOURCE_DIR}/scripts/blender-check.sh"
   PANOMAN_TEST_XVFB_DIR="${PANOMAN_XVFB_DIR}")
 add_dependencies(panoman_e2e_tests panoman panoman-editor)
 

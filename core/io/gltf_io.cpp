@@ -187,12 +187,107 @@ void checkUv(const std::string& path, const std::string& what, const Triangles& 
   }
 }
 
+/// Adds morph target displacements D (#S by 3, checked) as a float32 VEC3 accessor with min / max:
+/// dense, or (tolerance >= 0 and at most a quarter of the rows moving by more than it) sparse,
+/// holding only the rows that move, the others reading as 0. Returns the accessor's index.
+int addDisplacementAccessor(tinygltf::Model& model, const Points& D, double tolerance) {
+  if (tolerance < 0) return addVec3Accessor(model, D);
+  std::vector<std::uint32_t> moving;
+  for (Eigen::Index i = 0; i < D.rows(); ++i) {
+    bool moves = false;
+    for (int k = 0; k < 3; ++k) moves = moves || std::abs(static_cast<float>(D(i, k))) > tolerance;
+    if (moves) moving.push_back(static_cast<std::uint32_t>(i));
+  }
+  if (4 * moving.size() > static_cast<std::size_t>(D.rows())) return addVec3Accessor(model, D);
+  tinygltf::Accessor accessor;
+  accessor.componentType = kFloat;
+  accessor.type = TINYGLTF_TYPE_VEC3;
+  accessor.count = static_cast<std::size_t>(D.rows());
+  accessor.bufferView = -1;  // no base data: the rows not listed are 0
+  // min / max over every element, the zeros of the unlisted rows included.
+  accessor.minValues.assign(3, moving.size() < static_cast<std::size_t>(D.rows()) ? 0.0 : 1e300);
+  accessor.maxValues.assign(3, moving.size() < static_cast<std::size_t>(D.rows()) ? 0.0 : -1e300);
+  if (!moving.empty()) {
+    std::vector<unsigned char> indices, values;
+    for (std::uint32_t i : moving) {
+      appendUInt32(indices, i);
+      for (int k = 0; k < 3; ++k) {
+        const auto value = static_cast<float>(D(i, k));
+        const auto kk = static_cast<std::size_t>(k);
+        accessor.minValues[kk] = std::min(accessor.minValues[kk], static_cast<double>(value));
+        accessor.maxValues[kk] = std::max(accessor.maxValues[kk], static_cast<double>(value));
+        appendUInt32(values, std::bit_cast<std::uint32_t>(value));
+      }
+    }
+    accessor.sparse.isSparse = true;
+    accessor.sparse.count = static_cast<int>(moving.size());
+    accessor.sparse.indices.bufferView = addView(model, indices, 0);  // sparse views: no target
+    accessor.sparse.indices.byteOffset = 0;
+    accessor.sparse.indices.componentType = kUInt32;
+    accessor.sparse.values.bufferView = addView(model, values, 0);
+    accessor.sparse.values.byteOffset = 0;
+  }
+  model.accessors.push_back(std::move(accessor));
+  return static_cast<int>(model.accessors.size()) - 1;
+}
+
+/// Little-endian uint16.
+void appendUInt16(std::vector<unsigned char>& out, std::uint16_t bits) {
+  out.push_back(static_cast<unsigned char>(bits & 0xff));
+  out.push_back(static_cast<unsigned char>(bits >> 8));
+}
+
+/// JOINTS_n / WEIGHTS_n of a primitive from per-vertex influences (each list sorted by weight,
+/// largest first, at most GlbSkin::kMaxInfluences, weights > 0). The weights are normalised in
+/// float32 so that they sum to 1 as the file stores them (the largest takes the rounding).
+void addSkinAttributes(tinygltf::Model& model, tinygltf::Primitive& primitive,
+                       const std::vector<std::vector<std::pair<int, double>>>& influences) {
+  std::size_t most = 1;
+  for (const auto& list : influences) most = std::max(most, list.size());
+  const int sets = most > 4 ? 2 : 1;
+  for (int set = 0; set < sets; ++set) {
+    std::vector<unsigned char> joints, weights;
+    for (const auto& list : influences) {
+      double sum = 0;
+      for (const auto& [joint, w] : list) sum += w;
+      std::array<float, GlbSkin::kMaxInfluences> wf{};
+      for (std::size_t k = 0; k < list.size(); ++k)
+        wf[k] = static_cast<float>(list[k].second / sum);
+      float others = 0;
+      for (std::size_t k = 1; k < list.size(); ++k) others += wf[k];
+      wf[0] = 1.0f - others;
+      for (std::size_t k = 4 * static_cast<std::size_t>(set);
+           k < 4 * static_cast<std::size_t>(set) + 4; ++k) {
+        const bool used = k < list.size();
+        appendUInt16(joints, static_cast<std::uint16_t>(used ? list[k].first : 0));
+        appendUInt32(weights, std::bit_cast<std::uint32_t>(used ? wf[k] : 0.0f));
+      }
+    }
+    const std::string n = std::to_string(set);
+    primitive.attributes["JOINTS_" + n] =
+        addAccessor(model, joints, kUInt16, TINYGLTF_TYPE_VEC4, influences.size(),
+                    TINYGLTF_TARGET_ARRAY_BUFFER);
+    primitive.attributes["WEIGHTS_" + n] =
+        addAccessor(model, weights, kFloat, TINYGLTF_TYPE_VEC4, influences.size(),
+                    TINYGLTF_TARGET_ARRAY_BUFFER);
+  }
+}
+
+/// What a mesh of the file needs besides its geometry.
+struct MeshSpec {
+  const std::vector<std::pair<std::string, Points>>* morphTargets = nullptr;
+  double sparseTolerance_m = -1;
+  bool writeMap = false;  ///< the split's vertex map as mesh.extras.templateVertex
+  /// Per vertex of V: its influences (see addSkinAttributes), or empty for an unskinned mesh.
+  const std::vector<std::vector<std::pair<int, double>>>* influences = nullptr;
+  const std::string* extrasJson = nullptr;  ///< more mesh.extras, a JSON object's text
+};
+
 /// One mesh of one primitive and its node: V, F (checked) split at the seams of `uv` when given,
-/// with normals of the unsplit mesh, the morph targets as displacements, the material; with
-/// `writeMap`, the split's vertex map as mesh.extras.templateVertex.
-void addMesh(tinygltf::Model& model, const std::string& name, const Points& V, const Triangles& F,
-             const UvCorners& uv, const std::vector<std::pair<std::string, Points>>& morphTargets,
-             const GlbMaterial& materialSpec, bool writeMap) {
+/// with normals of the unsplit mesh, the morph targets as displacements, the material, the skin
+/// attributes. Returns the node's index.
+int addMesh(tinygltf::Model& model, const std::string& name, const Points& V, const Triangles& F,
+            const UvCorners& uv, const GlbMaterial& materialSpec, const MeshSpec& spec) {
   UvSplit split;
   if (uv.empty()) {
     split.source.resize(static_cast<std::size_t>(V.rows()));
@@ -206,23 +301,37 @@ void addMesh(tinygltf::Model& model, const std::string& name, const Points& V, c
   primitive.attributes["POSITION"] = addVec3Accessor(model, gather(V, split.source));
   primitive.attributes["NORMAL"] = addVec3Accessor(model, gather(vertexNormals(V, F), split.source));
   if (!uv.empty()) primitive.attributes["TEXCOORD_0"] = addUvAccessor(model, split.uv);
+  if (spec.influences != nullptr) {
+    std::vector<std::vector<std::pair<int, double>>> influences;
+    influences.reserve(split.source.size());
+    for (int v : split.source)
+      influences.push_back((*spec.influences)[static_cast<std::size_t>(v)]);
+    addSkinAttributes(model, primitive, influences);
+  }
   primitive.indices = addIndexAccessor(model, split.F);
   primitive.material = addMaterial(model, materialSpec);
 
   tinygltf::Mesh mesh;
   mesh.name = name;
   tinygltf::Value::Object extras;
-  if (!morphTargets.empty()) {
+  if (spec.extrasJson != nullptr && !spec.extrasJson->empty()) {
+    // Through tinygltf's own JSON-to-Value conversion (the one its loader uses).
+    tinygltf::Value more;
+    tinygltf::ParseJsonAsValue(&more, nlohmann::json::parse(*spec.extrasJson));
+    for (const std::string& key : more.Keys()) extras[key] = more.Get(key);
+  }
+  if (spec.morphTargets != nullptr && !spec.morphTargets->empty()) {
     tinygltf::Value::Array names;
-    for (const auto& [targetName, target] : morphTargets) {
+    for (const auto& [targetName, target] : *spec.morphTargets) {
       primitive.targets.push_back(
-          {{"POSITION", addVec3Accessor(model, gather(target - V, split.source))}});
+          {{"POSITION", addDisplacementAccessor(model, gather(target - V, split.source),
+                                                spec.sparseTolerance_m)}});
       names.emplace_back(targetName);
     }
-    mesh.weights.assign(morphTargets.size(), 0.0);
+    mesh.weights.assign(spec.morphTargets->size(), 0.0);
     extras["targetNames"] = tinygltf::Value(names);
   }
-  if (writeMap && !uv.empty()) {
+  if (spec.writeMap && !uv.empty()) {
     tinygltf::Value::Array map;
     map.reserve(split.source.size());
     for (int v : split.source) map.emplace_back(v);
@@ -236,6 +345,182 @@ void addMesh(tinygltf::Model& model, const std::string& name, const Points& V, c
   node.name = name;
   node.mesh = static_cast<int>(model.meshes.size()) - 1;
   model.nodes.push_back(std::move(node));
+  return static_cast<int>(model.nodes.size()) - 1;
+}
+
+/// The skin's influences per body vertex: the kMaxInfluences largest weights of each row.
+std::vector<std::vector<std::pair<int, double>>> bodyInfluences(const GlbSkin& skin) {
+  std::vector<std::vector<std::pair<int, double>>> out(
+      static_cast<std::size_t>(skin.weights.rows()));
+  for (Eigen::Index v = 0; v < skin.weights.rows(); ++v) {
+    auto& list = out[static_cast<std::size_t>(v)];
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skin.weights, v); it; ++it)
+      if (it.value() > 0) list.emplace_back(static_cast<int>(it.col()), it.value());
+    std::stable_sort(list.begin(), list.end(),
+                     [](const auto& a, const auto& b) { return a.second > b.second; });
+    if (list.size() > static_cast<std::size_t>(GlbSkin::kMaxInfluences))
+      list.resize(GlbSkin::kMaxInfluences);
+  }
+  return out;
+}
+
+void checkSkin(const std::string& path, const GlbSkin& skin, Eigen::Index numVertices) {
+  const std::size_t nj = skin.jointNames.size();
+  auto bad = [&](const std::string& problem) {
+    throw Error(path + ": not written: the skin " + problem);
+  };
+  if (nj == 0) bad("has no joints");
+  if (skin.parents.size() != nj || static_cast<std::size_t>(skin.restJoints.rows()) != nj)
+    bad("has " + std::to_string(nj) + " joint names but " + std::to_string(skin.parents.size()) +
+        " parents and " + std::to_string(skin.restJoints.rows()) + " rest joints");
+  checkFloat32(path, skin.restJoints, "skin rest joint");
+  for (std::size_t j = 0; j < nj; ++j) {
+    const int p = skin.parents[j];
+    if (skin.jointNames[j].empty()) bad("joint " + std::to_string(j) + " has no name");
+    if ((j == 0) != (p == -1) || (j > 0 && (p < 0 || static_cast<std::size_t>(p) >= j)))
+      bad("joint '" + skin.jointNames[j] + "' has parent " + std::to_string(p) +
+          "; joint 0 is the only root and parents come first");
+    for (std::size_t k = 0; k < j; ++k)
+      if (skin.jointNames[k] == skin.jointNames[j])
+        bad("names joint '" + skin.jointNames[j] + "' twice");
+  }
+  if (skin.weights.rows() != numVertices || static_cast<std::size_t>(skin.weights.cols()) != nj)
+    bad("weights are " + std::to_string(skin.weights.rows()) + " by " +
+        std::to_string(skin.weights.cols()) + ", not #V " + std::to_string(numVertices) +
+        " by #J " + std::to_string(nj));
+  for (Eigen::Index v = 0; v < skin.weights.rows(); ++v) {
+    double sum = 0;
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(skin.weights, v); it;
+         ++it) {
+      if (!std::isfinite(it.value()) || it.value() < 0)
+        bad("weight of vertex " + std::to_string(v) + " is negative or not finite");
+      sum += it.value();
+    }
+    if (!(sum > 0)) bad("gives vertex " + std::to_string(v) + " no weight");
+  }
+}
+
+void checkAnimation(const std::string& path, const GlbAnimation& a, std::size_t numTargets,
+                    const GlbSkin* skin) {
+  auto bad = [&](const std::string& problem) {
+    throw Error(path + ": not written: the animation " + problem);
+  };
+  const std::size_t nk = a.times_s.size();
+  if (nk == 0) bad("has no key times");
+  for (std::size_t k = 0; k < nk; ++k) {
+    const double t = a.times_s[k];
+    if (!std::isfinite(t) || t < 0 ||
+        (k > 0 && !(static_cast<float>(t) > static_cast<float>(a.times_s[k - 1]))))
+      bad("key time " + std::to_string(k) +
+          " is not finite, >= 0 and after the one before (in float32)");
+  }
+  if (a.morphWeights.cols() > 0) {
+    if (static_cast<std::size_t>(a.morphWeights.rows()) != nk ||
+        static_cast<std::size_t>(a.morphWeights.cols()) != numTargets)
+      bad("has " + std::to_string(a.morphWeights.rows()) + " by " +
+          std::to_string(a.morphWeights.cols()) + " morph weights for " + std::to_string(nk) +
+          " keys and " + std::to_string(numTargets) + " morph targets");
+    if (!a.morphWeights.allFinite()) bad("has a morph weight that is not finite");
+  }
+  if (!a.jointRotations.empty()) {
+    if (skin == nullptr) bad("rotates joints, but the file has no skin");
+    if (a.jointRotations.size() != skin->jointNames.size())
+      bad("has rotations of " + std::to_string(a.jointRotations.size()) + " joints, the skin " +
+          std::to_string(skin->jointNames.size()));
+    for (const auto& keys : a.jointRotations) {
+      if (!keys.empty() && keys.size() != nk)
+        bad("has a joint with another number of keys than times");
+      for (const auto& q : keys)
+        if (!q.coeffs().allFinite() || std::abs(q.norm() - 1) > 1e-6)
+          bad("has a rotation that is not a unit quaternion");
+    }
+  }
+  if (!a.bodyRotation.empty()) {
+    if (skin != nullptr) bad("rotates the body node of a skinned mesh; rotate joint 0");
+    if (a.bodyRotation.size() != nk) bad("has body rotations for another number of keys");
+    for (const auto& q : a.bodyRotation)
+      if (!q.coeffs().allFinite() || std::abs(q.norm() - 1) > 1e-6)
+        bad("has a rotation that is not a unit quaternion");
+  }
+  if (a.rootTranslation.rows() > 0) {
+    if (static_cast<std::size_t>(a.rootTranslation.rows()) != nk)
+      bad("has root translations for another number of keys");
+    checkFloat32(path, a.rootTranslation, "animation root translation");
+  }
+}
+
+/// Adds float32 values as an accessor of `type` with no buffer target (animation data).
+int addFloatAccessor(tinygltf::Model& model, const std::vector<float>& values, int type,
+                     std::size_t count, bool withMinMax) {
+  std::vector<unsigned char> bytes;
+  bytes.reserve(values.size() * 4);
+  for (float x : values) appendUInt32(bytes, std::bit_cast<std::uint32_t>(x));
+  const int index = addAccessor(model, bytes, kFloat, type, count, 0);
+  if (withMinMax) {
+    const std::size_t width = values.size() / count;
+    std::vector<double> lo(width, 1e300), hi(width, -1e300);
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      lo[i % width] = std::min(lo[i % width], static_cast<double>(values[i]));
+      hi[i % width] = std::max(hi[i % width], static_cast<double>(values[i]));
+    }
+    model.accessors.back().minValues = std::move(lo);
+    model.accessors.back().maxValues = std::move(hi);
+  }
+  return index;
+}
+
+void addAnimation(tinygltf::Model& model, const GlbAnimation& a, int bodyNode,
+                  const std::vector<int>& jointNodes) {
+  tinygltf::Animation animation;
+  animation.name = a.name;
+  const std::size_t nk = a.times_s.size();
+  std::vector<float> times;
+  for (double t : a.times_s) times.push_back(static_cast<float>(t));
+  const int input = addFloatAccessor(model, times, TINYGLTF_TYPE_SCALAR, nk, true);
+  auto channel = [&](int node, const std::string& property, const std::vector<float>& values,
+                     int type) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = addFloatAccessor(model, values, type,
+                                      type == TINYGLTF_TYPE_SCALAR ? values.size() : nk, false);
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(std::move(sampler));
+    tinygltf::AnimationChannel c;
+    c.sampler = static_cast<int>(animation.samplers.size()) - 1;
+    c.target_node = node;
+    c.target_path = property;
+    animation.channels.push_back(std::move(c));
+  };
+  if (a.morphWeights.cols() > 0) {
+    std::vector<float> w;
+    w.reserve(static_cast<std::size_t>(a.morphWeights.size()));
+    for (Eigen::Index k = 0; k < a.morphWeights.rows(); ++k)
+      for (Eigen::Index t = 0; t < a.morphWeights.cols(); ++t)
+        w.push_back(static_cast<float>(a.morphWeights(k, t)));
+    channel(bodyNode, "weights", w, TINYGLTF_TYPE_SCALAR);
+  }
+  auto rotations = [&](int node, const std::vector<Eigen::Quaterniond>& keys) {
+    std::vector<float> q;
+    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+    for (const Eigen::Quaterniond& r : keys) {
+      // q and -q are the same rotation; the one nearer the previous key interpolates the short way.
+      Eigen::Quaterniond n = r.normalized();
+      if (n.dot(previous) < 0) n.coeffs() *= -1;
+      previous = n;
+      for (double c : {n.x(), n.y(), n.z(), n.w()}) q.push_back(static_cast<float>(c));
+    }
+    channel(node, "rotation", q, TINYGLTF_TYPE_VEC4);
+  };
+  for (std::size_t j = 0; j < a.jointRotations.size(); ++j)
+    if (!a.jointRotations[j].empty()) rotations(jointNodes[j], a.jointRotations[j]);
+  if (!a.bodyRotation.empty()) rotations(bodyNode, a.bodyRotation);
+  if (a.rootTranslation.rows() > 0) {
+    std::vector<float> p;
+    for (Eigen::Index k = 0; k < a.rootTranslation.rows(); ++k)
+      for (int c = 0; c < 3; ++c) p.push_back(static_cast<float>(a.rootTranslation(k, c)));
+    channel(jointNodes.empty() ? bodyNode : jointNodes[0], "translation", p, TINYGLTF_TYPE_VEC3);
+  }
+  model.animations.push_back(std::move(animation));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -398,15 +683,105 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
   if (!options.material.texturePng.empty() && options.uv.empty())
     throw Error(path + ": not written: the mesh has a texture but no UVs");
 
+  const GlbSkin* skin = options.skin ? &*options.skin : nullptr;
+  if (skin != nullptr) {
+    checkSkin(path, *skin, V.rows());
+    for (const GlbPart& part : options.parts) {
+      if (part.skinJoint.empty()) continue;
+      if (part.skinJoint.size() != static_cast<std::size_t>(part.V.rows()))
+        throw Error(path + ": not written: part '" + part.name + "' binds " +
+                    std::to_string(part.skinJoint.size()) + " vertices to joints, it has " +
+                    std::to_string(part.V.rows()));
+      for (int j : part.skinJoint)
+        if (j < 0 || static_cast<std::size_t>(j) >= skin->jointNames.size())
+          throw Error(path + ": not written: part '" + part.name + "' binds a vertex to joint " +
+                      std::to_string(j) + ", the skin has " +
+                      std::to_string(skin->jointNames.size()));
+    }
+  }
+  if (options.animation)
+    checkAnimation(path, *options.animation, options.morphTargets.size(), skin);
+  if (!options.bodyExtrasJson.empty()) {
+    const nlohmann::json extras = nlohmann::json::parse(options.bodyExtrasJson, nullptr, false);
+    if (!extras.is_object())
+      throw Error(path + ": not written: the body's extras are not a JSON object");
+  }
+
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "PanoMan Studio";
   model.buffers.emplace_back();
   tinygltf::Scene scene;
-  addMesh(model, "body", V, F, options.uv, options.morphTargets, options.material, true);
-  for (const GlbPart& part : options.parts)
-    addMesh(model, part.name, part.V, part.F, part.uv, {}, part.material, false);
+  std::vector<std::vector<std::pair<int, double>>> influences;
+  if (skin != nullptr) influences = bodyInfluences(*skin);
+  MeshSpec body;
+  body.morphTargets = &options.morphTargets;
+  body.sparseTolerance_m = options.sparseTolerance_m;
+  body.writeMap = true;
+  body.influences = skin != nullptr ? &influences : nullptr;
+  body.extrasJson = &options.bodyExtrasJson;
+  const int bodyNode = addMesh(model, "body", V, F, options.uv, options.material, body);
+  std::vector<int> skinned{bodyNode};
+  for (const GlbPart& part : options.parts) {
+    std::vector<std::vector<std::pair<int, double>>> rigid;
+    for (int j : part.skinJoint) rigid.push_back({{j, 1.0}});
+    MeshSpec spec;
+    spec.influences = skin != nullptr && !part.skinJoint.empty() ? &rigid : nullptr;
+    const int node = addMesh(model, part.name, part.V, part.F, part.uv, part.material, spec);
+    if (spec.influences != nullptr) skinned.push_back(node);
+  }
   for (std::size_t n = 0; n < model.nodes.size(); ++n) scene.nodes.push_back(static_cast<int>(n));
+  std::vector<int> jointNodes;
+  if (skin != nullptr) {
+    // Joint nodes: translated by the rest offset from the parent, not rotated, so that node
+    // rotations are SkeletonPose's rest-relative rotations (skeletonTransforms: G_j = G_p L_j).
+    tinygltf::Skin s;
+    s.name = "skeleton";
+    std::vector<float> ibm;
+    for (std::size_t j = 0; j < skin->jointNames.size(); ++j) {
+      tinygltf::Node node;
+      node.name = skin->jointNames[j];
+      const int p = skin->parents[j];
+      const Eigen::RowVector3d offset =
+          skin->restJoints.row(static_cast<Eigen::Index>(j)) -
+          (p < 0 ? Eigen::RowVector3d::Zero() : Eigen::RowVector3d(skin->restJoints.row(p)));
+      node.translation = {offset.x(), offset.y(), offset.z()};
+      model.nodes.push_back(std::move(node));
+      const int index = static_cast<int>(model.nodes.size()) - 1;
+      jointNodes.push_back(index);
+      if (p < 0)
+        scene.nodes.push_back(index);
+      else
+        model.nodes[static_cast<std::size_t>(jointNodes[static_cast<std::size_t>(p)])]
+            .children.push_back(index);
+      s.joints.push_back(index);
+      // Column-major 4 by 4: the translation by -rest in the last column.
+      const Eigen::RowVector3d rest = skin->restJoints.row(static_cast<Eigen::Index>(j));
+      const float m[16] = {1,
+                           0,
+                           0,
+                           0,
+                           0,
+                           1,
+                           0,
+                           0,
+                           0,
+                           0,
+                           1,
+                           0,
+                           static_cast<float>(-rest.x()),
+                           static_cast<float>(-rest.y()),
+                           static_cast<float>(-rest.z()),
+                           1};
+      ibm.insert(ibm.end(), std::begin(m), std::end(m));
+    }
+    s.skeleton = jointNodes[0];
+    s.inverseBindMatrices =
+        addFloatAccessor(model, ibm, TINYGLTF_TYPE_MAT4, skin->jointNames.size(), false);
+    model.skins.push_back(std::move(s));
+    for (int node : skinned) model.nodes[static_cast<std::size_t>(node)].skin = 0;
+  }
+  if (options.animation) addAnimation(model, *options.animation, bodyNode, jointNodes);
   model.scenes.push_back(std::move(scene));
   model.defaultScene = 0;
 

@@ -3,8 +3,12 @@
 // libtinygltf-dev). glTF is Y-up in metres, like PanoMan's meshes, so positions are stored as
 // they are. The vertex order is kept: row i of V is vertex i of the file, in both directions.
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/SparseCore>
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <utility>
@@ -35,6 +39,40 @@ struct GlbPart {
   Triangles F;       ///< #Q by 3 indices into V, #Q > 0
   UvCorners uv;      ///< empty, or per-corner UVs of F (split at seams as for the body)
   GlbMaterial material;
+  /// With GlbOptions::skin: empty (the part is not skinned), or #P joint indices, vertex i bound
+  /// rigidly (weight 1) to joint skinJoint[i] (the eyes to eye_l / eye_r).
+  std::vector<int> skinJoint;
+};
+
+/// A skeleton the body is bound to (a glTF skin, linear blend skinning). Each joint is a node
+/// named after it, a child of its parent's node, translated from it by the rest offset and not
+/// rotated: the joints' frames are the rest pose's world axes, as SkeletonPose's rotations are
+/// (core/rig/skinning.h), and inverse bind matrix j is the translation by -restJoints.row(j).
+struct GlbSkin {
+  std::vector<std::string> jointNames;  ///< #J unique, non-empty names
+  std::vector<int> parents;             ///< #J: -1 for joint 0 only, parents[j] in [0, j)
+  Points restJoints;                    ///< #J by 3 rest (bind) positions (m)
+  /// #V by #J skin weights of the body's vertices (rows in V's order), finite and >= 0, every row
+  /// with a positive sum. The kMaxInfluences largest of a row are kept and renormalised
+  /// (JOINTS_0 / WEIGHTS_0, then JOINTS_1 / WEIGHTS_1 when a vertex has more than 4).
+  Eigen::SparseMatrix<double, Eigen::RowMajor> weights;
+  static constexpr int kMaxInfluences = 8;
+};
+
+/// Keyframes the file plays (one glTF animation), every channel on the same key times.
+struct GlbAnimation {
+  std::string name = "clip";
+  std::vector<double> times_s;  ///< #K >= 1 key times (s), finite, >= 0, strictly increasing
+  /// #K by #T weights of the body's morph targets (a "weights" channel of the body node), or
+  /// 0 columns for none. #T must be the number of morph targets.
+  Eigen::MatrixXd morphWeights;
+  /// With a skin: per joint, #K local rotations (rest-relative, as SkeletonPose::local, so the
+  /// node's rotation itself) or empty for a joint that is not animated; empty for none.
+  std::vector<std::vector<Eigen::Quaterniond>> jointRotations;
+  /// #K by 3 positions (m) of joint 0 (with a skin) or of the body node (without), or 0 rows.
+  Points rootTranslation;
+  /// Without a skin: #K rotations of the body node, or empty.
+  std::vector<Eigen::Quaterniond> bodyRotation;
 };
 
 /// What writeGlb stores besides positions, normals and triangles.
@@ -51,6 +89,17 @@ struct GlbOptions {
   UvCorners uv;
   GlbMaterial material;         ///< the body's material
   std::vector<GlbPart> parts;  ///< further meshes, each its own node (the eyes)
+  /// Morph target displacements: a target in which at most a quarter of the vertices move by
+  /// more than this (m, any coordinate) is stored as a sparse accessor of those vertices only
+  /// (the others read as 0). Negative: every target dense, exact.
+  double sparseTolerance_m = -1;
+  /// Bind the body (and the parts with skinJoint) to this skeleton; nodes "skeleton" roots it.
+  std::optional<GlbSkin> skin;
+  /// An animation of the morph weights and (with a skin) the joints.
+  std::optional<GlbAnimation> animation;
+  /// Written as mesh.extras of the body, beside targetNames and templateVertex (e.g. what drives
+  /// each corrective): a JSON object's text, or empty.
+  std::string bodyExtrasJson;
 };
 
 /// Write a triangle mesh as a binary glTF 2.0 file (.glb; the extension is not checked).
@@ -72,11 +121,20 @@ struct GlbOptions {
 ///   material  options.material (pbrMetallicRoughness)
 ///   targets   one per morph target, a POSITION float32 VEC3 displacement with min / max;
 ///             mesh.weights all 0 and mesh.extras.targetNames the names
-/// then one node and mesh per part, in one buffer (the GLB's BIN chunk), one bufferView per accessor, tightly packed (no
-/// byteStride), with target ARRAY_BUFFER or ELEMENT_ARRAY_BUFFER. asset.version is "2.0",
-/// asset.generator "PanoMan Studio".
-/// Throws panoman::Error naming the file if the mesh or a morph target breaks the conditions
-/// above (checked before anything is written) or the file cannot be written.
+/// then one node and mesh per part, in one buffer (the GLB's BIN chunk), one bufferView per
+/// accessor, tightly packed (no byteStride), with target ARRAY_BUFFER or ELEMENT_ARRAY_BUFFER (none
+/// for sparse, animation and inverse-bind data). asset.version is "2.0", asset.generator "PanoMan
+/// Studio". With options.skin the body's primitive also has JOINTS_0 / WEIGHTS_0 (UNSIGNED_SHORT
+/// and float32 VEC4; JOINTS_1 / WEIGHTS_1 when some vertex has more than 4 influences), float32
+/// weights summing to 1 in float32, unused slots joint 0 with weight 0; the joints are nodes
+/// under one scene root node "skeleton" (no transform), the skin's inverseBindMatrices float32
+/// MAT4 and its skeleton the root joint. The skinned body node is a scene root without transform.
+/// With options.animation, one animation whose samplers share one input accessor (float32, with
+/// min / max), LINEAR, with a "weights" channel of the body node and a rotation channel per
+/// animated joint, a translation channel of joint 0 (or of the body node without a skin) and a
+/// rotation channel of the body node.
+/// Throws panoman::Error naming the file if the mesh, a morph target, the skin or the animation
+/// breaks the conditions above (checked before anything is written) or the file cannot be written.
 void writeGlb(const std::string& path, const Points& V, const Triangles& F,
               const GlbOptions& options = {});
 

@@ -52,6 +52,52 @@ RetargetMap boxingMap() {
   return m;
 }
 
+/// MakeHuman's default skeleton: a bone's head is the joint it turns about, so each bone maps to
+/// the template joint at its head (as core/rig/mh_body.cpp's anatomy, pelvis at the root).
+RetargetMap makeHumanMap(const BvhMotion& motion) {
+  RetargetMap m = {{"root", "pelvis"},    {"spine03", "spine1"}, {"spine02", "spine2"},
+                   {"spine01", "spine3"}, {"neck01", "neck"},    {"head", "head"}};
+  for (const auto& [side, s] : {std::pair{".L", "_l"}, std::pair{".R", "_r"}}) {
+    const std::string S = side;
+    for (const auto& e : RetargetMap{{"clavicle", "clavicle"},
+                                     {"upperarm01", "shoulder"},
+                                     {"lowerarm01", "elbow"},
+                                     {"wrist", "wrist"},
+                                     {"upperleg01", "hip"},
+                                     {"lowerleg01", "knee"},
+                                     {"foot", "ankle"},
+                                     {"toe3-1", "toes"}})
+      m.emplace_back(e.first + S, e.second + s);
+    static const char* const fingers[5] = {"thumb", "index", "middle", "ring", "pinky"};
+    for (int f = 0; f < 5; ++f)
+      for (int k = 1; k <= 3; ++k)
+        m.emplace_back("finger" + std::to_string(f + 1) + "-" + std::to_string(k) + S,
+                       fingers[f] + std::to_string(k) + s);
+  }
+  // Every other bone (twist, metacarpal, toe, face and tongue bones) is ignored.
+  for (const BvhJoint& j : motion.joints)
+    if (std::none_of(m.begin(), m.end(), [&](const auto& e) { return e.first == j.name; }))
+      m.emplace_back(j.name, "");
+  // The mapped bones the file lacks (tpose.bvh and benchmark.bvh have them all) are left out.
+  std::erase_if(m, [&](const auto& e) { return motion.jointIndex(e.first) < 0; });
+  return m;
+}
+
+bool isMakeHuman(const BvhMotion& motion) {
+  return motion.jointIndex("spine05") >= 0 && motion.jointIndex("root") >= 0;
+}
+
+/// Length of the chain of template joints from `from` up to `to` (an ancestor of from), -1 when
+/// a joint is missing or `to` is not an ancestor.
+double chainLength(const Points& P, const std::vector<int>& parents, int from, int to) {
+  double length = 0;
+  for (int j = from; j != to; j = parents[static_cast<std::size_t>(j)]) {
+    if (j < 0 || parents[static_cast<std::size_t>(j)] < 0) return -1;
+    length += (P.row(j) - P.row(parents[static_cast<std::size_t>(j)])).norm();
+  }
+  return length;
+}
+
 /// The smallest rotation taking unit vector a onto unit vector b.
 Eigen::Matrix3d minimalRotation(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return Eigen::Quaterniond::FromTwoVectors(a, b).toRotationMatrix();
@@ -59,8 +105,16 @@ Eigen::Matrix3d minimalRotation(const Eigen::Vector3d& a, const Eigen::Vector3d&
 
 }  // namespace
 
+Eigen::Matrix3d bvhAxesFor(const BvhMotion& motion) {
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  if (isMakeHuman(motion)) A << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  return A;
+}
+
 RetargetMap retargetMapFor(const BvhMotion& motion, const std::string& source) {
-  const RetargetMap map = motion.jointIndex("LowerBack") >= 0 ? cmuMap() : boxingMap();
+  const RetargetMap map = isMakeHuman(motion)                   ? makeHumanMap(motion)
+                          : motion.jointIndex("LowerBack") >= 0 ? cmuMap()
+                                                                : boxingMap();
   for (const BvhJoint& j : motion.joints) {
     const bool known =
         std::any_of(map.begin(), map.end(), [&](const auto& e) { return e.first == j.name; });
@@ -73,8 +127,8 @@ RetargetMap retargetMapFor(const BvhMotion& motion, const std::string& source) {
 }
 
 Retargeter::Retargeter(const BvhMotion& motion, const Joints& joints, const RetargetMap& map,
-                       const std::string& source)
-    : motion_(motion), joints_(joints) {
+                       const std::string& source, const Eigen::Matrix3d& axes)
+    : motion_(motion), joints_(joints), axes_(axes) {
   const int nj = static_cast<int>(joints.names.size());
   bvhOf_.assign(nj, -1);
   for (const auto& [bvhName, ours] : map) {
@@ -86,7 +140,8 @@ Retargeter::Retargeter(const BvhMotion& motion, const Joints& joints, const Reta
                   "'");
     bvhOf_[it - joints.names.begin()] = b;
   }
-  const BvhPose rest = forwardKinematics(motion, -1);
+  BvhPose rest = forwardKinematics(motion, -1);
+  rest.positions = rest.positions * axes_.transpose();  // rows: p' = A p
   rotationFrom_.assign(nj, -1);
   correction_.assign(nj, Eigen::Matrix3d::Identity());
   for (int j = 0; j < nj; ++j) {
@@ -108,11 +163,45 @@ Retargeter::Retargeter(const BvhMotion& motion, const Joints& joints, const Reta
       break;
     }
   }
+  // The scale of the root's travel: our legs against the clip's (hip to ankle).
+  double ours = 0, theirs = 0;
+  for (const char* side : {"_l", "_r"}) {
+    const auto find = [&](const std::string& name) {
+      const auto it = std::find(joints.names.begin(), joints.names.end(), name + side);
+      return it == joints.names.end() ? -1 : static_cast<int>(it - joints.names.begin());
+    };
+    const int ankle = find("ankle"), hip = find("hip");
+    if (ankle < 0 || hip < 0 || bvhOf_[ankle] < 0 || bvhOf_[hip] < 0) continue;
+    const double a = chainLength(joints.rest, joints.parents, ankle, hip);
+    // The BVH's chain from its ankle up to its hip joint, through its own parents.
+    double b = 0;
+    for (int k = bvhOf_[ankle]; k != bvhOf_[hip] && k >= 0;
+         k = motion.joints[static_cast<std::size_t>(k)].parent)
+      b += motion.joints[static_cast<std::size_t>(k)].offset.norm();
+    if (a > 0 && b > 0) {
+      ours += a;
+      theirs += b;
+    }
+  }
+  if (ours > 0 && theirs > 0) metresPerUnit_ = ours / theirs;
+}
+
+Eigen::Matrix3d Retargeter::rootRotation(int frame) const {
+  const BvhPose bvh = forwardKinematics(motion_, frame);
+  const int b = rotationFrom_.empty() ? -1 : rotationFrom_[0];
+  return b < 0 ? Eigen::Matrix3d::Identity()
+               : Eigen::Matrix3d(axes_ * bvh.rotations[static_cast<std::size_t>(b)] *
+                                 axes_.transpose() * correction_[0]);
+}
+
+Eigen::Vector3d Retargeter::rootPosition(int frame) const {
+  return metresPerUnit_ * (axes_ * rootTranslation(motion_, frame));
 }
 
 SkeletonPose Retargeter::pose(int frame) const {
   const int nj = static_cast<int>(joints_.names.size());
-  const BvhPose bvh = forwardKinematics(motion_, frame);
+  BvhPose bvh = forwardKinematics(motion_, frame);
+  for (Eigen::Matrix3d& G : bvh.rotations) G = axes_ * G * axes_.transpose();
   // Global rotations of the template's joints, relative to its rest pose.
   std::vector<Eigen::Matrix3d> R(nj);
   for (int j = 0; j < nj; ++j) {

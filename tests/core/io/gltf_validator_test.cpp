@@ -161,6 +161,94 @@ TEST(GltfValidator, DressedTemplateWithUvsEyesAndMorphTargetsIsValid) {
   expectValid({plain, morph}, dir);
 }
 
+/// A skin of three joints along the limb (x axis): weights fall off with the distance to each, so
+/// most vertices have two or three influences; the first vertex gets nine, two of them dropped.
+panoman::GlbSkin limbSkin(const Points& V) {
+  panoman::GlbSkin skin;
+  skin.jointNames = {"root", "middle", "tip"};
+  skin.parents = {-1, 0, 1};
+  skin.restJoints.resize(3, 3);
+  skin.restJoints << -2, 0, 0, 0, 0, 0, 2, 0, 0;
+  std::vector<Eigen::Triplet<double>> w;
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    for (int j = 0; j < 3; ++j) {
+      const double d = std::abs(V(v, 0) - skin.restJoints(j, 0));
+      if (d < 2.5) w.emplace_back(static_cast<int>(v), j, 2.5 - d);
+    }
+  Eigen::SparseMatrix<double, Eigen::RowMajor> W(V.rows(), 3);
+  W.setFromTriplets(w.begin(), w.end());
+  skin.weights = W;
+  return skin;
+}
+
+TEST(GltfValidator, SkinnedMeshWithEightInfluencesAndAJointAnimationIsValid) {
+  const fs::path dir = scratch();
+  const TriMesh mesh = panoman::testmesh::limb(2);
+  GlbOptions options = twoTargets(mesh.V);
+  options.skin = limbSkin(mesh.V);
+  // Nine joints for one vertex: eight are kept (JOINTS_1 / WEIGHTS_1 written).
+  panoman::GlbSkin& skin = *options.skin;
+  for (int j = 3; j < 9; ++j) {
+    skin.jointNames.push_back("extra" + std::to_string(j));
+    skin.parents.push_back(2);
+  }
+  skin.restJoints.conservativeResize(9, 3);
+  for (int j = 3; j < 9; ++j) skin.restJoints.row(j) << 2 + j, 0.1 * j, 0;
+  Eigen::SparseMatrix<double, Eigen::RowMajor> W = skin.weights;
+  W.conservativeResize(W.rows(), 9);
+  for (int j = 0; j < 9; ++j) W.coeffRef(0, j) += 0.1 * (j + 1);
+  W.makeCompressed();
+  skin.weights = W;
+  panoman::GlbAnimation a;
+  a.times_s = {0, 0.5, 1};
+  a.jointRotations.resize(9);
+  for (double t : a.times_s)
+    a.jointRotations[1].push_back(
+        Eigen::Quaterniond(Eigen::AngleAxisd(2.5 * t, Eigen::Vector3d::UnitZ())));
+  a.morphWeights.resize(3, 2);
+  a.morphWeights << 0, 0, 0.5, 1, 1, 0;
+  a.rootTranslation = Points::Zero(3, 3);
+  a.rootTranslation.col(1) << 0, 0.1, 0.2;
+  options.animation = a;
+  const fs::path path = dir / "skinned.glb";
+  writeGlb(path.string(), mesh.V, mesh.F, options);
+  expectValid({path}, dir);
+  const json gltf = json::parse(panoman::testfiles::readFile(path).substr(
+      kJsonAt, uint32At(panoman::testfiles::readFile(path), 12)));
+  EXPECT_TRUE(gltf["meshes"][0]["primitives"][0]["attributes"].contains("JOINTS_1"));
+  EXPECT_EQ(gltf["skins"][0]["joints"].size(), 9u);
+  EXPECT_EQ(gltf["animations"][0]["channels"].size(), 3u) << "weights, one joint, translation";
+}
+
+TEST(GltfValidator, SparseMorphTargetsAndABodyAnimationAreValid) {
+  const fs::path dir = scratch();
+  const TriMesh mesh = panoman::testmesh::icosphere(3);
+  GlbOptions options;
+  // One target moves a few vertices (stored sparse), one none, one all (dense).
+  Points few = mesh.V, all = mesh.V * 1.05;
+  for (Eigen::Index v = 0; v < 10; ++v) few(v, 1) += 0.01;
+  options.morphTargets = {{"few", few}, {"none", mesh.V}, {"all", all}};
+  options.sparseTolerance_m = 0;
+  panoman::GlbAnimation a;
+  a.times_s = {0, 1.0 / 30, 2.0 / 30};
+  a.morphWeights = Eigen::MatrixXd::Identity(3, 3);
+  a.bodyRotation = {Eigen::Quaterniond::Identity(),
+                    Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY())),
+                    Eigen::Quaterniond(Eigen::AngleAxisd(-3.0, Eigen::Vector3d::UnitY()))};
+  options.animation = a;
+  const fs::path path = dir / "sparse.glb";
+  writeGlb(path.string(), mesh.V, mesh.F, options);
+  expectValid({path}, dir);
+  const std::string bytes = panoman::testfiles::readFile(path);
+  const json gltf = json::parse(bytes.substr(kJsonAt, uint32At(bytes, 12)));
+  const json& targets = gltf["meshes"][0]["primitives"][0]["targets"];
+  ASSERT_EQ(targets.size(), 3u);
+  const json& fewAccessor = gltf["accessors"][targets[0]["POSITION"].get<std::size_t>()];
+  ASSERT_TRUE(fewAccessor.contains("sparse")) << fewAccessor;
+  EXPECT_EQ(fewAccessor["sparse"]["count"], 10);
+  EXPECT_FALSE(gltf["accessors"][targets[2]["POSITION"].get<std::size_t>()].contains("sparse"));
+}
+
 // --- Broken files: the validator must find errors
 
 TEST(GltfValidator, BrokenFilesGiveErrors) {

@@ -1,0 +1,285 @@
+#include "app/export_commands.h"
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <sstream>
+
+#include "app/model_commands.h"
+#include "core/base/error.h"
+#include "core/geometry/topology.h"
+#include "core/io/atomic_file.h"
+#include "core/io/bvh.h"
+#include "core/io/gltf_io.h"
+#include "core/io/template_mesh.h"
+#include "core/model/model.h"
+#include "core/model/model_eval.h"
+#include "core/model/shape_semantic.h"
+#include "core/rig/eyes.h"
+#include "core/rig/skeleton.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/animation.h"
+#include "core/solve/frame_poser.h"
+#include "core/solve/rig_export.h"
+
+namespace panoman::app {
+namespace {
+
+/// The shape of --shape or --alpha (at most one of them), 10 entries.
+Eigen::VectorXd shapeAlpha(const PanoManModel& model, const std::string& shape,
+                           const std::string& alpha) {
+  if (!shape.empty() && !alpha.empty())
+    throw Error("--shape and --alpha both set the shape: give one of them");
+  Eigen::VectorXd a = Eigen::VectorXd::Zero(kModelShapeComponents);
+  if (!shape.empty()) return alphaFromSemantic(model, parseSemanticShape(shape, "--shape")).alpha;
+  std::stringstream ss(alpha);
+  int i = 0;
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (i >= kModelShapeComponents)
+      throw Error("--alpha: more than the model's " + std::to_string(kModelShapeComponents) +
+                  " shape components");
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || item.empty() || !std::isfinite(value))
+      throw Error("--alpha: '" + item + "' is not a number");
+    a[i++] = value;
+  }
+  return a;
+}
+
+/// Throws unless the folder `path` would be written in exists (before any work is done).
+void checkWritablePath(const std::string& path) {
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir))
+    throw Error(path + ": cannot be written, folder " + dir.string() + " does not exist");
+}
+
+}  // namespace
+
+CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args) {
+  auto* cmd = app.add_subcommand(
+      "export-rig",
+      "A skinned avatar (.glb): skeleton, artist skin weights, UVs, eyes, components "
+      "and pose correctives as morph targets");
+  cmd->add_option("MODEL", args.model, "Model file (.npz); default the built-in model");
+  cmd->add_option("--out", args.out, "Output avatar (.glb)")->required();
+  cmd->add_option("--shape", args.shape,
+                  "Shape by gender=0..1,age=YEARS,muscle=0..1,weight=0..1,height=CM");
+  cmd->add_option("--alpha", args.alpha, "Shape coefficients a0,a1,... in place of --shape");
+  cmd->add_option("--components", args.components,
+                  "Components as morph targets: GROUP.KIND.INDEX,... (body.ra.3) or all")
+      ->delimiter(',');
+  cmd->add_option("--correctives", args.correctives,
+                  "Pose correctives at this many sampled poses (morph targets)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--seed", args.seed, "Seed of the correctives' poses (1)");
+  return cmd;
+}
+
+void runExportRig(const ExportRigArgs& args) {
+  const std::string path = modelPathOrBuiltin(args.model);
+  const PanoManModel model = loadModel(path);
+  const Eigen::VectorXd alpha = shapeAlpha(model, args.shape, args.alpha);
+  const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
+  if (rig.mesh.V.rows() != model.numVertices() || rig.skeleton.names != model.jointNames)
+    throw Error(path +
+                ": the model is not on the template's mesh and skeleton, which the artist "
+                "skin weights belong to");
+  RigExportOptions o;
+  o.components = args.components;
+  o.correctives = args.correctives;
+  o.seed = args.seed;
+  const FramePoser poser = makeFramePoser(model, alpha, rig);
+  const RiggedAvatar avatar = makeRiggedAvatar(model, alpha, rig.skin.weights, o, poser.mesh);
+
+  GlbOptions glb;
+  glb.morphTargets = avatar.morphTargets;
+  glb.skin = avatar.skin;
+  glb.bodyExtrasJson = avatar.extrasJson;
+  const std::optional<BodyDressing> d = loadBodyDressing(
+      defaultAssetsDir(), model.faces, model.shapeMean, model.jointRegressor, model.jointNames);
+  if (d) {
+    glb.uv = d->uv;
+    GlbPart eyes = eyePart(*d, avatar.rest);
+    const int eyeL = rig.skeleton.index("eye_l"), eyeR = rig.skeleton.index("eye_r");
+    for (int side : d->eyes.side) eyes.skinJoint.push_back(side == 0 ? eyeL : eyeR);
+    glb.parts.push_back(std::move(eyes));
+  }
+  writeGlb(args.out, avatar.rest, avatar.F, glb);
+  std::printf("%s: %d vertices, %d joints, %zu morph targets\n", args.out.c_str(),
+              model.numVertices(), model.numJoints(), avatar.morphTargets.size());
+}
+
+}  // namespace panoman::app
+
+namespace panoman::app {
+namespace {
+
+/// The elbow's twist (degrees) in a local rotation: the angle about the forearm of its
+/// swing-twist split (twist about `axis`, the rest forearm direction).
+double twistDegrees(const Eigen::Matrix3d& local, const Eigen::Vector3d& axis) {
+  const Eigen::Quaterniond q(local);
+  const Eigen::Vector3d v(q.x(), q.y(), q.z());
+  const Eigen::Vector3d p = v.dot(axis) * axis;
+  Eigen::Quaterniond twist(q.w(), p.x(), p.y(), p.z());
+  if (twist.norm() < 1e-12) return 180;
+  twist.normalize();
+  return std::abs(2 *
+                  std::atan2(Eigen::Vector3d(twist.x(), twist.y(), twist.z()).norm(), twist.w())) *
+         180 / std::numbers::pi;
+}
+
+}  // namespace
+
+CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
+  auto* cmd = app.add_subcommand(
+      "animate", "A BVH clip as a glTF animation of PanoMan's meshes (morph targets, .glb)");
+  cmd->add_option("MODEL", args.model, "Model file (.npz); default the built-in model");
+  cmd->add_option("--clip", args.clip, "Motion clip (.bvh): CMU or MakeHuman joint names")
+      ->required();
+  cmd->add_option("--out", args.out, "Output animation (.glb)")->required();
+  cmd->add_option("--shape", args.shape,
+                  "Shape by gender=0..1,age=YEARS,muscle=0..1,weight=0..1,height=CM");
+  cmd->add_option("--alpha", args.alpha, "Shape coefficients a0,a1,... in place of --shape");
+  cmd->add_option("--frames", args.frames, "Clip frames A:B (B excluded); default all");
+  cmd->add_option("--fps", args.fps, "Frames per second of the output; default the clip's")
+      ->check(CLI::Range(0.001, 1000.0));
+  cmd->add_option("--tolerance-mm", args.toleranceMm,
+                  "Leave out of a frame what moves less than this (mm); 0 keeps everything")
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_flag("--no-root-motion", args.noRootMotion,
+                "Keep the root in place (drop the clip's root rotation and travel)");
+  cmd->add_option("--report", args.report,
+                  "Also write the figures as JSON: time, bytes, folds, joint error, twist");
+  return cmd;
+}
+
+void runAnimate(const AnimateArgs& args) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::string path = modelPathOrBuiltin(args.model);
+  const PanoManModel model = loadModel(path);
+  const Eigen::VectorXd alpha = shapeAlpha(model, args.shape, args.alpha);
+  ClipOptions co;
+  if (!args.frames.empty()) parseFrameRange(args.frames, "--frames", co);
+  co.fps = args.fps;
+  co.rootMotion = !args.noRootMotion;
+  BvhReadOptions bo;
+  bo.keepRowsBeyondFrameCount = true;
+  const BvhMotion motion = readBvh(args.clip, bo);
+  checkWritablePath(args.out);
+  if (!args.report.empty()) checkWritablePath(args.report);
+
+  const Points rest = modelRestShape(model, alpha);
+  const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * rest};
+  const Clip clip = retargetClip(motion, joints, args.clip, co);
+  const int nk = static_cast<int>(clip.poses.size());
+  const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
+  const FramePoser poser = makeFramePoser(model, alpha, rig);
+  std::printf("%s: %d frames at %g fps from %s frames %g..%g\n", args.out.c_str(), nk, clip.fps,
+              args.clip.c_str(), clip.sourceFrame.front(), clip.sourceFrame.back());
+  std::fflush(stdout);
+
+  const Topology topo(model.faces, model.numVertices(), path);
+  const int pelvis = 0;
+  const Skeleton skeleton{model.jointNames, model.jointParents,
+                          Eigen::SparseMatrix<double, Eigen::RowMajor>(model.jointRegressor)};
+  const int elbowL = skeleton.index("elbow_l"), elbowR = skeleton.index("elbow_r");
+  const int wristL = skeleton.index("wrist_l"), wristR = skeleton.index("wrist_r");
+  std::vector<Points> frames;
+  frames.reserve(static_cast<std::size_t>(nk));
+  int folds = 0, foldedFrames = 0, rigFoldedFrames = 0;
+  const SkinningRig identityRig = rigForIdentity(rig, rest, joints.rest);
+  double jointMean = 0, jointWorstFrame = 0, twistMax = 0, twistRatio = 1, twistRatioAt = 0;
+  for (int k = 0; k < nk; ++k) {
+    const SkeletonPose& pose = clip.poses[static_cast<std::size_t>(k)];
+    Points mesh = poser(pose);
+    // With the root joint where it is at rest: the root's motion is the node's.
+    const Points J = regressJoints(skeleton, mesh);
+    mesh.rowwise() += joints.rest.row(pelvis) - J.row(pelvis);
+    const Points Jm = regressJoints(skeleton, mesh), Jp = posedJoints(joints, pose);
+    const double err = (Jm - Jp).rowwise().norm().mean();
+    jointMean += err / nk;
+    jointWorstFrame = std::max(jointWorstFrame, err);
+    const int f = foldedEdges(topo, rest, mesh);
+    folds += f;
+    foldedFrames += f > 0 ? 1 : 0;
+    // The same measure on the rig's own skinning at the pose: whether the pose itself folds.
+    rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
+    for (const auto& [elbow, wrist] : {std::pair{elbowL, wristL}, std::pair{elbowR, wristR}}) {
+      const Eigen::Vector3d axis =
+          (joints.rest.row(wrist) - joints.rest.row(elbow)).transpose().normalized();
+      const double twist = twistDegrees(pose.local[static_cast<std::size_t>(elbow)], axis);
+      if (twist > 30) {
+        const double ratio = forearmAreaRatio(rest, mesh, model.faces, Jm.row(elbow).transpose(),
+                                              Jm.row(wrist).transpose());
+        if (ratio < twistRatio) {
+          twistRatio = ratio;
+          twistRatioAt = twist;
+        }
+      }
+      twistMax = std::max(twistMax, twist);
+    }
+    frames.push_back(std::move(mesh));
+    if ((k + 1) % std::max(1, nk / 10) == 0 || k + 1 == nk) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::printf("frame %d/%d  %.1f s\n", k + 1, nk, s);
+      std::fflush(stdout);
+    }
+  }
+
+  AnimationStats stats;
+  GlbOptions glb = animationGlb(rest, frames, clip, joints.rest.row(pelvis).transpose(),
+                                args.toleranceMm / 1000, &stats);
+  const std::optional<BodyDressing> d = loadBodyDressing(
+      defaultAssetsDir(), model.faces, model.shapeMean, model.jointRegressor, model.jointNames);
+  if (d) glb.uv = d->uv;
+  writeGlb(args.out, rest, model.faces, glb);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const auto bytes = static_cast<double>(std::filesystem::file_size(args.out));
+  std::printf(
+      "%d frames in %.1f s (%.2f frames/s), %.0f bytes (%.0f per frame, %.0f %% of the "
+      "vertices stored per frame, within %.3f mm)\n",
+      nk, seconds, nk / seconds, bytes, bytes / nk, 100 * stats.movedFraction,
+      1000 * stats.maxError_m);
+  std::printf(
+      "folds: %d edges in %d of %d frames (the rig's skinning at the same poses: %d "
+      "frames); joints %.2f mm mean from the retargeted "
+      "skeleton (worst frame %.2f mm); forearm twist up to %.0f deg, cross-section kept "
+      "%.3f (at %.0f deg)\n",
+      folds, foldedFrames, nk, rigFoldedFrames, 1000 * jointMean, 1000 * jointWorstFrame, twistMax,
+      twistRatio, twistRatioAt);
+  if (!args.report.empty()) {
+    const nlohmann::json j = {{"frames", nk},
+                              {"fps", clip.fps},
+                              {"seconds", seconds},
+                              {"frames_per_second", nk / seconds},
+                              {"bytes", bytes},
+                              {"bytes_per_frame", bytes / nk},
+                              {"stored_vertex_fraction", stats.movedFraction},
+                              {"max_stored_error_mm", 1000 * stats.maxError_m},
+                              {"folded_edges", folds},
+                              {"folded_frames", foldedFrames},
+                              {"rig_skinning_folded_frames", rigFoldedFrames},
+                              {"joint_mean_mm", 1000 * jointMean},
+                              {"joint_worst_frame_mm", 1000 * jointWorstFrame},
+                              {"twist_max_deg", twistMax},
+                              {"twist_area_ratio", twistRatio},
+                              {"twist_area_ratio_at_deg", twistRatioAt},
+                              {"poser", poser.name}};
+    writeFileAtomically(args.report, j.dump(2) + "\n");
+  }
+}
+
+}  // namespace panoman::app

@@ -1,0 +1,50 @@
+#pragma once
+// Retargeted motion the body can take without folding its skin. A clip recorded on another body
+// puts our limbs where its own went: a CMU actor's arms hang straight down beside a torso
+// narrower than the template's (whose rest arms are an A-pose), so the upper arm sinks into the
+// side of the chest and the armpit's skin folds over; a deep knee or hip bend and the toes do
+// the same. Measured on 01_03.bvh (docs/measurements.md), nearly every frame of a walk folds
+// under the rig's own skinning before any model is involved.
+//
+// So each frame is toned where it folds, as the training data's poses are (core/rig/
+// plausible_pose.h): the joints that carry a folded edge (skin weight >= 0.1 on one of its two
+// triangles' vertices), and their parents, give up a share of their swing until the rig's
+// skinning of the frame has no folded edge (an edge whose two triangles face apart, normals with
+// a negative dot product, where they did not at rest). Then, per joint, the tone is the smallest
+// over a window of neighbouring frames, so a toned joint eases in and out instead of jumping.
+
+#include <vector>
+
+#include "core/geometry/mesh.h"
+#include "core/geometry/topology.h"
+#include "core/rig/plausible_pose.h"
+#include "core/rig/skinning.h"
+
+namespace panoman {
+
+/// Edges whose two triangles face apart (normals with a negative dot product) in `pose` but not
+/// at `rest`: a fold. Boundary edges never count.
+std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose);
+
+struct FoldFreeOptions {
+  double step = 0.15;    ///< share of the remaining swing each failed check takes away
+  int maxAttempts = 30;  ///< per frame; after it the frame keeps what it has reached
+  int window = 3;        ///< frames each side over which a joint's tone is the smallest
+};
+
+struct FoldFreeReport {
+  int frames = 0;
+  int toned = 0;             ///< frames with some joint toned
+  int stillFolded = 0;       ///< frames whose skinning still folds after the smoothing
+  double meanSwingKept = 1;  ///< mean over toned (frame, joint) pairs of the swing kept
+  double minSwingKept = 1;
+  double jointShiftMeanMm = 0;  ///< mean over frames and joints of how far toning moved a joint
+};
+
+/// Tones `poses` (in place) as described at the top, with `skin` (the identity's rig) and
+/// `rest` its rest shape.
+FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& topo,
+                            const Points& rest, const SkinningRig& skin,
+                            const FoldFreeOptions& options = {});
+
+}  // namespace panoman

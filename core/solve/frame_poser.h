@@ -1,0 +1,30 @@
+#pragma once
+// The frame posing the motion export and the rig's correctives use: a skeleton pose to PanoMan's
+// mesh of one identity. A small interface, so that retargeting, resampling and the glTF writer
+// do not depend on how a frame is posed.
+
+#include <Eigen/Core>
+#include <string>
+
+#include "core/model/model.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/rig_export.h"
+
+namespace panoman {
+
+struct FramePoser {
+  std::string name;  ///< what poses the frames, for reports
+  PoseMesher mesh;   ///< #V by 3 mesh of the identity at a pose
+  Points operator()(const SkeletonPose& pose) const { return mesh(pose); }
+};
+
+/// PanoMan's mesh of shape `alpha` at a pose, posed by joints.
+///   rig  the template rig (its artist weights)
+FramePoser makeFramePoser(const PanoManModel& model, const Eigen::VectorXd& alpha,
+                          const TemplateRig& rig);
+
+/// The rig's own skinning (dual quaternions with twist distribution, core/rig/skinning.h) of
+/// `rest`: a stand-in for tests of what takes a poser.
+FramePoser skinningPoser(const SkinningRig& rig, const Points& rest);
+
+}  // namespace panoman

@@ -1,0 +1,164 @@
+// End-to-end: `panoman export-rig` on the shared --quick model — the Khronos glTF-Validator finds
+// no error and no warning, the file reads back as the identity's rest shape with the skin and
+// the morph targets asked for, and Blender's own importer (scripts/blender-check.sh) finds the
+// armature, UVs and shape keys and poses the arm; bad input is rejected with one line.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/io/gltf_io.h"
+#include "core/model/model.h"
+#include "tests/support/files.h"
+#include "tests/support/process.h"
+#include "tests/support/quick_model.h"
+
+using namespace panoman;
+namespace fs = std::filesystem;
+using testproc::shellQuoted;
+
+namespace {
+
+fs::path scratch() { return testfiles::freshScratch("export_cli"); }
+
+testproc::Result runCli(const std::string& args, const fs::path& dir) {
+  static int n = 0;
+  return testproc::run(shellQuoted(PANOMAN_CLI) + " " + args, dir / ("proc" + std::to_string(n++)));
+}
+
+void expectBadInput(const testproc::Result& r, const std::vector<std::string>& parts) {
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  for (const auto& p : parts) EXPECT_NE(r.err.find(p), std::string::npos) << p << " in " << r.err;
+}
+
+/// The JSON chunk of a .glb.
+nlohmann::json glbJson(const fs::path& file) {
+  const std::string bytes = testfiles::readFile(file);
+  std::uint32_t length = 0;
+  if (bytes.size() < 20) return {};
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return nlohmann::json::parse(bytes.substr(20, length));
+}
+
+/// The validator's report of one file (errors, warnings and the messages).
+nlohmann::json validate(const fs::path& file, const fs::path& dir) {
+  const auto r =
+      testproc::run(shellQuoted(PANOMAN_NODE) + " " + shellQuoted(PANOMAN_GLTF_VALIDATOR) + " " +
+                        shellQuoted(file.string()),
+                    dir / ("validator-" + file.filename().string()));
+  const auto j = nlohmann::json::parse(r.out, nullptr, false);
+  EXPECT_TRUE(j.is_object()) << r.out << r.err;
+  return j;
+}
+
+bool haveBlender() { return testproc::runCommand("command -v blender >/dev/null 2>&1") == 0; }
+
+/// scripts/blender-check.sh on FILE as KIND: its exit code and report.
+std::pair<int, nlohmann::json> blenderCheck(const fs::path& file, const std::string& kind,
+                                            const fs::path& dir) {
+  const auto r = testproc::run(
+      shellQuoted(PANOMAN_BLENDER_CHECK) + " " + shellQuoted(file.string()) + " " + kind,
+      dir / ("blender-" + file.filename().string()));
+  return {r.exitCode, nlohmann::json::parse(r.out, nullptr, false)};
+}
+
+}  // namespace
+
+TEST(ExportCli, RiggedAvatarIsValidReadsBackAndImportsInBlender) {
+  const std::string model = testmodel::sharedQuickModel();
+  const fs::path dir = scratch(), out = dir / "avatar.glb";
+  const auto r = runCli("export-rig " + shellQuoted(model) + " --alpha 0.5,-1 --components " +
+                            "body.ra.0,hand.rl.1 --out " + shellQuoted(out.string()),
+                        dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+
+  const nlohmann::json report = validate(out, dir);
+  EXPECT_EQ(report.value("errors", -1), 0) << report.dump();
+  EXPECT_EQ(report.value("warnings", -1), 0) << report.dump();
+
+  // The body welds back to the identity's rest shape (float32 rounding), with the targets asked
+  // for.
+  const PanoManModel m = loadModel(model);
+  Eigen::VectorXd alpha = Eigen::VectorXd::Zero(kModelShapeComponents);
+  alpha[0] = 0.5;
+  alpha[1] = -1;
+  const Points rest = modelRestShape(m, alpha);
+  const GlbMesh g = readGlb(out.string());
+  const TriMesh welded = weldByTemplateVertex(g, out.string());
+  ASSERT_EQ(welded.V.rows(), rest.rows());
+  EXPECT_LT((welded.V - rest).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_EQ(welded.F, m.faces);
+  EXPECT_EQ(g.targetNames, (std::vector<std::string>{"body.ra.0", "hand.rl.1"}));
+  ASSERT_EQ(g.targets.size(), 2u);
+  EXPECT_GT((g.targets[0] - g.V).cwiseAbs().maxCoeff(), 1e-4) << "the component moves the body";
+
+  // One skin of the model's joints, bound to the body and the eyes; the joints are nodes named
+  // after them whose rest offsets add up to the regressed rest joints.
+  const nlohmann::json j = glbJson(out);
+  ASSERT_EQ(j.at("skins").size(), 1u);
+  const auto& joints = j["skins"][0].at("joints");
+  ASSERT_EQ(joints.size(), m.jointNames.size());
+  const Points restJoints = m.jointRegressor * rest;
+  std::vector<Eigen::Vector3d> at(joints.size());
+  for (std::size_t k = 0; k < joints.size(); ++k) {
+    const auto& node = j["nodes"][joints[k].get<int>()];
+    EXPECT_EQ(node.at("name"), m.jointNames[k]);
+    const auto& t = node.at("translation");
+    const int p = m.jointParents[k];
+    at[k] = Eigen::Vector3d(t[0], t[1], t[2]) +
+            (p < 0 ? Eigen::Vector3d::Zero() : at[static_cast<std::size_t>(p)]);
+    EXPECT_LT((at[k] - restJoints.row(static_cast<Eigen::Index>(k)).transpose()).norm(), 1e-6)
+        << m.jointNames[k];
+  }
+  int skinned = 0;
+  for (const auto& node : j["nodes"]) skinned += node.contains("skin") ? 1 : 0;
+  EXPECT_EQ(skinned, 2) << "the body and the eyes";
+  const auto& attributes = j["meshes"][0]["primitives"][0]["attributes"];
+  EXPECT_TRUE(attributes.contains("JOINTS_0") && attributes.contains("WEIGHTS_0"));
+  EXPECT_TRUE(attributes.contains("TEXCOORD_0"));
+
+  if (!haveBlender()) GTEST_SKIP() << "blender is not installed: the Blender import is not checked";
+  const auto [code, blender] = blenderCheck(out, "rig", dir);
+  EXPECT_EQ(code, 0) << blender.dump();
+  ASSERT_TRUE(blender.is_object());
+  EXPECT_TRUE(blender.value("ok", false)) << blender.dump();
+  EXPECT_GE(blender.value("checks", nlohmann::json::array()).size(), 9u) << blender.dump();
+}
+
+TEST(ExportCli, BlenderCheckFailsOnAFileThatLacksWhatItClaims) {
+  // A plain body is not a rig: the check must say so rather than pass.
+  if (!haveBlender()) GTEST_SKIP() << "blender is not installed: the Blender check is not run";
+  const fs::path dir = scratch(), out = dir / "plain.glb";
+  Points V(4, 3);
+  V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  Triangles F(4, 3);
+  F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  writeGlb(out.string(), V, F);
+  const auto [code, report] = blenderCheck(out, "rig", dir);
+  EXPECT_EQ(code, 1) << report.dump();
+  ASSERT_TRUE(report.is_object()) << "a report even when a check fails";
+  EXPECT_FALSE(report.value("ok", true)) << report.dump();
+  EXPECT_FALSE(report.value("failures", nlohmann::json::array()).empty()) << report.dump();
+}
+
+TEST(ExportCli, ExportRigRejectsBadInputWithOneLine) {
+  const std::string model = testmodel::sharedQuickModel();
+  const fs::path dir = scratch(), out = dir / "bad.glb";
+  const std::string base =
+      "export-rig " + shellQuoted(model) + " --out " + shellQuoted(out.string());
+  expectBadInput(runCli(base + " --components body.xx.0", dir), {"--components", "xx"});
+  expectBadInput(runCli(base + " --components body.ra.9999", dir),
+                 {"--components", "out of range"});
+  expectBadInput(runCli(base + " --alpha 1 --shape gender=0", dir), {"--shape", "--alpha"});
+  expectBadInput(runCli(base + " --alpha 1,x", dir), {"--alpha", "'x'"});
+  expectBadInput(runCli("export-rig " + shellQuoted((dir / "none.npz").string()) + " --out " +
+                            shellQuoted(out.string()),
+                        dir),
+                 {"none.npz"});
+  EXPECT_FALSE(fs::exists(out)) << "nothing is written on bad input";
+}

@@ -1,0 +1,193 @@
+// The motion export's parts: retargeting and resampling a clip (CMU and MakeHuman's Z-up BVHs),
+// the cumulative morph-target animation and its error bound, the fold measure, the rig export's
+// skinning and influence limit.
+#include "core/solve/animation.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "core/base/error.h"
+#include "core/geometry/topology.h"
+#include "core/io/bvh.h"
+#include "core/io/template_mesh.h"
+#include "core/rig/retarget.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/rig_export.h"
+#include "tests/support/files.h"
+#include "tests/support/test_meshes.h"
+
+using namespace panoman;
+
+namespace {
+
+const TemplateRig& rig() {
+  static const TemplateRig r = buildTemplateRig(kTemplatePath, PANOMAN_ASSETS_DIR);
+  return r;
+}
+
+const std::string kCmuClip = "/usr/share/assimp/models/BVH/01_01.bvh";
+
+}  // namespace
+
+TEST(Animation, ResamplingKeepsTheClipsFramesAtItsOwnRateAndThinsThemOut) {
+  const BvhMotion motion = readBvh(kCmuClip);
+  ClipOptions o;
+  o.first = 10;
+  o.end = 130;
+  const Clip own = retargetClip(motion, rig().skin.joints, kCmuClip, o);
+  ASSERT_EQ(own.poses.size(), 120u);
+  const Retargeter r(motion, rig().skin.joints, retargetMapFor(motion, kCmuClip), kCmuClip);
+  for (int k : {0, 57, 119}) {
+    const SkeletonPose p = r.pose(10 + k);
+    for (std::size_t j = 0; j < p.local.size(); ++j)
+      EXPECT_LT((own.poses[static_cast<std::size_t>(k)].local[j] - p.local[j]).norm(), 1e-9)
+          << k << " " << j;
+  }
+  o.fps = 1 / motion.frameTime_s / 4;  // a quarter of the rate: every fourth frame
+  const Clip quarter = retargetClip(motion, rig().skin.joints, kCmuClip, o);
+  ASSERT_EQ(quarter.poses.size(), 30u);  // frames 10, 14, ..., 126
+  EXPECT_NEAR(quarter.sourceFrame.back(), 126, 1e-9);
+  EXPECT_NEAR(quarter.fps, o.fps, 1e-12);
+  for (std::size_t j = 0; j < quarter.poses[5].local.size(); ++j)
+    EXPECT_LT((quarter.poses[5].local[j] - own.poses[20].local[j]).norm(), 1e-9);
+  // Half-way between two frames: each rotation between theirs.
+  o.fps = 1 / motion.frameTime_s * 2;
+  const Clip twice = retargetClip(motion, rig().skin.joints, kCmuClip, o);
+  EXPECT_EQ(twice.poses.size(), 239u);
+  for (std::size_t j = 0; j < twice.poses[1].local.size(); ++j) {
+    const Eigen::AngleAxisd ab(own.poses[0].local[j].transpose() * own.poses[1].local[j]);
+    const Eigen::AngleAxisd am(own.poses[0].local[j].transpose() * twice.poses[1].local[j]);
+    EXPECT_NEAR(am.angle(), ab.angle() / 2, 1e-6) << j;
+  }
+  // The root travels from where it starts, in metres of our body's stride.
+  EXPECT_EQ(own.rootTravel.row(0).norm(), 0);
+  EXPECT_GT(own.rootTravel.rowwise().norm().maxCoeff(), 0.05);
+  EXPECT_LT(own.rootTravel.rowwise().norm().maxCoeff(), 5);
+}
+
+TEST(Animation, RejectsFrameRangesOutsideTheClipAndBadText) {
+  const BvhMotion motion = readBvh(kCmuClip);
+  ClipOptions o;
+  o.first = 5;
+  o.end = motion.frameCount() + 1;
+  EXPECT_THROW(retargetClip(motion, rig().skin.joints, kCmuClip, o), Error);
+  o.end = 5;
+  EXPECT_THROW(retargetClip(motion, rig().skin.joints, kCmuClip, o), Error);
+  o.end = 10;
+  o.fps = -1;
+  EXPECT_THROW(retargetClip(motion, rig().skin.joints, kCmuClip, o), Error);
+  for (const char* bad : {"", "5", "a:b", "10:5", "3:3", "-1:4", "1:2:3"}) {
+    ClipOptions p;
+    EXPECT_THROW(parseFrameRange(bad, "--frames", p), Error) << bad;
+  }
+  ClipOptions p;
+  parseFrameRange("0:600", "--frames", p);
+  EXPECT_EQ(p.first, 0);
+  EXPECT_EQ(p.end, 600);
+  parseFrameRange("7:", "--frames", p);
+  EXPECT_EQ(p.first, 7);
+  EXPECT_EQ(p.end, -1);
+}
+
+TEST(Animation, MakeHumansZUpTPoseRetargetsToLevelArmsOnTheRightSides) {
+  const std::string clip = std::string(PANOMAN_ASSETS_DIR) + "/makehuman/poses/tpose.bvh";
+  const BvhMotion motion = readBvh(clip);
+  const Joints& joints = rig().skin.joints;
+  const Clip c = retargetClip(motion, joints, clip, {});
+  ASSERT_EQ(c.poses.size(), 1u);
+  const Points P = posedJoints(joints, c.poses[0]);
+  const auto at = [&](const char* name) {
+    return Eigen::Vector3d(P.row(rig().skeleton.index(name)).transpose());
+  };
+  // A T-pose: the forearms level (the template's A-pose arms hang), the left one at +x.
+  for (const auto& [shoulder, wrist, sign] :
+       {std::tuple{"shoulder_l", "wrist_l", 1.0}, std::tuple{"shoulder_r", "wrist_r", -1.0}}) {
+    const Eigen::Vector3d arm = (at(wrist) - at(shoulder)).normalized();
+    EXPECT_GT(sign * arm.x(), 0.95) << shoulder << " " << arm.transpose();
+  }
+  // The legs still point down, the head up: the Z-up axes were turned to Y-up.
+  EXPECT_LT((at("ankle_l") - at("hip_l")).normalized().y(), -0.95);
+  EXPECT_GT((at("head") - at("neck")).normalized().y(), 0.9);
+}
+
+TEST(Animation, CumulativeTargetsRebuildEveryFrameWithinTheTolerance) {
+  const TriMesh mesh = testmesh::icosphere(3);
+  Clip clip;
+  clip.fps = 30;
+  std::vector<Points> frames;
+  for (int k = 0; k < 12; ++k) {
+    // A bulge that grows, moving a cap of the sphere only, and a slow drift of everything.
+    Points V = mesh.V;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (V(v, 1) > 0.7) V.row(v) *= 1 + 0.01 * k;
+    V.col(0).array() += 2e-5 * k;
+    frames.push_back(V);
+    clip.poses.emplace_back();
+    clip.sourceFrame.push_back(k);
+    clip.rootRotation.push_back(Eigen::Matrix3d::Identity());
+  }
+  clip.rootTravel = Points::Zero(12, 3);
+  for (double tolerance : {0.0, 1e-4}) {
+    AnimationStats stats;
+    const GlbOptions o =
+        animationGlb(mesh.V, frames, clip, Eigen::Vector3d::Zero(), tolerance, &stats);
+    ASSERT_EQ(o.morphTargets.size(), 12u);
+    ASSERT_TRUE(o.animation.has_value());
+    const GlbAnimation& a = *o.animation;
+    ASSERT_EQ(a.times_s.size(), 12u);
+    EXPECT_NEAR(a.times_s[11], 11.0 / 30, 1e-12);
+    EXPECT_TRUE(a.bodyRotation.empty()) << "no root motion, no node channels";
+    for (int k = 0; k < 12; ++k) {
+      // Frame k = rest + the targets weighted by key k.
+      Points V = mesh.V;
+      for (int t = 0; t < 12; ++t)
+        V += a.morphWeights(k, t) * (o.morphTargets[static_cast<std::size_t>(t)].second - mesh.V);
+      const double err = (V - frames[static_cast<std::size_t>(k)]).rowwise().norm().maxCoeff();
+      EXPECT_LE(err, tolerance * std::sqrt(3.0) + 1e-12) << k;
+      EXPECT_LE(err, stats.maxError_m + 1e-12);
+    }
+    if (tolerance > 0)
+      EXPECT_LT(stats.movedFraction, 0.5) << "the drift alone is left out";
+    else
+      EXPECT_GT(stats.movedFraction, 0.99);
+    const auto extras = nlohmann::json::parse(o.bodyExtrasJson);
+    EXPECT_EQ(extras.at("fps"), 30);
+    EXPECT_EQ(extras.at("sourceFrames").size(), 12u);
+  }
+}
+
+TEST(Animation, FoldedEdgesCountsOnlyEdgesThatFoldAwayFromRest) {
+  const TriMesh mesh = testmesh::icosphere(2);
+  const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), "sphere");
+  EXPECT_EQ(foldedEdges(topo, mesh.V, mesh.V), 0);
+  EXPECT_EQ(foldedEdges(topo, mesh.V, Points(mesh.V * 2.5)), 0) << "a scaled sphere does not fold";
+  Points dented = mesh.V;
+  dented.row(0) *= -0.2;  // one vertex pushed through the centre: its fan folds over
+  EXPECT_GT(foldedEdges(topo, mesh.V, dented), 0);
+}
+
+TEST(RigExport, GltfSkinningIsTheRestAtRestAndRigidUnderARootMotion) {
+  const TemplateRig& r = rig();
+  const auto W = limitInfluences(r.skin.weights, 8);
+  for (Eigen::Index v = 0; v < W.rows(); v += 97) {
+    EXPECT_LE(W.row(v).nonZeros(), 8);
+    EXPECT_NEAR(W.row(v).sum(), 1.0, 1e-12);
+  }
+  SkeletonPose pose;
+  pose.local.assign(r.skin.joints.names.size(), Eigen::Matrix3d::Identity());
+  EXPECT_LT((gltfSkin(r.skin.joints, W, r.mesh.V, pose) - r.mesh.V).cwiseAbs().maxCoeff(), 1e-12);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  pose.local[0] = R;
+  pose.rootTranslation = Eigen::Vector3d(0.1, -0.2, 0.3);
+  const Eigen::Vector3d c = r.skin.joints.rest.row(0).transpose();
+  const Points expected = ((r.mesh.V.rowwise() - c.transpose()) * R.transpose()).rowwise() +
+                          (c + pose.rootTranslation).transpose();
+  EXPECT_LT((gltfSkin(r.skin.joints, W, r.mesh.V, pose) - expected).cwiseAbs().maxCoeff(), 1e-9);
+  // A vertex without a weight is refused.
+  Eigen::SparseMatrix<double, Eigen::RowMajor> empty(3, 2);
+  EXPECT_THROW(limitInfluences(empty, 8), Error);
+}
