@@ -22,8 +22,11 @@
 #include "core/geometry/rla.h"
 #include "core/io/atomic_file.h"
 #include "core/io/dataset.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/mesh_io.h"
 #include "core/io/template_mesh.h"
+#include "core/model/face_eval.h"
+#include "core/model/face_labels.h"
 #include "core/model/model.h"
 #include "core/model/model_eval.h"
 #include "core/model/shape_semantic.h"
@@ -121,9 +124,20 @@ void runBuildModel(const BuildModelArgs& a) {
   if (!a.thetaMlpHidden.empty()) options.thetaMlpHidden = a.thetaMlpHidden;
   if (a.thetaMlpEpochs >= 0) options.thetaMlpEpochs = a.thetaMlpEpochs;
   if (a.thetaMlpMirror >= 0) options.thetaMlpMirror = a.thetaMlpMirror != 0;
-  if (!a.mlpFrom.empty() && !a.thetaMlpFrom.empty())
-    throw Error("--mlp-from and --theta-mlp-from: give one of them (retrain one MLP at a time)");
-  const std::string& from = a.mlpFrom.empty() ? a.thetaMlpFrom : a.mlpFrom;
+  if (a.faceSupportBelowNeck < 1e9) options.faceSupportBelowNeck_m = a.faceSupportBelowNeck;
+  if (!a.faceSupport.empty()) {
+    if (a.faceSupport.size() != 2 ||
+        !(a.faceSupport[0] > 0 && a.faceSupport[1] >= a.faceSupport[0]))
+      throw Error("--face-support: give MIN,MAX radii in metres, 0 < MIN <= MAX (e.g. 0.01,0.12)");
+    options.groups[kGroupFace].minSupport_m = a.faceSupport[0];
+    options.groups[kGroupFace].maxSupport_m = a.faceSupport[1];
+  }
+  if (int(!a.mlpFrom.empty()) + int(!a.thetaMlpFrom.empty()) + int(!a.faceFrom.empty()) > 1)
+    throw Error(
+        "--mlp-from, --theta-mlp-from and --face-from: give one of them (retrain one part "
+        "at a time)");
+  const std::string& from =
+      !a.faceFrom.empty() ? a.faceFrom : (a.mlpFrom.empty() ? a.thetaMlpFrom : a.mlpFrom);
   if (!a.thetaMlpFrom.empty() && a.dataDir.empty())
     throw Error("--theta-mlp-from: give the dataset to train on with --data DIR");
   std::optional<PanoManModel> base;
@@ -142,6 +156,9 @@ void runBuildModel(const BuildModelArgs& a) {
     so.quick = a.quick;
     so.seed = a.seed;
     so.threads = a.threads;
+    so.holdOutUnits = a.holdOutUnits;
+    so.faceRigShare = a.faceRigShare;
+    so.faceOnly = !a.faceFrom.empty();
     checkSynthInputs(rig, so);
     if (!a.keepData) cleanup.dir = so.outDir;
     so.progress = std::ref(bar);
@@ -158,7 +175,9 @@ void runBuildModel(const BuildModelArgs& a) {
   PanoManModel model;
   if (base) {
     model = std::move(*base);
-    if (!a.thetaMlpFrom.empty())
+    if (!a.faceFrom.empty())
+      retrainFace(model, data, topo, skeleton, options, &report);
+    else if (!a.thetaMlpFrom.empty())
       retrainThetaMlp(model, data, topo, options, &report);
     else
       retrainCorrection(model, data, topo, options, &report);
@@ -253,6 +272,18 @@ void runPose(const PoseArgs& a) {
                   std::to_string(count) + " components (0.." + std::to_string(count - 1) + ")");
     p.beta[k][g][static_cast<Eigen::Index>(index)] = parseNumber(b.substr(eq + 1), "--beta '" + b + "' value");
   }
+  if (!a.facePresets.empty()) {
+    const Topology topo(model.faces, model.numVertices(), path);
+    const std::vector<BetaPreset> presets =
+        faceExpressionPresets(model, topo, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"));
+    for (const std::string& item : a.facePresets) {
+      const auto eq = item.find('=');
+      const double strength = eq == std::string::npos ? 1.0
+                                                      : parseNumber(item.substr(eq + 1),
+                                                                    "--face-preset '" + item + "'");
+      applyBetaPreset(model, findBetaPreset(presets, item.substr(0, eq)), strength, p);
+    }
+  }
   if (!a.report.empty()) {  // before the mesh is written, so a bad --report leaves no mesh
     const std::filesystem::path dir = std::filesystem::path(a.report).parent_path();
     if (!dir.empty() && !std::filesystem::is_directory(dir))
@@ -329,6 +360,9 @@ void runEval(const EvalArgs& a) {
   jo.progress = std::ref(bar);
   const JointPosingReport jp = evaluateJointPosing(model, rig, jo);
   j.update(toJson(jp));
+  const RealExpressionReport faces = evaluateRealExpressions(
+      model, rig, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"), a.holdOutUnits, a.quick);
+  j.update(toJson(faces));
   j["model"] = path;
   j["solver"] = solverName(a.solver);
   if (a.json) {
@@ -354,6 +388,13 @@ void runEval(const EvalArgs& a) {
         "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "
         "%.2f mm mean\n",
         jp.draft.jointMeanMm, jp.draft.jointMaxMm, jp.draft.vertexMeanMm);
+      "real expressions (MakeHuman's units, mm on the moved vertices): given %.3f (%.0f %% "
+      "of %.3f), pose units %.3f (%.0f %%)",
+      faces.given.meanMm, 100 * faces.given.relative, faces.given.displacementMm,
+      faces.poses.meanMm, 100 * faces.poses.relative);
+  if (!faces.heldOutNames.empty())
+    std::printf(", held out %.3f (%.0f %%)", faces.heldOut.meanMm, 100 * faces.heldOut.relative);
+  std::printf("; face locality %.3f mm (%s)\n", faces.localityMaxMm, faces.localityWorst.c_str());
   std::printf("non-zeros per edge %.2f; %.1f s\n", r.nonzerosPerEdge, r.seconds);
 }
 

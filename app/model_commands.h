@@ -32,6 +32,11 @@ struct BuildModelArgs {
   int thetaMlpEpochs = -1;          ///< -1: the default
   std::vector<int> thetaMlpHidden;  ///< two widths; empty: the default; a 0: no theta MLP
   int thetaMlpMirror = -1;          ///< 0 / 1: train without / with mirrored samples; -1: default
+  std::string faceFrom;             ///< retrain only the face components of this model
+  std::vector<std::string> holdOutUnits;  ///< face units the synthesis leaves out
+  double faceRigShare = 0;                ///< share of face samples from the synthetic rig
+  double faceSupportBelowNeck = 1e9;      ///< >= 1e9: the default
+  std::vector<double> faceSupport;        ///< face support radii min,max (m); empty: default
 };
 void runBuildModel(const BuildModelArgs& args);
 
@@ -44,6 +49,7 @@ struct PoseArgs {
   std::string alpha;               ///< "a0,a1,..."
   std::string shape;               ///< "gender=..,age=..,muscle=..,weight=..,height=.." (cm)
   std::vector<std::string> betas;  ///< "GROUP.KIND.INDEX=VALUE"
+  std::vector<std::string> facePresets;  ///< "NAME" or "NAME=STRENGTH" (core/model/face_labels.h)
   std::string out;
   std::string report;  ///< JSON with height_cm, weight_kg and alpha of the body; empty: none
   std::string templatePath;         ///< the template (for the rig when posing by joints)
@@ -60,6 +66,7 @@ struct EvalArgs {
   std::uint64_t seed = 7;
   int threads = 2;
   Solver solver = Solver::Own;  ///< of the robust beta fits
+  std::vector<std::string> holdOutUnits;  ///< face units reported apart
 };
 void runEval(const EvalArgs& args);
 

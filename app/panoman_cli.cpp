@@ -18,6 +18,7 @@
 #include "app/bench_drag.h"
 #include "app/curve_command.h"
 #include "app/export_commands.h"
+#include "app/expressions_command.h"
 #include "app/fit_command.h"
 #include "app/makehuman_command.h"
 #include "app/model_commands.h"
@@ -380,6 +381,15 @@ int main(int argc, char** argv) {
   synth->add_option("--bvh-dir", synthOptions.bvhDir,
                     "Folder with 01_01.bvh and Boxing_Toes.bvh (assimp-testmodels)");
   synth->add_option("--template", templatePath, "Template file (.zae or .dae)");
+  synth
+      ->add_option("--hold-out-units", synthOptions.holdOutUnits,
+                   "Face units the face subset never shows (with their left / right partners), "
+                   "e.g. mouth-open,JawDrop")
+      ->delimiter(',');
+  synth
+      ->add_option("--face-rig-share", synthOptions.faceRigShare,
+                   "Share of face samples from the synthetic face rig (0)")
+      ->check(CLI::Range(0.0, 1.0));
 
   auto* build = app.add_subcommand(
       "build-model", "Synthesise data (or read --data) and train a model; default the built-in one");
@@ -429,6 +439,24 @@ int main(int argc, char** argv) {
       ->add_option("--theta-mlp-mirror", buildArgs.thetaMlpMirror,
                    "1: also train the theta MLP on mirrored samples, 0: not")
       ->check(CLI::Range(0, 1));
+  build->add_option("--face-from", buildArgs.faceFrom,
+                    "Keep this model's shape, body and hand components and MLP; retrain only its "
+                    "face components (on a face-only synthesis, or --data); drops its theta MLP");
+  build
+      ->add_option("--hold-out-units", buildArgs.holdOutUnits,
+                   "Face units the training never sees (with their left / right partners), e.g. "
+                   "mouth-open,JawDrop; eval --hold-out-units reports them apart")
+      ->delimiter(',');
+  build
+      ->add_option("--face-rig-share", buildArgs.faceRigShare,
+                   "Share of face samples from the synthetic face rig (0)")
+      ->check(CLI::Range(0.0, 1.0));
+  build
+      ->add_option("--face-support", buildArgs.faceSupport,
+                   "Face components' adaptive support radii MIN,MAX in metres (0.01,0.12)")
+      ->delimiter(',');
+  build->add_option("--face-support-below-neck", buildArgs.faceSupportBelowNeck,
+                    "Face components end this far (m) below the neck joint (0.045; <0: no limit)");
   build->add_option("--seed", buildArgs.seed, "Random seed")->check(CLI::NonNegativeNumber);
   build->add_option("--threads", buildArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
   build->add_option("--template", templatePath, "Template file (.zae or .dae)");
@@ -441,6 +469,9 @@ int main(int argc, char** argv) {
                    "Shape by gender=0..1,age=YEARS,muscle=0..1,weight=0..1,height=CM (any of "
                    "them), in place of --alpha");
   pose->add_option("--beta", poseArgs.betas, "GROUP.KIND.INDEX=VALUE, e.g. body.ra.3=0.8");
+  pose->add_option("--face-preset", poseArgs.facePresets,
+                   "A one-click expression NAME or NAME=STRENGTH (smile, smile-left, jaw-open, "
+                   "blink-right, brows-up, ...); repeatable");
   pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply, .off, .stl or .glb)")
       ->required();
   pose->add_option("--joint", poseArgs.joints,
@@ -461,6 +492,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   eval->add_option("--threads", evalArgs.threads, "Worker threads")->check(CLI::Range(1, 64));
   eval->add_option("--template", templatePath, "Template file (.zae or .dae)");
+  eval->add_option("--hold-out-units", evalArgs.holdOutUnits,
+                   "Face units to report apart (real_expression_held_out_*), with partners")
+      ->delimiter(',');
 
   auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
   bool json = false;
@@ -502,6 +536,8 @@ int main(int argc, char** argv) {
   auto* exportRig = app::addExportRigCommand(app, exportRigArgs);
   app::AnimateArgs animateArgs;
   auto* animate = app::addAnimateCommand(app, animateArgs);
+  app::ExpressionsArgs expressionsArgs;
+  auto* expressions = app::addExpressionsCommand(app, expressionsArgs);
 
   try {
     app.parse(argc, argv);
@@ -547,6 +583,7 @@ int main(int argc, char** argv) {
     if (*shapes) app::runShapes(shapesArgs);
     if (*exportRig) app::runExportRig(exportRigArgs);
     if (*animate) app::runAnimate(animateArgs);
+    if (*expressions) app::runExpressions(expressionsArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

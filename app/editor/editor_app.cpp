@@ -10,6 +10,7 @@
 #include "app/editor/session_file.h"
 #include "core/base/error.h"
 #include "core/io/gltf_io.h"
+#include "core/io/makehuman_assets.h"
 #include "core/io/mesh_io.h"
 #include "core/rig/template_rig.h"
 #include "render/picking.h"
@@ -119,6 +120,23 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
     return;
   }
   s.modelError.clear();
+  for (auto& l : s.faceLabels) l.clear();
+  s.facePresets.clear();
+  if (s.model->numVertices() == kMhBodyVertexCount) {
+    // Labels and presets come from MakeHuman's face units; without them the ids stand alone.
+    try {
+      const MakeHumanAssets mh = loadMakeHumanAssets(defaultAssetsDir() + "/makehuman");
+      const Topology topo(s.model->faces, s.model->numVertices(), path);
+      for (const FaceComponentLabel& l :
+           labelFaceComponents(*s.model, topo, faceUnitTargets(s.model->shapeMean, mh))) {
+        const int k = l.id.find(".rl.") != std::string::npos ? kKindRl : kKindRa;
+        s.faceLabels[k].push_back(l.label);
+      }
+      s.facePresets = faceExpressionPresets(*s.model, topo, mh);
+    } catch (const std::exception& e) {
+      s.status = std::string("face labels unavailable: ") + e.what();
+    }
+  }
   s.doc = neutralDoc(*s.model);
   s.history.reset(s.doc);
   // alpha = 0 and neutral beta give the template (issue 4's invariant): the first frame shows
@@ -301,6 +319,25 @@ void resetParams(EditorState& s, const std::string& which) {
       for (int k = 0; k < kModelKinds; ++k) s.doc.params.beta[k][g] = neutral.beta[k][g];
   if (which == "all") s.doc.handles.clear();
   s.activeHandle = -1;
+  changed(s);
+  commit(s);
+}
+
+std::string componentLabel(const EditorState& s, const ComponentRef& c) {
+  std::string n = componentName(c);
+  if (c.group == kGroupFace && c.index < static_cast<int>(s.faceLabels[c.kind].size()))
+    n += " " + s.faceLabels[c.kind][static_cast<std::size_t>(c.index)];
+  return n;
+}
+
+void applyFacePreset(EditorState& s, int index, double strength) {
+  if (!s.model) return;
+  if (index < 0 || index >= static_cast<int>(s.facePresets.size()))
+    throw Error("face preset " + std::to_string(index) + ": no such preset");
+  const ModelParams neutral = neutralParams(*s.model);
+  for (int k = 0; k < kModelKinds; ++k)
+    s.doc.params.beta[k][kGroupFace] = neutral.beta[k][kGroupFace];
+  applyBetaPreset(*s.model, s.facePresets[static_cast<std::size_t>(index)], strength, s.doc.params);
   changed(s);
   commit(s);
 }

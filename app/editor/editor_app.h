@@ -13,6 +13,7 @@
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
 #include "core/io/mesh_image.h"
+#include "core/model/face_labels.h"
 #include "core/model/model.h"
 #include "core/model/shape_semantic.h"
 #include "core/rig/eyes.h"
@@ -92,6 +93,13 @@ struct EditorState {
   VertexColours colours;
   bool coloursDirty = false;
 
+  // Named expression controls (core/model/face_labels.h), for a model of the template: each face
+  // component's label (faceLabels[kind][index], shown beside its id) and the one-click presets.
+  std::vector<std::string> faceLabels[kModelKinds];
+  std::vector<BetaPreset> facePresets;
+  int facePreset = 0;
+  double facePresetStrength = 1.0;
+
   // Handles.
   int activeHandle = -1;       ///< selected / dragged handle (index into doc.handles)
   bool draggingHandle = false;
@@ -162,6 +170,11 @@ void syncSemantic(EditorState& s);
 /// Sets alpha from s.semantic (alphaFromSemantic) and marks the document changed.
 void applySemantic(EditorState& s);
 void resetParams(EditorState& s, const std::string& which);  ///< all, shape, body, face, hand
+/// The label of a component beside its id: "body.rl.3" or "face.ra.3 JawDrop".
+std::string componentLabel(const EditorState& s, const ComponentRef& c);
+/// Sets the face betas to the neutral plus s.facePresets[index] at `strength` (one undo step).
+/// Throws Error when there is no such preset.
+void applyFacePreset(EditorState& s, int index, double strength);
 void randomShape(EditorState& s, std::uint64_t seed);
 
 void frameAll(EditorState& s);

@@ -101,11 +101,35 @@ void posePanel(EditorState& s) {
   for (int g = 0; g < kModelGroups; ++g) {
     if (!ImGui::BeginTabItem(kModelGroupNames[g])) continue;
     if (ImGui::Button("Reset group")) resetParams(s, kModelGroupNames[g]);
+    if (g == kGroupFace && !s.facePresets.empty()) {
+      // One-click expressions: a preset's face betas at the strength, in place of the face's.
+      const std::string current =
+          s.facePresets[static_cast<std::size_t>(std::clamp(
+                            s.facePreset, 0, static_cast<int>(s.facePresets.size()) - 1))]
+              .name;
+      ImGui::SetNextItemWidth(150.0f);
+      if (ImGui::BeginCombo("##preset", current.c_str())) {
+        for (int p = 0; p < static_cast<int>(s.facePresets.size()); ++p)
+          if (ImGui::Selectable(s.facePresets[static_cast<std::size_t>(p)].name.c_str(),
+                                p == s.facePreset))
+            s.facePreset = p;
+        ImGui::EndCombo();
+      }
+      ImGui::SameLine();
+      float strength = static_cast<float>(s.facePresetStrength);
+      ImGui::SetNextItemWidth(90.0f);
+      if (ImGui::SliderFloat("##strength", &strength, 0.0f, 1.5f, "%.2f"))
+        s.facePresetStrength = strength;
+      ImGui::SameLine();
+      if (ImGui::Button("Apply")) applyFacePreset(s, s.facePreset, s.facePresetStrength);
+    }
     ImGui::BeginChild("sliders", ImVec2(0, 260), true);
     for (int k = 0; k < kModelKinds; ++k) {
       const int K = s.model->numComponents(k, g);
       for (int i = 0; i < K; ++i) {
-        const std::string label = std::string(kModelKindNames[k]) + " " + std::to_string(i);
+        std::string label = std::string(kModelKindNames[k]) + " " + std::to_string(i);
+        if (g == kGroupFace && i < static_cast<int>(s.faceLabels[k].size()))
+          label += "  " + s.faceLabels[k][static_cast<std::size_t>(i)];
         if (!s.filter.empty() && label.find(s.filter) == std::string::npos) continue;
         if (parameterSlider(s, label.c_str(), s.doc.params.beta[k][g][i], kBetaRange,
                             neutral.beta[k][g][i]))
@@ -158,7 +182,7 @@ void inspectorPanel(EditorState& s) {
   ImGui::SameLine();
   if (ImGui::ArrowButton("next", ImGuiDir_Right)) c.index = std::min(K - 1, c.index + 1);
   ImGui::SameLine();
-  ImGui::Text("%s", componentName(c).c_str());
+  ImGui::Text("%s", componentLabel(s, c).c_str());
   if (K > 0) {
     const ComponentMap m = s.coloured == c ? s.coloursMap : componentMap(*s.model, c);
     ImGui::Text("non-zeros %d of %d edges, support %d vertices", m.nonzeros,

@@ -24,6 +24,7 @@
 #include "core/model/shape_pca.h"
 #include "core/rig/face_landmarks.h"
 #include "core/rig/face_rig.h"
+#include "core/rig/face_units.h"
 #include "core/rig/mh_body.h"
 #include "core/rig/plausible_pose.h"
 #include "core/rig/pose_sampler.h"
@@ -171,6 +172,32 @@ BvhReadOptions clipReadOptions() {
   return ro;
 }
 
+/// The face units a synthesis may show: per expression unit type and per pose unit, whether it
+/// is held out (SynthOptions::holdOutUnits, with partners). Throws Error on an unknown name.
+struct FaceUnitUse {
+  std::vector<char> typeHeld, poseHeld;
+};
+
+FaceUnitUse faceUnitUse(const std::vector<std::string>& holdOut) {
+  const auto& types = expressionUnitTypes();
+  const auto& poses = facePoseUnitNames();
+  FaceUnitUse u{std::vector<char>(types.size(), 0), std::vector<char>(poses.size(), 0)};
+  for (const std::string& name : holdOut) {
+    bool known = false;
+    for (const std::string& n : {name, mirroredFaceUnitName(name)}) {
+      for (std::size_t t = 0; t < types.size(); ++t)
+        if (types[t] == n) u.typeHeld[t] = 1, known = true;
+      for (std::size_t t = 0; t < poses.size(); ++t)
+        if (poses[t] == n) u.poseHeld[t] = 1, known = true;
+    }
+    if (!known)
+      throw Error("--hold-out-units: unknown unit '" + name +
+                  "' (an expression unit type such as mouth-open or a face pose unit such as "
+                  "JawDrop)");
+  }
+  return u;
+}
+
 void makeOutputFolder(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -182,6 +209,9 @@ void makeOutputFolder(const std::string& dir) {
 }  // namespace
 
 void checkSynthInputs(const TemplateRig& rig, const SynthOptions& options) {
+  faceUnitUse(options.holdOutUnits);
+  if (!(options.faceRigShare >= 0 && options.faceRigShare <= 1))
+    throw Error("--face-rig-share: give a share in [0, 1]");
   makeOutputFolder(options.outDir);
   for (const char* clip : kClips) {
     const std::string path = options.bvhDir + "/" + clip;
@@ -192,7 +222,15 @@ void checkSynthInputs(const TemplateRig& rig, const SynthOptions& options) {
 
 SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& options) {
   const auto start = Clock::now();
-  const Sizes n = sizesFor(options.quick);
+  Sizes n = sizesFor(options.quick);
+  if (options.faceOnly) {  // the face identities are the population's first: the same people
+    n.identities = std::max(n.faceIds, 8);
+    n.body = n.hand = 12;
+    n.bodyIds = n.handIds = 8;
+    n.sampledPoses = 20;
+    n.mocapStride = 300;
+  }
+  const FaceUnitUse use = faceUnitUse(options.holdOutUnits);
   const int nv = static_cast<int>(rig.mesh.V.rows());
   const int nj = rig.skeleton.numJoints();
   const std::string assets = options.assetsDir.empty() ? defaultAssetsDir() : options.assetsDir;
@@ -271,8 +309,55 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   std::vector<FaceRig> faceRigs(n.faceIds);
   parallelFor(n.faceIds, options.threads, "face rigs", options.progress,
               [&](int i) { faceRigs[i] = buildFaceRig(rests[i], rig.mesh.F, landmarks); });
-  const std::vector<std::string>& expressions = expressionNames();
+  const std::vector<std::string>& rigExpressions = expressionNames();
+  const int nr = static_cast<int>(rigExpressions.size());
+  // The expression labels: the face rig's weights, then MakeHuman's units and pose units.
+  std::vector<std::string> expressions = rigExpressions;
+  for (const std::string& c : faceUnitColumnNames()) expressions.push_back(c);
   const int ne = static_cast<int>(expressions.size());
+
+  // MakeHuman's face units, posed about each face identity's own bones: the heads of its macro
+  // body's bones, moved with its head where local variation changed it.
+  const FaceUnits units(mh);
+  const std::vector<int> mirror = mirrorMap(rig.mesh.V);
+  const double neckRestY = rig.skin.joints.rest(rig.skeleton.index("neck"), 1);
+  std::vector<Points> faceHeads(n.faceIds);
+  parallelFor(n.faceIds, options.threads, "face bones", options.progress, [&](int i) {
+    const Points all = maker.macroVertices(params[i].macro);
+    Eigen::RowVector3d shift = Eigen::RowVector3d::Zero();
+    int count = 0;
+    for (int v = 0; v < nv; ++v)
+      if (rig.mesh.V(v, 1) > neckRestY) {
+        shift += rests[i].row(v) - all.row(v);
+        ++count;
+      }
+    Points heads = units.boneHeads(all);
+    heads.rowwise() += shift / std::max(count, 1);
+    faceHeads[i] = std::move(heads);
+  });
+  // Each unit alone at full strength first (the sculpts themselves, every set), then mixes.
+  std::vector<FaceMix> singles;
+  const int nt = static_cast<int>(expressionUnitTypes().size());
+  const int np = static_cast<int>(facePoseUnitNames().size());
+  for (int set = 0; set < static_cast<int>(expressionUnitSets().size()); ++set)
+    for (int t = 0; t < nt; ++t)
+      if (!use.typeHeld[static_cast<std::size_t>(t)]) {
+        FaceMix m{set, Eigen::VectorXd::Zero(nt), Eigen::VectorXd::Zero(np), false};
+        m.units[t] = 1.0;
+        singles.push_back(m);
+      }
+  for (int p = 0; p < np; ++p)
+    if (!use.poseHeld[static_cast<std::size_t>(p)]) {
+      FaceMix m{0, Eigen::VectorXd::Zero(nt), Eigen::VectorXd::Zero(np), false};
+      m.poseUnits[p] = 1.0;
+      singles.push_back(m);
+    }
+  std::vector<int> freeTypes, freePoses;
+  for (int t = 0; t < nt; ++t)
+    if (!use.typeHeld[static_cast<std::size_t>(t)]) freeTypes.push_back(t);
+  for (int p = 0; p < np; ++p)
+    if (!use.poseHeld[static_cast<std::size_t>(p)]) freePoses.push_back(p);
+  const int singleSamples = std::min<int>(static_cast<int>(singles.size()), n.face / 2);
 
   auto makeSubset = [&](const std::string& name, int count, int ids) {
     Subset s;
@@ -282,28 +367,6 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
     for (int i = 0; i < ids; ++i) s.identityRows.push_back(i);
     s.resize(count);
     return s;
-  };
-
-  // Every sample: a random identity of the subset and a draw; draws that fail the checks are
-  // redrawn, toned down from the third attempt on.
-  auto fill = [&](Subset& s, int ids, std::uint64_t purpose, const auto& draw) {
-    parallelFor(static_cast<int>(s.identity.size()), options.threads, s.name, options.progress,
-                [&](int i) {
-                  for (int attempt = 0;; ++attempt) {
-                    auto rng = streamRng(options.seed, purpose, i, attempt);
-                    const int id = std::uniform_int_distribution<int>(0, ids - 1)(rng);
-                    Eigen::MatrixXd theta = Eigen::MatrixXd::Zero(nj, 3);
-                    std::vector<double> expression(ne, 0.0);
-                    const Points V = draw(rng, id, attenuation(attempt), theta, expression);
-                    const Quality q = check(rig.topo, rests[id], V);
-                    if (!q.ok() && attempt < kMaxAttempts) continue;
-                    s.store(i, V, theta, expression);
-                    s.identity[i] = id;
-                    s.quality[i] = q;
-                    s.attempts[i] = attempt;
-                    return;
-                  }
-                });
   };
 
   // Posed samples: a random identity and one pose draw. A pose the identity's skin cannot take
@@ -338,15 +401,67 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
   });
 
   Subset face = makeSubset("face", n.face, n.faceIds);
-  fill(face, n.faceIds, 4,
-       [&](std::mt19937_64& rng, int id, double tone, Eigen::MatrixXd&, std::vector<double>& w) {
-         // One to three expressions at a time, at random strengths.
-         const int k = std::uniform_int_distribution<int>(1, 3)(rng);
-         for (int e = 0; e < k; ++e)
-           w[std::uniform_int_distribution<int>(0, ne - 1)(rng)] =
-               std::uniform_real_distribution<double>(0.3, 1.0)(rng) * tone;
-         return applyExpressions(faceRigs[id], rests[id], w);
-       });
+  auto faceDraw = [&](std::mt19937_64& rng, int sample, int id, double tone,
+                      std::vector<double>& w) -> Points {
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    if (sample >= singleSamples && unit(rng) < options.faceRigShare) {
+      // The synthetic rig: one to three of its expressions at random strengths.
+      std::vector<double> r(static_cast<std::size_t>(nr), 0.0);
+      const int k = std::uniform_int_distribution<int>(1, 3)(rng);
+      for (int e = 0; e < k; ++e)
+        r[static_cast<std::size_t>(std::uniform_int_distribution<int>(0, nr - 1)(rng))] =
+            std::uniform_real_distribution<double>(0.3, 1.0)(rng) * tone;
+      std::copy(r.begin(), r.end(), w.begin());
+      return applyExpressions(faceRigs[id], rests[id], r);
+    }
+    FaceMix mix;
+    if (sample < singleSamples) {
+      mix = singles[static_cast<std::size_t>(sample)];
+      mix.units *= tone;
+      mix.poseUnits *= tone;
+    } else {
+      // As MakeHuman's expression mixer: a few units and / or pose units at random strengths,
+      // mirrored half of the time (new data where a unit has no partner, or its partner differs).
+      mix.set = std::uniform_int_distribution<int>(
+          0, static_cast<int>(expressionUnitSets().size()) - 1)(rng);
+      mix.units = Eigen::VectorXd::Zero(nt);
+      mix.poseUnits = Eigen::VectorXd::Zero(np);
+      const int kind = std::uniform_int_distribution<int>(0, 2)(rng);  // units, pose units, both
+      std::uniform_real_distribution<double> strength(0.2, 1.0);
+      if (kind != 1 && !freeTypes.empty()) {
+        const int k = std::uniform_int_distribution<int>(1, 3)(rng);
+        for (int e = 0; e < k; ++e)
+          mix.units[freeTypes[std::uniform_int_distribution<std::size_t>(
+              0, freeTypes.size() - 1)(rng)]] = strength(rng) * tone;
+      }
+      if (kind != 0 && !freePoses.empty()) {
+        const int k = std::uniform_int_distribution<int>(1, 4)(rng);
+        for (int e = 0; e < k; ++e)
+          mix.poseUnits[freePoses[std::uniform_int_distribution<std::size_t>(
+              0, freePoses.size() - 1)(rng)]] = strength(rng) * tone;
+      }
+      mix.mirrored = unit(rng) < 0.5;
+    }
+    const std::vector<double> c = mix.columns();
+    std::copy(c.begin(), c.end(), w.begin() + nr);
+    return units.apply(mix, rests[id], faceHeads[static_cast<std::size_t>(id)], mirror);
+  };
+  parallelFor(static_cast<int>(face.identity.size()), options.threads, face.name, options.progress,
+              [&](int i) {
+                for (int attempt = 0;; ++attempt) {
+                  auto rng = streamRng(options.seed, 4, i, attempt);
+                  const int id = std::uniform_int_distribution<int>(0, n.faceIds - 1)(rng);
+                  std::vector<double> expression(static_cast<std::size_t>(ne), 0.0);
+                  const Points V = faceDraw(rng, i, id, attenuation(attempt), expression);
+                  const Quality q = check(rig.topo, rests[id], V);
+                  if (!q.ok() && attempt < kMaxAttempts) continue;
+                  face.store(i, V, Eigen::MatrixXd::Zero(nj, 3), expression);
+                  face.identity[i] = id;
+                  face.quality[i] = q;
+                  face.attempts[i] = attempt;
+                  return;
+                }
+              });
 
   Subset hand = makeSubset("hand", n.hand, n.handIds);
   fillPosed(hand, n.handIds, 5, [&](std::mt19937_64& rng, int id) {
@@ -457,6 +572,10 @@ SynthReport synthesiseDataset(const TemplateRig& rig, const SynthOptions& option
       {"joint_names", rig.skeleton.names},
       {"joint_parents", rig.skeleton.parents},
       {"expressions", expressions},
+      {"face_units",
+       {{"held_out", options.holdOutUnits},
+        {"rig_share", options.faceRigShare},
+        {"single_unit_samples", singleSamples}}},
       {"theta_columns", thetaNames},
       {"motion_capture",
        {{"clips", {"01_01.bvh", "Boxing_Toes.bvh"}},

@@ -32,6 +32,16 @@ struct SynthOptions {
   int threads = 2;
   std::string bvhDir = "/usr/share/assimp/models/BVH";
   std::string assetsDir;  ///< for the face landmarks; empty: defaultAssetsDir()
+  /// Face units (expression unit types or face pose units, core/rig/face_units.h) the face subset
+  /// never shows, each with its left / right partner: for validating on unit types the model has
+  /// not seen. Throws Error (checkSynthInputs) on an unknown name.
+  std::vector<std::string> holdOutUnits;
+  /// Share of the face samples made by the synthetic face rig (core/rig/face_rig.h) instead of
+  /// MakeHuman's units, in [0, 1].
+  double faceRigShare = 0.0;
+  /// Only the face subset at its full size; body and hand get a handful of samples (for
+  /// `build-model --face-from`, which retrains the face components only).
+  bool faceOnly = false;
   /// Called as work advances: stage name, items done, items in the stage.
   std::function<void(const std::string&, int, int)> progress;
 };

@@ -20,16 +20,17 @@
 #include "core/base/parallel.h"
 #include "core/geometry/reconstruct.h"
 #include "core/geometry/rla.h"
+#include "core/io/makehuman_assets.h"
 #include "core/model/beta_fit.h"
 #include "core/model/model_eval.h"
 #include "core/model/shape_pca.h"
 #include "core/model/shape_semantic.h"
-#include "core/io/makehuman_assets.h"
-#include "core/rig/template_rig.h"
 #include "core/model/sploc.h"
 #include "core/model/theta_mlp.h"
 #include "core/rig/face_rig.h"
+#include "core/rig/face_units.h"
 #include "core/rig/skeleton.h"
+#include "core/rig/template_rig.h"
 
 // Single-precision matrix product of the system BLAS (OpenBLAS on Debian, multithreaded), for
 // the MLP training and the residual PCA, whose products dominate the training time.
@@ -689,9 +690,16 @@ struct ThetaMirror {
 
 ThetaMirror thetaMirror(const PanoManModel& m) {
   ThetaMirror mirror;
-  if (m.thetaMlp.expressions != static_cast<int>(expressionNames().size())) return {};
-  for (int k = 0; k < m.thetaMlp.expressions; ++k)
-    mirror.expressions.push_back(mirrorExpression(k));
+  // The face rig's expressions, then (in datasets with MakeHuman's face units) the units' columns
+  // (faceUnitColumnNames()), each mirrored by name.
+  const int rigCount = static_cast<int>(expressionNames().size());
+  const std::vector<int> unitMirror = faceUnitColumnMirror();
+  if (m.thetaMlp.expressions != rigCount &&
+      m.thetaMlp.expressions != rigCount + static_cast<int>(unitMirror.size()))
+    return {};
+  for (int k = 0; k < rigCount; ++k) mirror.expressions.push_back(mirrorExpression(k));
+  if (m.thetaMlp.expressions > rigCount)
+    for (int c : unitMirror) mirror.expressions.push_back(rigCount + c);
   mirror.joints = mirrorJoints(m.jointNames);
   if (mirror.joints.empty()) return {};
   try {
@@ -891,6 +899,82 @@ void trainThetaMlp(PanoManModel& m, const Dataset& data, const Topology& topo,
   r.seconds = secondsSince(start);
 }
 
+/// Edges a face component may use (TrainOptions::faceSupportBelowNeck_m): both ends above the
+/// neck joint less that margin on the template; empty (no limit) when the margin is negative or
+/// the skeleton has no "neck".
+std::vector<char> faceSupportEdges(const Topology& topo, const Points& templateV,
+                                   const Skeleton& skeleton, const TrainOptions& o) {
+  if (o.faceSupportBelowNeck_m < 0) return {};
+  const auto it = std::find(skeleton.names.begin(), skeleton.names.end(), "neck");
+  if (it == skeleton.names.end() || skeleton.regressor.cols() != templateV.rows()) return {};
+  const Index neck = it - skeleton.names.begin();
+  const double y = (skeleton.regressor.row(neck) * templateV)(0, 1) - o.faceSupportBelowNeck_m;
+  const auto& E = topo.edges();
+  std::vector<char> keep(static_cast<std::size_t>(E.rows()), 0);
+  for (Index e = 0; e < E.rows(); ++e)
+    keep[static_cast<std::size_t>(e)] = templateV(E(e, 0), 1) > y && templateV(E(e, 1), 1) > y;
+  return keep;
+}
+
+/// The sparse localized components of group g (both kinds) of `s` into m.components, and their
+/// reports. `allowed` (per edge, empty: all) limits the components' supports: the data is
+/// zeroed outside it before the decomposition, and any entry outside is dropped after.
+void decomposeGroup(PanoManModel& m, const DatasetSubset& s, const Topology& topo,
+                    const EdgeGeodesicDistance& distance, const TrainOptions& o, int g,
+                    const std::vector<char>& allowed, TrainReport& rep) {
+  const auto& go = o.groups[static_cast<std::size_t>(g)];
+  const int nv = topo.numVertices();
+  const Index E = topo.numEdges();
+  MatrixXd X[kModelKinds];
+  {
+    const auto t = Clock::now();
+    subsetRla(s, topo, nv, o, X[kKindRl], X[kKindRa]);
+    rep.rlaSeconds += secondsSince(t);
+  }
+  for (int k = 0; k < kModelKinds; ++k) {
+    const std::string stage = std::string(kModelGroupNames[g]) + " " + kModelKindNames[k];
+    if (!allowed.empty())
+      for (Index e = 0; e < E; ++e)
+        if (!allowed[static_cast<std::size_t>(e)]) X[k].col(e).setZero();
+    const std::vector<int> rows = evenlySpaced(s.samples, go.maxFrames);
+    MatrixXd Xs(static_cast<Index>(rows.size()), E);
+    for (std::size_t r = 0; r < rows.size(); ++r) Xs.row(static_cast<Index>(r)) = X[k].row(rows[r]);
+    SplocOptions so = groupSplocOptions(o, g);
+    if (o.progress)
+      so.progress = [&](int it, double) { o.progress(stage, it + 1, o.splocIterations); };
+    if (o.progress) o.progress(stage, 0, o.splocIterations);
+    SplocResult res = computeSplocs(Xs, distance, so);
+    Xs.resize(0, 0);
+    if (!allowed.empty())
+      res.components.prune(
+          [&](Index row, Index, double) { return allowed[static_cast<std::size_t>(row)] != 0; });
+
+    const double norm = X[k].norm();
+    const MatrixXd W = splocWeights(res.components, X[k]);
+    MatrixXd& R = X[k];  // becomes the residual
+    subtractComponents(R, W, res.components);
+
+    DecompositionReport d;
+    d.group = kModelGroupNames[g];
+    d.kind = kModelKindNames[k];
+    d.samples = s.samples;
+    d.frames = static_cast<int>(rows.size());
+    d.components = go.components;
+    d.nonzeros = res.components.nonZeros();
+    d.seconds = res.seconds;
+    d.secondsPerIteration = res.secondsPerIteration;
+    d.iterations = o.splocIterations;
+    d.relativeResidual = norm > 0 ? R.norm() / norm : 0.0;
+    d.meanSupport_m = std::accumulate(res.support_m.begin(), res.support_m.end(), 0.0) /
+                      static_cast<double>(res.support_m.size());
+    rep.decompositions.push_back(d);
+
+    ModelComponents& mc = m.components[static_cast<std::size_t>(k)][static_cast<std::size_t>(g)];
+    mc.mean = VectorXd::Zero(E);
+    mc.comp = std::move(res.components);
+  }
+}
+
 }  // namespace
 
 TrainOptions quickTrainOptions() {
@@ -963,7 +1047,6 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
     throw Error(data.dir + ": the dataset, template and topology differ in vertex count");
   TrainReport rep;
   const int nv = topo.numVertices();
-  const Index E = topo.numEdges();
 
   PanoManModel m;
   m.faces = topo.faces();
@@ -993,53 +1076,10 @@ PanoManModel trainModel(const Dataset& data, const Topology& topo, const Points&
   }
 
   const EdgeGeodesicDistance distance(topo, templateV);
-  for (int g = 0; g < kModelGroups; ++g) {
-    const auto& go = o.groups[static_cast<std::size_t>(g)];
-    const DatasetSubset& s = data.subsets[static_cast<std::size_t>(g)];
-    MatrixXd X[kModelKinds];
-    {
-      const auto t = Clock::now();
-      subsetRla(s, topo, nv, o, X[kKindRl], X[kKindRa]);
-      rep.rlaSeconds += secondsSince(t);
-    }
-    for (int k = 0; k < kModelKinds; ++k) {
-      const std::string stage = std::string(kModelGroupNames[g]) + " " + kModelKindNames[k];
-      const std::vector<int> rows = evenlySpaced(s.samples, go.maxFrames);
-      MatrixXd Xs(static_cast<Index>(rows.size()), E);
-      for (std::size_t r = 0; r < rows.size(); ++r) Xs.row(static_cast<Index>(r)) = X[k].row(rows[r]);
-      SplocOptions so = groupSplocOptions(o, g);
-      if (o.progress)
-        so.progress = [&](int it, double) { o.progress(stage, it + 1, o.splocIterations); };
-      if (o.progress) o.progress(stage, 0, o.splocIterations);
-      SplocResult res = computeSplocs(Xs, distance, so);
-      Xs.resize(0, 0);
-
-      const double norm = X[k].norm();
-      const MatrixXd W = splocWeights(res.components, X[k]);
-      MatrixXd& R = X[k];  // becomes the residual
-      subtractComponents(R, W, res.components);
-
-      DecompositionReport d;
-      d.group = kModelGroupNames[g];
-      d.kind = kModelKindNames[k];
-      d.samples = s.samples;
-      d.frames = static_cast<int>(rows.size());
-      d.components = go.components;
-      d.nonzeros = res.components.nonZeros();
-      d.seconds = res.seconds;
-      d.secondsPerIteration = res.secondsPerIteration;
-      d.iterations = o.splocIterations;
-      d.relativeResidual = norm > 0 ? R.norm() / norm : 0.0;
-      d.meanSupport_m = std::accumulate(res.support_m.begin(), res.support_m.end(), 0.0) /
-                        static_cast<double>(res.support_m.size());
-      rep.decompositions.push_back(d);
-
-      ModelComponents& mc = m.components[static_cast<std::size_t>(k)][static_cast<std::size_t>(g)];
-      mc.mean = VectorXd::Zero(E);
-      mc.comp = std::move(res.components);
-
-    }
-  }
+  const std::vector<char> faceEdges = faceSupportEdges(topo, templateV, skeleton, o);
+  for (int g = 0; g < kModelGroups; ++g)
+    decomposeGroup(m, data.subsets[static_cast<std::size_t>(g)], topo, distance, o, g,
+                   g == kGroupFace ? faceEdges : std::vector<char>{}, rep);
 
   trainCorrection(m, topo, data.subsets[kGroupBody], mlpMirrorMap(templateV, o), o, rep.mlp);
 
@@ -1080,6 +1120,33 @@ void retrainCorrection(PanoManModel& m, const Dataset& data, const Topology& top
   TrainReport rep;
   trainCorrection(m, topo, data.subsets[kGroupBody], mlpMirrorMap(m.shapeMean, o), o, rep.mlp);
   setPosePrior(m, data);
+  m.date = isoDateNow();
+  rep.seconds = secondsSince(start);
+  if (report) *report = std::move(rep);
+}
+
+void retrainFace(PanoManModel& m, const Dataset& data, const Topology& topo,
+                 const Skeleton& skeleton, const TrainOptions& o, TrainReport* report) {
+  const auto start = Clock::now();
+  TrainOptions check = o;
+  check.groups[kGroupBody].components = check.groups[kGroupHand].components = 1;
+  check.mlpHidden = 0;
+  check.thetaMlpHidden.clear();
+  checkTrainable(data, check);
+  if (m.numVertices() != topo.numVertices() || m.numEdges() != topo.numEdges() ||
+      data.numVertices != m.numVertices())
+    throw Error(data.dir + ": the model's mesh differs from the dataset's topology");
+  TrainReport rep;
+  const EdgeGeodesicDistance distance(topo, m.shapeMean);
+  decomposeGroup(m, data.subsets[kGroupFace], topo, distance, o, kGroupFace,
+                 faceSupportEdges(topo, m.shapeMean, skeleton, o), rep);
+  if (m.betaNeutral)
+    for (int k = 0; k < kModelKinds; ++k)
+      (*m.betaNeutral)[static_cast<std::size_t>(k)][kGroupFace] =
+          VectorXd::Zero(m.numComponents(k, kGroupFace));
+  m.thetaMlp = ThetaMlp{};
+  rep.thetaMlp.note = "removed: the face components were retrained (build-model --face-from)";
+  m.trainingData += "; face components from " + data.dir;
   m.date = isoDateNow();
   rep.seconds = secondsSince(start);
   if (report) *report = std::move(rep);

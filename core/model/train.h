@@ -43,6 +43,10 @@ struct TrainOptions {
   std::array<GroupTrainOptions, kModelGroups> groups = {
       GroupTrainOptions{250, 0.05, 0.6, 1500}, GroupTrainOptions{100, 0.01, 0.12, 1500},
       GroupTrainOptions{50, 0.01, 0.08, 1500}};
+  /// The face components' supports end this far (m) below the template's neck joint: edges with
+  /// an end lower are never in a face component, so a face beta cannot bend the body (issue 18's
+  /// locality: the body more than 5 cm below the neck stays rigid). < 0: no limit.
+  double faceSupportBelowNeck_m = 0.045;
   int splocIterations = 10;
   double sparsity = 0.01;
   int mlpHidden = 1500;       ///< H; 0 trains no MLP
@@ -209,6 +213,15 @@ MetricHead metricHead(const Eigen::MatrixXf& pool,
 /// again. Throws Error as trainModel.
 void retrainCorrection(PanoManModel& model, const Dataset& data, const Topology& topo,
                        const TrainOptions& options, TrainReport* report = nullptr);
+
+/// Replaces the face components of `model` (both kinds) by ones decomposed from `data`'s face
+/// subset with `options` (the face group's count, radii, frames; faceSupportBelowNeck_m), the
+/// body and hand components, shape space and MLP correction staying: for face experiments
+/// without a full build. The theta -> beta MLP, whose face outputs no longer mean the same
+/// components, is removed. Throws Error as trainModel.
+void retrainFace(PanoManModel& model, const Dataset& data, const Topology& topo,
+                 const Skeleton& skeleton, const TrainOptions& options,
+                 TrainReport* report = nullptr);
 
 /// Replaces the theta -> beta MLP of `model` by one trained on every subset of `data` with
 /// `options` (everything else stays): the robust beta fit of each sample against the model's

@@ -111,7 +111,28 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                             " --report " + shellQuoted((dir / "no" / "r.json").string()),
                         dir),
                  {"r.json"});
+  expectBadInput(runCli("pose " + shellQuoted(model) + " --face-preset grin --out " +
+                            shellQuoted((dir / "x.glb").string()),
+                        dir),
+                 {"grin", "smile-left"});
   EXPECT_FALSE(fs::exists(dir / "x.glb"));
+  {
+    // A one-click expression moves the face and only the face (its betas are the face group's).
+    const fs::path open = dir / "jaw.obj", rest = dir / "rest.obj";
+    ASSERT_EQ(runCli("pose " + shellQuoted(model) +
+                         " --face-preset jaw-open=0.8 --face-preset "
+                         "blink-left --out " +
+                         shellQuoted(open.string()),
+                     dir)
+                  .exitCode,
+              0);
+    ASSERT_EQ(
+        runCli("pose " + shellQuoted(model) + " --out " + shellQuoted(rest.string()), dir).exitCode,
+        0);
+    const TriMesh a = readMesh(open.string()), b = readMesh(rest.string());
+    ASSERT_EQ(a.V.rows(), b.V.rows());
+    EXPECT_GT((a.V - b.V).rowwise().norm().maxCoeff(), 1e-4);
+  }
 
   // pose --joint: the elbow bent as asked (reported within its limits), a mesh written.
   const fs::path bent = dir / "bent.obj", bentReport = dir / "bent.json";
@@ -151,7 +172,11 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                           "joint_pose_vertex_mm",
                           "joint_pose_draft_joint_mm",
                           "joint_pose_draft_vertex_mm",
-                          "joint_pose_rest_joint_mm"}) {
+                          "joint_pose_rest_joint_mm",
+                          "real_expression_mean_mm",
+                          "real_expression_relative",
+                          "face_pose_unit_mean_mm",
+                          "face_locality_max_mm"}) {
     ASSERT_TRUE(e.contains(key)) << key;
     EXPECT_TRUE(std::isfinite(e.at(key).get<double>())) << key;
     EXPECT_GE(e.at(key).get<double>(), 0.0) << key;
@@ -163,6 +188,12 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
             e.at("real_shape_local_mean_mm_10").get<double>() + 1e-9);
   EXPECT_LT(e.at("twist150_area_ratio_lbs").get<double>(),
             e.at("twist150_area_ratio_rig").get<double>());
+  // Real faces: every sculpted unit of the quick evaluation's set, measured on moved vertices;
+  // the face components end above the neck, so no face beta moves the body below it (issue 18).
+  EXPECT_EQ(e.at("real_expressions").at("given").at("units").get<int>(), 24);
+  EXPECT_GT(e.at("real_expressions").at("given").at("displacement_mm").get<double>(), 0.0);
+  EXPECT_LT(e.at("face_locality_max_mm").get<double>(), 0.5);
+  EXPECT_FALSE(e.contains("real_expression_held_out_mean_mm"));
 
   // bench measures the model's evaluation.
   const auto b = runCli("bench --json --runs 2 --model " + shellQuoted(model), dir);

@@ -1,10 +1,13 @@
 // End-to-end: `panoman synth --quick` on the real template, checked independently with numpy.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/io/npz.h"
 #include "tests/support/process.h"
 
 namespace fs = std::filesystem;
@@ -81,9 +84,10 @@ TEST(Synth, QuickDatasetIsCompleteValidAndDeterministic) {
   ASSERT_EQ(rb.exitCode, 0) << rb.err;
   // Same seed: the same bytes, whatever the thread count (meta.json holds a timing, so compare
   // the arrays and images).
-  for (const char* f : {"shape/rest.npy", "shape/params.npy", "shape/slider_identities.npy",
-                        "body/vertices.npy", "body/theta.npy", "face/vertices.npy",
-                        "hand/vertices.npy", "hand/identity.npy", "body/contact_sheet.png"}) {
+  for (const char* f :
+       {"shape/rest.npy", "shape/params.npy", "shape/slider_identities.npy", "body/vertices.npy",
+        "body/theta.npy", "face/vertices.npy", "face/theta.npy", "hand/vertices.npy",
+        "hand/identity.npy", "body/contact_sheet.png"}) {
     ASSERT_TRUE(fs::exists(a / f)) << f;
     EXPECT_EQ(panoman::testproc::slurp(a / f), panoman::testproc::slurp(b / f)) << f;
   }
@@ -99,6 +103,41 @@ TEST(Synth, QuickDatasetIsCompleteValidAndDeterministic) {
                                                 shellQuoted((work / "T.obj").string()),
                                             work / "py");
   EXPECT_EQ(check.exitCode, 0) << check.out << check.err;
+}
+
+TEST(Synth, HeldOutFaceUnitsAndTheirPartnersNeverShow) {
+  const fs::path out = scratch("held"), work = scratch("held-work");
+  const auto r =
+      runCli("synth --quick --hold-out-units mouth-open,eyebrows-left-up,JawDrop --out " +
+                 shellQuoted(out.string()),
+             work);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto meta = nlohmann::json::parse(panoman::testproc::slurp(out / "meta.json"));
+  const auto names = meta.at("theta_columns").get<std::vector<std::string>>();
+  const panoman::NpyArray theta = panoman::readNpy((out / "face" / "theta.npy").string());
+  const std::vector<float> t = theta.asFloats();
+  ASSERT_EQ(theta.shape.size(), 2u);
+  const auto rows = static_cast<std::size_t>(theta.shape[0]),
+             cols = static_cast<std::size_t>(theta.shape[1]);
+  ASSERT_EQ(cols, names.size());
+  std::size_t shownUnits = 0;
+  for (std::size_t c = 0; c < cols; ++c) {
+    double used = 0;
+    for (std::size_t i = 0; i < rows; ++i) used += std::abs(t[i * cols + c]);
+    const std::string& n = names[c];
+    if (n == "expression.unit.mouth-open" || n == "expression.unit.eyebrows-left-up" ||
+        n == "expression.unit.eyebrows-right-up" || n == "expression.poseunit.JawDrop")
+      EXPECT_EQ(used, 0.0) << n;
+    else if (n.rfind("expression.unit.", 0) == 0 || n.rfind("expression.poseunit.", 0) == 0)
+      shownUnits += used > 0;
+  }
+  EXPECT_GT(shownUnits, 0u);
+  const auto bad = runCli(
+      "synth --quick --hold-out-units mouth-shut --out " + shellQuoted((work / "x").string()),
+      work / "p");
+  EXPECT_EQ(bad.exitCode, 2);
+  EXPECT_NE(bad.err.find("mouth-shut"), std::string::npos) << bad.err;
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
 }
 
 TEST(Synth, BadInputIsRejectedWithOneLine) {

@@ -2,7 +2,8 @@
 # top-level CMakeLists.txt instruments everything with ASan, UBSan and coverage; here only the
 # targets link libFuzzer's main.
 set(PANOMAN_FUZZ_TARGETS npz model obj ply off stl glb fit_targets session editor_script bvh
-  mh_target mh_targets_npz mh_base_mesh mh_skeleton mh_weights mh_modifiers mh_clothes)
+  mh_target mh_targets_npz mh_base_mesh mh_skeleton mh_weights mh_modifiers mh_clothes
+  face_poseunits)
 foreach(name IN LISTS PANOMAN_FUZZ_TARGETS)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_link_libraries(${name}_fuzz PRIVATE core)

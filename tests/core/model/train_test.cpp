@@ -193,6 +193,22 @@ TEST(Train, QuickModelKeepsTheInvariants) {
       EXPECT_EQ(m.numComponents(k, g), options.groups[static_cast<std::size_t>(g)].components);
   EXPECT_EQ(m.mlp.numHidden(), options.mlpHidden);
 
+  // Face components never reach an edge with an end more than faceSupportBelowNeck_m below the
+  // neck joint (issue 18: a face beta must not bend the body), yet every one has entries.
+  {
+    const double neck = rig.skin.joints.rest(rig.skeleton.index("neck"), 1);
+    const double lowest = neck - options.faceSupportBelowNeck_m;
+    for (int k = 0; k < kModelKinds; ++k) {
+      const auto& C = m.components[k][kGroupFace].comp;
+      for (int c = 0; c < C.cols(); ++c) {
+        EXPECT_GT(C.col(c).nonZeros(), 0) << k << " " << c;
+        for (Eigen::SparseMatrix<double>::InnerIterator it(C, c); it; ++it)
+          for (int end = 0; end < 2; ++end)
+            ASSERT_GT(rig.mesh.V(m.edges(it.row(), end), 1), lowest) << "face " << k << "." << c;
+      }
+    }
+  }
+
   // alpha = 0 with the neutral beta is the template (rest pose: RL = RA = 0, R(0) = 0).
   EXPECT_FALSE(m.betaNeutral.has_value());
   const Eigen::VectorXd zeros = Eigen::VectorXd::Zero(m.mlp.numInputs());
