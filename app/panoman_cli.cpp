@@ -453,7 +453,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   build
       ->add_option("--face-support", buildArgs.faceSupport,
-                   "Face components' adaptive support radii MIN,MAX in metres (0.01,0.12)")
+                   "Face components' adaptive support radii MIN,MAX in metres (0.01,0.25)")
       ->delimiter(',');
   build->add_option("--face-support-below-neck", buildArgs.faceSupportBelowNeck,
                     "Face components end this far (m) below the neck joint (0.045; <0: no limit)");

@@ -39,9 +39,11 @@ struct GroupTrainOptions {
 };
 
 struct TrainOptions {
-  /// groups[g] in ModelGroup order; the paper's counts are 250 / 100 / 50.
+  /// groups[g] in ModelGroup order; the paper's counts are 250 / 100 / 50. The face's supports
+  /// reach 25 cm: MakeHuman's jaw and mouth units move the whole lower face (with 12 cm the
+  /// held-out unit types came out at 3.09 mm, with 25 cm at 2.84 mm; docs/measurements.md).
   std::array<GroupTrainOptions, kModelGroups> groups = {
-      GroupTrainOptions{250, 0.05, 0.6, 1500}, GroupTrainOptions{100, 0.01, 0.12, 1500},
+      GroupTrainOptions{250, 0.05, 0.6, 1500}, GroupTrainOptions{100, 0.01, 0.25, 1500},
       GroupTrainOptions{50, 0.01, 0.08, 1500}};
   /// The face components' supports end this far (m) below the template's neck joint: edges with
   /// an end lower are never in a face component, so a face beta cannot bend the body (issue 18's
