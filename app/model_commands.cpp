@@ -19,10 +19,12 @@
 #include "app/progress.h"
 #include "core/base/error.h"
 #include "core/data/synth.h"
+#include "core/geometry/mesh_measure.h"
 #include "core/geometry/rla.h"
 #include "core/io/atomic_file.h"
 #include "core/io/dataset.h"
 #include "core/io/makehuman_assets.h"
+#include "core/io/mesh_image.h"
 #include "core/io/mesh_io.h"
 #include "core/io/template_mesh.h"
 #include "core/model/face_eval.h"
@@ -41,6 +43,8 @@
 #include "core/rig/template_rig.h"
 #include "core/solve/joint_pose.h"
 #include "core/solve/joint_pose_eval.h"
+#include "core/solve/pose_library.h"
+#include "core/solve/pose_mirror.h"
 
 namespace panoman::app {
 
@@ -230,9 +234,74 @@ void runBuildModel(const BuildModelArgs& a) {
   }
 }
 
+namespace {
+
+PoseLibrary poseLibrary(const TemplateRig& rig, const std::string& folder) {
+  PoseLibrary lib = builtinPoseLibrary(rig);
+  addUserPoses(lib, folder.empty() ? userPoseFolder() : folder);
+  return lib;
+}
+
+/// `panoman pose --list-presets [--check]`: the library, and with --check how many triangles
+/// each joint preset folds on the rig-posed body and on the model's (flippedTriangles against
+/// the rest), and how long applying it takes.
+void listPresets(const PanoManModel& model, const PoseArgs& a) {
+  const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
+  const PoseLibrary lib = poseLibrary(rig, a.library);
+  if (!a.checkPresets) {
+    for (const PosePreset& p : lib.presets)
+      std::printf("%-8s %s\n", p.category.c_str(), p.name.c_str());
+    return;
+  }
+  JointPoser poser(model, rig);
+  const Topology& topo = rig.topo;
+  int clean = 0, cleanRig = 0, n = 0;
+  std::printf("%-8s %-32s %10s %10s %8s\n", "category", "preset", "rig folds", "model folds",
+              "apply s");
+  std::vector<Image> tiles, rigTiles;
+  RenderView view;
+  view.width = 160;
+  view.height = 240;
+  view.yaw_rad = 0.5;
+  for (const PosePreset& p : lib.presets) {
+    if (p.jointsDeg.empty()) continue;
+    const SkeletonPose pose = applyPreset(poser.joints(), poser.axes(), p, {});
+    const JointPoseResult r = poser.pose(pose);
+    if (!a.sheet.empty()) {
+      tiles.push_back(renderMesh(r.V, model.faces, view));
+      rigTiles.push_back(renderMesh(r.rigV, model.faces, view));
+    }
+    const auto rigFolds = flippedTriangles(topo, poser.rest(), r.rigV).size();
+    const auto folds = flippedTriangles(topo, poser.rest(), r.V).size();
+    ++n;
+    clean += folds == 0;
+    cleanRig += rigFolds == 0;
+    std::printf("%-8s %-32s %10zu %10zu %8.3f\n", p.category.c_str(), p.name.c_str(), rigFolds,
+                folds, r.seconds);
+  }
+  std::printf("%d of %d presets fold-free on the model, %d on the rig-posed body\n", clean, n,
+              cleanRig);
+  if (!tiles.empty()) {
+    writePng(a.sheet, contactSheet(tiles, 11));
+    // The rig-posed bodies the model's were fitted to, beside it: SHEET-rig.png.
+    const std::filesystem::path sheet(a.sheet);
+    writePng((sheet.parent_path() / (sheet.stem().string() + "-rig.png")).string(),
+             contactSheet(rigTiles, 11));
+  }
+}
+
+}  // namespace
+
 void runPose(const PoseArgs& a) {
   const std::string path = modelPathOrBuiltin(a.model);
   const PanoManModel model = loadModel(path);
+  if (a.listPresets) {
+    listPresets(model, a);
+    return;
+  }
+  if (a.out.empty()) throw Error("--out is required: the mesh file to write");
+  if (!a.copySide.empty() && a.copySide != "L2R" && a.copySide != "R2L")
+    throw Error("--copy-side '" + a.copySide + "': expected L2R or R2L");
   ModelParams p = neutralParams(model);
   if (!a.shape.empty() && !a.alpha.empty())
     throw Error("--shape and --alpha both set the shape: give one of them");
@@ -292,9 +361,12 @@ void runPose(const PoseArgs& a) {
   }
   Points V;
   nlohmann::json jointReport;
-  if (!a.joints.empty()) {
+  const bool byJoints =
+      !a.joints.empty() || !a.preset.empty() || !a.copySide.empty() || !a.savePreset.empty();
+  if (byJoints) {
     // Posing by joints: beta from the rotations (core/solve/joint_pose.h), not from --beta.
-    if (!a.betas.empty()) throw Error("--beta and --joint both set the pose: give one of them");
+    if (!a.betas.empty())
+      throw Error("--beta and --joint / --preset both set the pose: give one of them");
     std::map<std::string, Eigen::Vector3d> angles;
     for (const std::string& item : a.joints) {
       const auto [name, degrees] = parseJointAngles(item, "--joint");
@@ -306,7 +378,35 @@ void runPose(const PoseArgs& a) {
     }
     const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
     JointPoser poser(model, rig, p.alpha);
-    const SkeletonPose pose = poseFromAngles(poser.joints(), poser.axes(), angles);
+    SkeletonPose pose;
+    pose.local.assign(poser.joints().names.size(), Eigen::Matrix3d::Identity());
+    if (!a.preset.empty()) {
+      const PoseLibrary lib = poseLibrary(rig, a.library);
+      const PosePreset* preset = lib.find(a.preset);
+      if (!preset)
+        throw Error("--preset '" + a.preset +
+                    "': no such preset (`panoman pose --list-presets` lists them)");
+      pose = applyPreset(poser.joints(), poser.axes(), *preset, pose, a.presetAmount);
+    }
+    pose = poseFromAngles(poser.joints(), poser.axes(), angles, pose);
+    if (!a.copySide.empty()) {
+      // One side's rotations, mirrored, onto the other side; the midline keeps its own.
+      const std::vector<int> partner = jointMirrorMap(poser.joints().names);
+      const std::string from = a.copySide == "L2R" ? "_l" : "_r";
+      const SkeletonPose mirrored = mirrorSkeletonPose(pose, poser.joints().names);
+      for (std::size_t j = 0; j < partner.size(); ++j) {
+        const std::string& n = poser.joints().names[j];
+        if (partner[j] != static_cast<int>(j) && n.compare(n.size() - 2, 2, from) != 0)
+          pose.local[j] = mirrored.local[j];
+      }
+    }
+    if (a.mirror) pose = mirrorSkeletonPose(pose, poser.joints().names);
+    if (!a.savePreset.empty()) {
+      const std::string saved =
+          saveUserPose(a.library.empty() ? userPoseFolder() : a.library,
+                       presetFromPose(a.savePreset, "user", poser.joints(), poser.axes(), pose));
+      std::fprintf(stderr, "saved the pose as %s\n", saved.c_str());
+    }
     JointPoseOptions options;
     options.refine = !a.draft;
     const JointPoseResult r = poser.pose(pose, options);
@@ -320,6 +420,11 @@ void runPose(const PoseArgs& a) {
       jointReport[name] = {d.x(), d.y(), d.z()};
     }
   } else {
+    if (a.mirror) {
+      // A pose of beta alone: mirrored in the components (core/solve/pose_mirror.h).
+      const TemplateRig rig = buildTemplateRig(a.templatePath, defaultAssetsDir());
+      p = BetaMirror(model, mirrorMap(rig.mesh.V)).mirror(p);
+    }
     V = evaluateModel(model, p);
   }
   writeModelBody(a.out, V, model);
@@ -396,6 +501,10 @@ void runEval(const EvalArgs& a) {
   if (!faces.heldOutNames.empty())
     std::printf(", held out %.3f (%.0f %%)", faces.heldOut.meanMm, 100 * faces.heldOut.relative);
   std::printf("; face locality %.3f mm (%s)\n", faces.localityMaxMm, faces.localityWorst.c_str());
+  std::printf(
+      "mirroring: by theta %.2f mm, by beta %.2f mm from the reflected mesh; beta "
+      "mirrored twice %.4f mm at most\n",
+      jp.mirrorThetaMeanMm, jp.mirrorBetaMeanMm, jp.mirrorTwiceMaxMm);
   std::printf("non-zeros per edge %.2f; %.1f s\n", r.nonzerosPerEdge, r.seconds);
 }
 

@@ -55,6 +55,15 @@ struct PoseArgs {
   std::string templatePath;         ///< the template (for the rig when posing by joints)
   std::vector<std::string> joints;  ///< "NAME=x,y,z" (degrees, core/rig/joint_angles.h)
   bool draft = false;               ///< with joints: the theta MLP's draft only, not refined
+  std::string preset;               ///< a pose library preset to apply first; empty: none
+  double presetAmount = 1.0;        ///< blend towards the preset, in [0, 1]
+  bool mirror = false;              ///< mirror the pose left <-> right
+  std::string copySide;             ///< "L2R" or "R2L": one side's joints onto the other's
+  bool listPresets = false;         ///< print the library instead of posing
+  bool checkPresets = false;        ///< with listPresets: pose each one, count folded triangles
+  std::string sheet;                ///< with checkPresets: a contact sheet PNG of the presets
+  std::string savePreset;           ///< save the joint pose as a user preset of this name
+  std::string library;              ///< the user pose folder; empty: userPoseFolder()
 };
 void runPose(const PoseArgs& args);
 

@@ -472,8 +472,26 @@ int main(int argc, char** argv) {
   pose->add_option("--face-preset", poseArgs.facePresets,
                    "A one-click expression NAME or NAME=STRENGTH (smile, smile-left, jaw-open, "
                    "blink-right, brows-up, ...); repeatable");
-  pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply, .off, .stl or .glb)")
-      ->required();
+  pose->add_option("--out", poseArgs.out, "Output mesh (.obj, .ply, .off, .stl or .glb)");
+  pose->add_option("--preset", poseArgs.preset,
+                   "Apply a pose library preset first (--list-presets names them)");
+  pose->add_option("--preset-amount", poseArgs.presetAmount,
+                   "Blend towards the preset: 0 (none) .. 1 (all, the default)")
+      ->check(CLI::Range(0.0, 1.0));
+  pose->add_flag("--mirror", poseArgs.mirror, "Mirror the pose left <-> right");
+  pose->add_option("--copy-side", poseArgs.copySide,
+                   "L2R or R2L: copy one side's joint rotations, mirrored, onto the other");
+  pose->add_flag("--list-presets", poseArgs.listPresets, "Print the pose library and exit");
+  pose->add_flag("--check", poseArgs.checkPresets,
+                 "With --list-presets: pose every preset, count folded triangles");
+  pose->add_option(
+      "--sheet", poseArgs.sheet,
+      "With --list-presets --check: render every preset into this PNG (and the rig-posed "
+      "bodies into SHEET-rig.png)");
+  pose->add_option("--save-preset", poseArgs.savePreset,
+                   "Also save the joint pose to the user pose folder under this name");
+  pose->add_option("--library", poseArgs.library,
+                   "User pose folder (default $PANOMAN_POSES or ~/.local/share/panoman/poses)");
   pose->add_option("--joint", poseArgs.joints,
                    "NAME=x,y,z: rotate a joint by angles in degrees in its own frame (README, "
                    "Posing by joints), e.g. elbow_l=90,0,0; repeatable");

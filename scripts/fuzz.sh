@@ -70,7 +70,7 @@ targets=(npz:16384:1 model:32768:2 obj:4096:1 ply:4096:1 off:4096:1 stl:4096:1 g
   session:4096:1 editor_script:4096:1 bvh:8192:1 mh_target:4096:1 mh_targets_npz:8192:1
   mh_base_mesh:4096:1
   mh_skeleton:4096:1 mh_weights:4096:1 mh_modifiers:4096:1 mh_clothes:4096:1
-  face_poseunits:4096:1)
+  face_poseunits:4096:1 pose_preset:4096:1)
 # A sanitizer report aborts (the build passes -fno-sanitize-recover); leaks are checked at the
 # end of each input and at exit.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=0"

@@ -205,6 +205,37 @@ Gesture gesture(const std::string& name) {
 
 }  // namespace
 
+SkeletonPose handGesture(const Joints& joints, const std::vector<JointFrame>& frames,
+                         const std::string& name, const std::string& side) {
+  const auto& names = handGestureNames();
+  if (std::find(names.begin(), names.end(), name) == names.end())
+    throw Error("hand gesture: unknown gesture '" + name + "'");
+  if (side != "_l" && side != "_r") throw Error("hand gesture: side must be _l or _r");
+  const int nj = static_cast<int>(joints.names.size());
+  const Index idx{joints};
+  SkeletonPose pose;
+  pose.local.assign(nj, Mat3::Identity());
+  // As sampleHandPose with no noise.
+  const Gesture g = gesture(name);
+  const Vec3 middle = idx.at("middle1" + side);
+  for (int k = 0; k < 5; ++k) {
+    const Vec3 base = idx.at(std::string(kFingers[k]) + "1" + side);
+    for (int level = 0; level < 3; ++level) {
+      const int j = idx(std::string(kFingers[k]) + std::to_string(level + 1) + side);
+      if (j < 0) continue;
+      const JointFrame& f = frames[j];
+      Mat3 R = rot(g.flex[k][level], f.flex);
+      if (level == 0 && k != 2) {
+        const Vec3 palm = f.flex.cross(f.twist);
+        const double sign = palm.cross(f.twist).dot(base - middle) > 0 ? 1.0 : -1.0;
+        R = rot(sign * g.spread, palm) * R;
+      }
+      pose.local[j] = R;
+    }
+  }
+  return pose;
+}
+
 SkeletonPose sampleHandPose(const Joints& joints, const std::vector<JointFrame>& frames,
                             std::mt19937_64& rng, double noise_rad) {
   const int nj = static_cast<int>(joints.names.size());

@@ -36,6 +36,12 @@ SkeletonPose sampleBodyPose(const Joints& joints, const std::vector<JointFrame>&
 /// The named gestures sampleHandPose draws from.
 const std::vector<std::string>& handGestureNames();
 
+/// One named gesture (handGestureNames()) on one hand, without noise: the finger joints of
+/// `side` ("_l" or "_r") rotated, every other joint at rest. Throws Error for an unknown name or
+/// side.
+SkeletonPose handGesture(const Joints& joints, const std::vector<JointFrame>& frames,
+                         const std::string& gesture, const std::string& side);
+
 /// A hand gesture on both hands: one of handGestureNames() (the same for both hands or not) with
 /// Gaussian noise of `noise_rad` on every finger angle. Body at rest.
 SkeletonPose sampleHandPose(const Joints& joints, const std::vector<JointFrame>& frames,

@@ -10,6 +10,7 @@
 #include "core/rig/plausible_pose.h"
 #include "core/rig/pose_sampler.h"
 #include "core/solve/joint_pose.h"
+#include "core/solve/pose_mirror.h"
 
 namespace panoman {
 namespace {
@@ -50,6 +51,9 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
   rep.poses = o.quick ? 3 : 40;
   rep.hasDraft = hasThetaMlp(model);
   JointPoser poser(model, rig);
+  const std::vector<int> vertexMirror = mirrorMap(rig.mesh.V);
+  const BetaMirror betaMirror(model, vertexMirror);
+  ModelEvaluator evaluator(model);
   for (int i = 0; i < rep.poses; ++i) {
     // Poses cycle through the identities; each identity's alpha from its own stream.
     auto idRng = rngFor(o.seed, kIdentityStream, static_cast<std::uint64_t>(i % rep.identities));
@@ -72,6 +76,18 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
             .rowwise()
             .norm();
     rep.restJointMeanMm += 1e3 * d0.mean();
+    // Mirroring, both routes, against the refined mesh reflected.
+    const Points reflected = mirrorMesh(r.V, vertexMirror);
+    JointPoseOptions mirrorRefine = refine;
+    const JointPoseResult m =
+        poser.pose(mirrorSkeletonPose(p.pose, poser.joints().names), mirrorRefine);
+    rep.mirrorThetaMeanMm += 1e3 * rigidAlignedError(m.V, reflected).mean;
+    const ModelParams once = betaMirror.mirror(r.params);
+    rep.mirrorBetaMeanMm += 1e3 * rigidAlignedError(evaluator.evaluate(once), reflected).mean;
+    const Points back = evaluator.evaluate(betaMirror.mirror(once));
+    const Points& original = evaluator.evaluate(r.params);
+    rep.mirrorTwiceMaxMm =
+        std::max(rep.mirrorTwiceMaxMm, 1e3 * (back - original).rowwise().norm().maxCoeff());
     if (rep.hasDraft) {
       JointPoseOptions draft;
       draft.refine = false;
@@ -82,6 +98,8 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
   average(rep.refined, rep.poses);
   average(rep.draft, rep.poses);
   rep.restJointMeanMm /= rep.poses;
+  rep.mirrorThetaMeanMm /= rep.poses;
+  rep.mirrorBetaMeanMm /= rep.poses;
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return rep;
 }
@@ -93,7 +111,10 @@ nlohmann::json toJson(const JointPosingReport& r) {
                       {"joint_pose_vertex_max_mm", r.refined.vertexMaxMm},
                       {"joint_pose_s", r.refined.secondsPerPose},
                       {"joint_pose_rest_joint_mm", r.restJointMeanMm},
-                      {"joint_pose_poses", r.poses}};
+                      {"joint_pose_poses", r.poses},
+                      {"mirror_theta_mm", r.mirrorThetaMeanMm},
+                      {"mirror_beta_mm", r.mirrorBetaMeanMm},
+                      {"mirror_twice_max_mm", r.mirrorTwiceMaxMm}};
   const auto draftValue = [&](double v) { return r.hasDraft ? nlohmann::json(v) : nullptr; };
   j["joint_pose_draft_joint_mm"] = draftValue(r.draft.jointMeanMm);
   j["joint_pose_draft_joint_max_mm"] = draftValue(r.draft.jointMaxMm);

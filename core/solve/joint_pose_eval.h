@@ -41,6 +41,11 @@ struct JointPosingReport {
   /// Regressed joints of the identity's rest mesh against the asked joints: what posing
   /// nothing would score.
   double restJointMeanMm = 0;
+  /// Mirroring (core/solve/pose_mirror.h) on the same poses. theta: the mirrored rotations
+  /// posed, against the refined mesh reflected (mean, after rigid alignment); beta: the refined
+  /// beta mirrored by BetaMirror, the same comparison; twice: the beta mirrored twice against
+  /// the refined mesh (max vertex distance; the theta route gives the same rotations back).
+  double mirrorThetaMeanMm = 0, mirrorBetaMeanMm = 0, mirrorTwiceMaxMm = 0;
   double seconds = 0;
 };
 
@@ -51,7 +56,8 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
 /// {"joint_pose_joint_mm", "joint_pose_joint_max_mm", "joint_pose_vertex_mm",
 ///  "joint_pose_vertex_max_mm", "joint_pose_s", "joint_pose_draft_joint_mm",
 ///  "joint_pose_draft_joint_max_mm", "joint_pose_draft_vertex_mm", "joint_pose_draft_s" (the
-///  draft's null without a theta MLP), "joint_pose_rest_joint_mm", "joint_pose_poses"}.
+///  draft's null without a theta MLP), "joint_pose_rest_joint_mm", "joint_pose_poses",
+///  "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"}.
 nlohmann::json toJson(const JointPosingReport& report);
 
 }  // namespace panoman

@@ -176,7 +176,8 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                           "real_expression_mean_mm",
                           "real_expression_relative",
                           "face_pose_unit_mean_mm",
-                          "face_locality_max_mm"}) {
+                          "face_locality_max_mm",
+                          "mirror_twice_max_mm"}) {
     ASSERT_TRUE(e.contains(key)) << key;
     EXPECT_TRUE(std::isfinite(e.at(key).get<double>())) << key;
     EXPECT_GE(e.at(key).get<double>(), 0.0) << key;

@@ -3,7 +3,7 @@
 # targets link libFuzzer's main.
 set(PANOMAN_FUZZ_TARGETS npz model obj ply off stl glb fit_targets session editor_script bvh
   mh_target mh_targets_npz mh_base_mesh mh_skeleton mh_weights mh_modifiers mh_clothes
-  face_poseunits)
+  face_poseunits pose_preset)
 foreach(name IN LISTS PANOMAN_FUZZ_TARGETS)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_link_libraries(${name}_fuzz PRIVATE core)

@@ -179,8 +179,12 @@ TEST(JointPose, TheEvaluationReportsEveryKey) {
   // Refining can only help on a model whose components are the rig's poses.
   EXPECT_LE(r.refined.jointMeanMm, r.restJointMeanMm);
   EXPECT_LE(r.refined.jointMeanMm, r.refined.jointMaxMm);
+  // Mirroring twice gives the pose back (the beta mirror is an involution).
+  EXPECT_LT(r.mirrorTwiceMaxMm, 0.5);
+  EXPECT_GT(r.mirrorThetaMeanMm, 0);
   const nlohmann::json j = toJson(r);
   for (const char* key : {"joint_pose_joint_mm", "joint_pose_joint_max_mm", "joint_pose_vertex_mm",
-                          "joint_pose_draft_joint_mm", "joint_pose_draft_vertex_mm"})
+                          "joint_pose_draft_joint_mm", "joint_pose_draft_vertex_mm",
+                          "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"})
     EXPECT_TRUE(j.at(key).is_number()) << key;
 }
