@@ -21,6 +21,7 @@
 #include "core/model/model_eval.h"
 #include "core/model/shape_semantic.h"
 #include "core/rig/eyes.h"
+#include "core/rig/fold_free.h"
 #include "core/rig/skeleton.h"
 #include "core/rig/template_rig.h"
 #include "core/solve/animation.h"
@@ -159,6 +160,8 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
       ->check(CLI::Range(0.0, 100.0));
   cmd->add_flag("--no-root-motion", args.noRootMotion,
                 "Keep the root in place (drop the clip's root rotation and travel)");
+  cmd->add_flag("--raw-retarget", args.rawRetarget,
+                "Keep the clip's poses as retargeted, also where they fold the skin");
   cmd->add_option("--report", args.report,
                   "Also write the figures as JSON: time, bytes, folds, joint error, twist");
   return cmd;
@@ -181,7 +184,7 @@ void runAnimate(const AnimateArgs& args) {
 
   const Points rest = modelRestShape(model, alpha);
   const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * rest};
-  const Clip clip = retargetClip(motion, joints, args.clip, co);
+  Clip clip = retargetClip(motion, joints, args.clip, co);
   const int nk = static_cast<int>(clip.poses.size());
   const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
   const FramePoser poser = makeFramePoser(model, alpha, rig);
@@ -190,6 +193,23 @@ void runAnimate(const AnimateArgs& args) {
   std::fflush(stdout);
 
   const Topology topo(model.faces, model.numVertices(), path);
+  const SkinningRig identityRig = rigForIdentity(rig, rest, joints.rest);
+  // The clip as recorded folds our skin where its limbs go through our body (core/rig/
+  // fold_free.h): toned where the rig's skinning folds, unless asked for as it is.
+  const std::vector<SkeletonPose> raw = clip.poses;
+  int rigFoldedFrames = 0;  // the retargeted poses under the rig's skinning: what toning fixes
+  for (const SkeletonPose& pose : raw)
+    rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
+  FoldFreeReport toning;
+  if (!args.rawRetarget) {
+    toning = makeFoldFree(clip.poses, topo, rest, identityRig);
+    std::printf(
+        "toned %d of %d frames where the rig's skinning folds (%d fold before, %d after); "
+        "joints moved %.1f mm on average\n",
+        toning.toned, nk, rigFoldedFrames, toning.stillFolded, toning.jointShiftMeanMm);
+    std::fflush(stdout);
+  }
+
   const int pelvis = 0;
   const Skeleton skeleton{model.jointNames, model.jointParents,
                           Eigen::SparseMatrix<double, Eigen::RowMajor>(model.jointRegressor)};
@@ -197,9 +217,9 @@ void runAnimate(const AnimateArgs& args) {
   const int wristL = skeleton.index("wrist_l"), wristR = skeleton.index("wrist_r");
   std::vector<Points> frames;
   frames.reserve(static_cast<std::size_t>(nk));
-  int folds = 0, foldedFrames = 0, rigFoldedFrames = 0;
-  const SkinningRig identityRig = rigForIdentity(rig, rest, joints.rest);
-  double jointMean = 0, jointWorstFrame = 0, twistMax = 0, twistRatio = 1, twistRatioAt = 0;
+  int folds = 0, foldedFrames = 0, flatFolds = 0, flatFoldedFrames = 0;
+  double jointMean = 0, jointWorstFrame = 0, jointRawMean = 0, twistMax = 0, twistRatio = 1,
+         twistRatioAt = 0;
   for (int k = 0; k < nk; ++k) {
     const SkeletonPose& pose = clip.poses[static_cast<std::size_t>(k)];
     Points mesh = poser(pose);
@@ -210,11 +230,15 @@ void runAnimate(const AnimateArgs& args) {
     const double err = (Jm - Jp).rowwise().norm().mean();
     jointMean += err / nk;
     jointWorstFrame = std::max(jointWorstFrame, err);
+    jointRawMean +=
+        (Jm - posedJoints(joints, raw[static_cast<std::size_t>(k)])).rowwise().norm().mean() / nk;
     const int f = foldedEdges(topo, rest, mesh);
     folds += f;
     foldedFrames += f > 0 ? 1 : 0;
-    // The same measure on the rig's own skinning at the pose: whether the pose itself folds.
-    rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
+    // Of them, the folds of skin that is flat at rest (not a crease already, fold_free.h).
+    const auto flat = foldedEdgeList(topo, rest, mesh, FoldFreeOptions{}.minRestCos).size();
+    flatFolds += static_cast<int>(flat);
+    flatFoldedFrames += flat > 0 ? 1 : 0;
     for (const auto& [elbow, wrist] : {std::pair{elbowL, wristL}, std::pair{elbowR, wristR}}) {
       const Eigen::Vector3d axis =
           (joints.rest.row(wrist) - joints.rest.row(elbow)).transpose().normalized();
@@ -254,12 +278,15 @@ void runAnimate(const AnimateArgs& args) {
       nk, seconds, nk / seconds, bytes, bytes / nk, 100 * stats.movedFraction,
       1000 * stats.maxError_m);
   std::printf(
-      "folds: %d edges in %d of %d frames (the rig's skinning at the same poses: %d "
-      "frames); joints %.2f mm mean from the retargeted "
-      "skeleton (worst frame %.2f mm); forearm twist up to %.0f deg, cross-section kept "
-      "%.3f (at %.0f deg)\n",
-      folds, foldedFrames, nk, rigFoldedFrames, 1000 * jointMean, 1000 * jointWorstFrame, twistMax,
-      twistRatio, twistRatioAt);
+      "folds: %d edges in %d of %d frames, %d of them on skin flat at rest (in %d "
+      "frames); the rig's skinning of the clip as retargeted folds in %d frames\n",
+      folds, foldedFrames, nk, flatFolds, flatFoldedFrames, rigFoldedFrames);
+  std::printf(
+      "joints %.2f mm mean from the retargeted skeleton (worst frame %.2f mm; %.2f mm from "
+      "the clip before toning); forearm twist up to %.0f deg, cross-section kept %.3f "
+      "(at %.0f deg)\n",
+      1000 * jointMean, 1000 * jointWorstFrame, 1000 * jointRawMean, twistMax, twistRatio,
+      twistRatioAt);
   if (!args.report.empty()) {
     const nlohmann::json j = {{"frames", nk},
                               {"fps", clip.fps},
@@ -271,7 +298,14 @@ void runAnimate(const AnimateArgs& args) {
                               {"max_stored_error_mm", 1000 * stats.maxError_m},
                               {"folded_edges", folds},
                               {"folded_frames", foldedFrames},
+                              {"flat_folded_edges", flatFolds},
+                              {"flat_folded_frames", flatFoldedFrames},
                               {"rig_skinning_folded_frames", rigFoldedFrames},
+                              {"toned_frames", toning.toned},
+                              {"toned_rig_still_folded_frames", toning.stillFolded},
+                              {"toning_joint_shift_mean_mm", toning.jointShiftMeanMm},
+                              {"toning_min_swing_kept", toning.minSwingKept},
+                              {"joint_mean_mm_from_clip_as_recorded", 1000 * jointRawMean},
                               {"joint_mean_mm", 1000 * jointMean},
                               {"joint_worst_frame_mm", 1000 * jointWorstFrame},
                               {"twist_max_deg", twistMax},

@@ -14,9 +14,11 @@ Eigen::Vector3d faceNormal(const Points& V, const Triangles& F, int f) {
 }
 
 /// The rotated joints carrying the folds (weight >= 0.1 on a vertex of a folded edge's two
-/// triangles), and their parents. A joint turned by less than half a degree changes nothing.
+/// triangles), and with `withParents` their parents too. A joint turned by less than half a
+/// degree changes nothing.
 std::vector<char> foldingJoints(const Topology& topo, const std::vector<int>& folded,
-                                const SkinningRig& skin, const SkeletonPose& pose) {
+                                const SkinningRig& skin, const SkeletonPose& pose,
+                                bool withParents) {
   const int nj = static_cast<int>(skin.joints.names.size());
   std::vector<char> carries(static_cast<std::size_t>(nj), 0), out(static_cast<std::size_t>(nj), 0);
   const Triangles& F = topo.faces();
@@ -30,7 +32,7 @@ std::vector<char> foldingJoints(const Topology& topo, const std::vector<int>& fo
   const double minAngle = 0.5 * 3.14159265358979323846 / 180;
   for (int j = 0; j < nj; ++j) {
     if (!carries[static_cast<std::size_t>(j)]) continue;
-    for (int k : {j, skin.joints.parents[static_cast<std::size_t>(j)]})
+    for (int k : {j, withParents ? skin.joints.parents[static_cast<std::size_t>(j)] : -1})
       if (k >= 0 && Eigen::AngleAxisd(pose.local[static_cast<std::size_t>(k)]).angle() > minAngle)
         out[static_cast<std::size_t>(k)] = 1;
   }
@@ -39,15 +41,17 @@ std::vector<char> foldingJoints(const Topology& topo, const std::vector<int>& fo
 
 }  // namespace
 
-std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose) {
+std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose,
+                                double minRestCos) {
   std::vector<int> out;
   const Triangles& F = topo.faces();
   for (int e = 0; e < topo.numEdges(); ++e) {
     const int f0 = topo.edgeFaces()(e, 0), f1 = topo.edgeFaces()(e, 1);
     if (f0 < 0 || f1 < 0) continue;
-    if (faceNormal(rest, F, f0).dot(faceNormal(rest, F, f1)) >= 0 &&
-        faceNormal(pose, F, f0).dot(faceNormal(pose, F, f1)) < 0)
-      out.push_back(e);
+    if (faceNormal(pose, F, f0).dot(faceNormal(pose, F, f1)) >= 0) continue;
+    const Eigen::Vector3d a = faceNormal(rest, F, f0), b = faceNormal(rest, F, f1);
+    const double c = a.dot(b);
+    if (c >= 0 && c >= minRestCos * a.norm() * b.norm()) out.push_back(e);
   }
   return out;
 }
@@ -64,9 +68,13 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
     JointTone& tone = tones[static_cast<std::size_t>(k)];
     for (int attempt = 0; attempt < o.maxAttempts; ++attempt) {
       const SkeletonPose p = attenuatedJoints(poses[static_cast<std::size_t>(k)], tone, skin);
-      const std::vector<int> folded = foldedEdgeList(topo, rest, skinMesh(skin, rest, p));
+      const std::vector<int> folded =
+          foldedEdgeList(topo, rest, skinMesh(skin, rest, p), o.minRestCos);
       if (folded.empty()) break;
-      const std::vector<char> joints = foldingJoints(topo, folded, skin, p);
+      // The carriers alone first (the least change to the clip); their parents too when that
+      // has not unfolded the frame in half the attempts.
+      const std::vector<char> joints =
+          foldingJoints(topo, folded, skin, p, 2 * attempt >= o.maxAttempts);
       bool any = false;
       for (Eigen::Index j = 0; j < nj; ++j) {
         if (!joints[static_cast<std::size_t>(j)]) continue;
@@ -100,7 +108,8 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
     SkeletonPose& pose = poses[static_cast<std::size_t>(k)];
     const bool toned = (t.swing.array() < 1).any() || (t.twist.array() < 1).any();
     if (!toned) {
-      if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose)).empty()) ++r.stillFolded;
+      if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose), o.minRestCos).empty())
+        ++r.stillFolded;
       continue;
     }
     ++r.toned;
@@ -113,7 +122,8 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
         r.minSwingKept = std::min(r.minSwingKept, t.swing[j]);
       }
     pose = p;
-    if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose)).empty()) ++r.stillFolded;
+    if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose), o.minRestCos).empty())
+      ++r.stillFolded;
   }
   if (keptCount > 0) r.meanSwingKept = kept / keptCount;
   if (nk > 0) r.jointShiftMeanMm = 1000 * shift / nk;

@@ -24,18 +24,26 @@ namespace panoman {
 
 /// Edges whose two triangles face apart (normals with a negative dot product) in `pose` but not
 /// at `rest`: a fold. Boundary edges never count.
-std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose);
+///   minRestCos  only edges whose rest normals have at least this cosine count (-1: all that
+///               do not face apart at rest). Some edges are creases already at rest (the groin,
+///               between the toes, the ears: normals 70-85 degrees apart), and a small motion
+///               turns them past 90 degrees without any skin folding over.
+std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose,
+                                double minRestCos = -1);
 
 struct FoldFreeOptions {
   double step = 0.15;    ///< share of the remaining swing each failed check takes away
   int maxAttempts = 30;  ///< per frame; after it the frame keeps what it has reached
   int window = 3;        ///< frames each side over which a joint's tone is the smallest
+  /// Folds of edges that are creases at rest (normals' cosine below this) do not tone a frame:
+  /// foldedEdgeList's minRestCos. 0.5: 60 degrees.
+  double minRestCos = 0.5;
 };
 
 struct FoldFreeReport {
   int frames = 0;
   int toned = 0;             ///< frames with some joint toned
-  int stillFolded = 0;       ///< frames whose skinning still folds after the smoothing
+  int stillFolded = 0;       ///< frames whose skinning still folds (minRestCos) after the smoothing
   double meanSwingKept = 1;  ///< mean over toned (frame, joint) pairs of the swing kept
   double minSwingKept = 1;
   double jointShiftMeanMm = 0;  ///< mean over frames and joints of how far toning moved a joint

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/base/error.h"
+#include "core/rig/fold_free.h"
 #include "core/rig/retarget.h"
 
 namespace panoman {
@@ -155,19 +156,7 @@ GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, c
 }
 
 int foldedEdges(const Topology& topo, const Points& rest, const Points& pose) {
-  const Triangles& F = topo.faces();
-  auto normal = [&](const Points& V, int f) {
-    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
-    return Eigen::Vector3d((b - a).cross(c - a));
-  };
-  int folds = 0;
-  for (int e = 0; e < topo.numEdges(); ++e) {
-    const int f0 = topo.edgeFaces()(e, 0), f1 = topo.edgeFaces()(e, 1);
-    if (f0 < 0 || f1 < 0) continue;
-    if (normal(rest, f0).dot(normal(rest, f1)) >= 0 && normal(pose, f0).dot(normal(pose, f1)) < 0)
-      ++folds;
-  }
-  return folds;
+  return static_cast<int>(foldedEdgeList(topo, rest, pose).size());
 }
 
 }  // namespace panoman

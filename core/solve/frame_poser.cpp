@@ -1,5 +1,9 @@
 #include "core/solve/frame_poser.h"
 
+#include <memory>
+
+#include "core/solve/joint_pose.h"
+
 namespace panoman {
 
 FramePoser skinningPoser(const SkinningRig& rig, const Points& rest) {
@@ -8,10 +12,11 @@ FramePoser skinningPoser(const SkinningRig& rig, const Points& rest) {
 
 FramePoser makeFramePoser(const PanoManModel& model, const Eigen::VectorXd& alpha,
                           const TemplateRig& rig) {
-  // Until joint posing (core/solve/joint_pose.h) is in: the rig's skinning of the identity.
-  const Points rest = modelRestShape(model, alpha);
-  const Points joints = model.jointRegressor * rest;
-  return skinningPoser(rigForIdentity(rig, rest, joints), rest);
+  // One JointPoser for the whole clip: the identity's rest, rig and evaluator are kept between
+  // frames. Refined posing: the rig-posed body's RL / RA fitted by beta, then g (joint_pose.h).
+  auto poser = std::make_shared<JointPoser>(model, rig, alpha);
+  return {"poseFromJoints (refined)",
+          [poser](const SkeletonPose& pose) { return poser->pose(pose).V; }};
 }
 
 }  // namespace panoman

@@ -18,8 +18,10 @@ struct FramePoser {
   Points operator()(const SkeletonPose& pose) const { return mesh(pose); }
 };
 
-/// PanoMan's mesh of shape `alpha` at a pose, posed by joints.
-///   rig  the template rig (its artist weights)
+/// PanoMan's mesh of shape `alpha` at a pose, posed by joints (JointPoser, core/solve/
+/// joint_pose.h, refined: theta -> beta by the robust fit to the rig-posed body, then g), placed
+/// on the posed skeleton. Not thread-safe.
+///   rig  the template rig (its artist weights); `model` and `rig` must outlive the poser
 FramePoser makeFramePoser(const PanoManModel& model, const Eigen::VectorXd& alpha,
                           const TemplateRig& rig);
 

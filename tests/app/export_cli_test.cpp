@@ -4,6 +4,7 @@
 // armature, UVs and shape keys and poses the arm; bad input is rejected with one line.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -160,5 +161,71 @@ TEST(ExportCli, ExportRigRejectsBadInputWithOneLine) {
                             shellQuoted(out.string()),
                         dir),
                  {"none.npz"});
+  EXPECT_FALSE(fs::exists(out)) << "nothing is written on bad input";
+}
+
+TEST(ExportCli, AnimationOfAFewFramesIsValidReportsItsFiguresAndPlaysInBlender) {
+  const std::string model = testmodel::sharedQuickModel();
+  const fs::path dir = scratch(), out = dir / "clip.glb", report = dir / "clip.json";
+  const std::string clip = "/usr/share/assimp/models/BVH/01_01.bvh";
+  const auto r = runCli("animate " + shellQuoted(model) + " --clip " + shellQuoted(clip) +
+                            " --frames 0:40 --fps 30 --out " + shellQuoted(out.string()) +
+                            " --report " + shellQuoted(report.string()),
+                        dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("frame 10/10"), std::string::npos) << "progress on stdout: " << r.out;
+
+  const nlohmann::json v = validate(out, dir);
+  EXPECT_EQ(v.value("errors", -1), 0) << v.dump();
+  EXPECT_EQ(v.value("warnings", -1), 0) << v.dump();
+
+  // 40 frames at 120 Hz resampled at 30 fps: frames 0, 4, ..., 36, one target and key each.
+  const nlohmann::json j = glbJson(out);
+  const auto& body = j["meshes"][0];
+  EXPECT_EQ(body["primitives"][0]["targets"].size(), 10u);
+  EXPECT_EQ(body["extras"]["fps"], 30);
+  EXPECT_EQ(body["extras"]["sourceFrames"].size(), 10u);
+  ASSERT_EQ(j["animations"].size(), 1u);
+  const auto& input = j["accessors"][j["animations"][0]["samplers"][0]["input"].get<int>()];
+  EXPECT_EQ(input["count"], 10);
+  EXPECT_NEAR(input["max"][0].get<double>(), 9.0 / 30, 1e-6);
+
+  const auto figures = nlohmann::json::parse(testfiles::readFile(report));
+  EXPECT_EQ(figures.at("frames"), 10);
+  EXPECT_GT(figures.at("bytes_per_frame").get<double>(), 0);
+  EXPECT_LE(figures.at("max_stored_error_mm").get<double>(), 0.1 * std::sqrt(3.0) + 1e-6);
+  EXPECT_TRUE(std::isfinite(figures.at("joint_mean_mm").get<double>()));
+
+  // MakeHuman's Z-up BVH (one frame) is read and retargeted too.
+  const fs::path mh = dir / "benchmark.glb";
+  const auto b =
+      runCli("animate " + shellQuoted(model) + " --clip " +
+                 shellQuoted(std::string(PANOMAN_ASSETS_DIR) + "/makehuman/poses/benchmark.bvh") +
+                 " --out " + shellQuoted(mh.string()),
+             dir);
+  ASSERT_EQ(b.exitCode, 0) << b.err;
+  EXPECT_EQ(validate(mh, dir).value("errors", -1), 0);
+
+  if (!haveBlender()) GTEST_SKIP() << "blender is not installed: the Blender import is not checked";
+  const auto [code, blender] = blenderCheck(out, "anim", dir);
+  EXPECT_EQ(code, 0) << blender.dump();
+  ASSERT_TRUE(blender.is_object());
+  EXPECT_TRUE(blender.value("ok", false)) << blender.dump();
+}
+
+TEST(ExportCli, AnimateRejectsBadInputWithOneLine) {
+  const std::string model = testmodel::sharedQuickModel();
+  const fs::path dir = scratch(), out = dir / "bad.glb";
+  const std::string clip = "/usr/share/assimp/models/BVH/01_01.bvh";
+  const std::string base = "animate " + shellQuoted(model) + " --out " + shellQuoted(out.string());
+  expectBadInput(runCli(base + " --clip " + shellQuoted(clip) + " --frames 10:5", dir),
+                 {"--frames", "10:5"});
+  expectBadInput(runCli(base + " --clip " + shellQuoted(clip) + " --frames 0:99999", dir),
+                 {"01_01.bvh", "frames"});
+  expectBadInput(runCli(base + " --clip " + shellQuoted((dir / "none.bvh").string()), dir),
+                 {"none.bvh"});
+  const fs::path text = dir / "not.bvh";
+  testfiles::writeFile(text, "HIERARCHY\nROOT Hips\n{\n");
+  expectBadInput(runCli(base + " --clip " + shellQuoted(text.string()), dir), {"not.bvh"});
   EXPECT_FALSE(fs::exists(out)) << "nothing is written on bad input";
 }
