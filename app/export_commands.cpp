@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "app/body_export.h"
 #include "app/model_commands.h"
 #include "core/base/error.h"
 #include "core/geometry/topology.h"
@@ -22,6 +23,7 @@
 #include "core/model/shape_semantic.h"
 #include "core/rig/eyes.h"
 #include "core/rig/fold_free.h"
+#include "core/rig/joint_angles.h"
 #include "core/rig/skeleton.h"
 #include "core/rig/template_rig.h"
 #include "core/solve/animation.h"
@@ -84,6 +86,11 @@ CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args) {
                   "Pose correctives at this many sampled poses (morph targets)")
       ->check(CLI::Range(0, 1000));
   cmd->add_option("--seed", args.seed, "Seed of the correctives' poses (1)");
+  cmd->add_option("--pose", args.pose,
+                  "NAME=x,y,z: a joint's angles (degrees, its own frame, as pose --joint, not "
+                  "limited), kept in the file as a one-key animation; repeat for more joints");
+  cmd->add_option("--posed-mesh", args.posedMesh,
+                  "With --pose: also write PanoMan's own mesh at that pose (.glb, .obj, .ply)");
   return cmd;
 }
 
@@ -100,8 +107,32 @@ void runExportRig(const ExportRigArgs& args) {
   o.components = args.components;
   o.correctives = args.correctives;
   o.seed = args.seed;
-  const FramePoser poser = makeFramePoser(model, alpha, rig);
-  const RiggedAvatar avatar = makeRiggedAvatar(model, alpha, rig.skin.weights, o, poser.mesh);
+  // The pose of --pose: each joint's rotation from its angles in its own frame
+  // (rotationFromAngles, core/rig/joint_angles.h), not limited, so a forearm can be twisted past
+  // what the limits allow to show what skinning does to it.
+  const Points rest = modelRestShape(model, alpha);
+  const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * rest};
+  SkeletonPose pose;
+  pose.local.assign(joints.names.size(), Eigen::Matrix3d::Identity());
+  std::vector<int> posed;
+  if (!args.pose.empty()) {
+    const std::vector<JointAxes> axes = jointAxes(joints);
+    for (const std::string& item : args.pose) {
+      const auto [name, degrees] = parseJointAngles(item, "--pose");
+      const auto it = std::find(joints.names.begin(), joints.names.end(), name);
+      if (it == joints.names.end()) throw Error("--pose '" + item + "': no joint '" + name + "'");
+      const auto j = static_cast<std::size_t>(it - joints.names.begin());
+      pose.local[j] = rotationFromAngles(axes[j], degrees);
+      posed.push_back(static_cast<int>(j));
+    }
+  } else if (!args.posedMesh.empty()) {
+    throw Error("--posed-mesh: give the pose with --pose NAME=x,y,z");
+  }
+  if (!args.posedMesh.empty()) checkWritablePath(args.posedMesh);
+  std::optional<FramePoser> poser;
+  if (args.correctives > 0 || !args.posedMesh.empty()) poser = makeFramePoser(model, alpha, rig);
+  const RiggedAvatar avatar =
+      makeRiggedAvatar(model, alpha, rig.skin.weights, o, poser ? poser->mesh : PoseMesher{});
 
   GlbOptions glb;
   glb.morphTargets = avatar.morphTargets;
@@ -116,9 +147,48 @@ void runExportRig(const ExportRigArgs& args) {
     for (int side : d->eyes.side) eyes.skinJoint.push_back(side == 0 ? eyeL : eyeR);
     glb.parts.push_back(std::move(eyes));
   }
+  if (!posed.empty()) {
+    // One key holding the pose, so a client shows the rig posed as it imports it.
+    GlbAnimation a;
+    a.name = "pose";
+    a.times_s = {0};
+    a.jointRotations.resize(joints.names.size());
+    for (int j : posed)
+      a.jointRotations[static_cast<std::size_t>(j)] = {
+          Eigen::Quaterniond(pose.local[static_cast<std::size_t>(j)])};
+    glb.animation = a;
+  }
   writeGlb(args.out, avatar.rest, avatar.F, glb);
   std::printf("%s: %d vertices, %d joints, %zu morph targets\n", args.out.c_str(),
               model.numVertices(), model.numJoints(), avatar.morphTargets.size());
+  if (!args.posedMesh.empty()) {
+    // PanoMan's own mesh at the pose, with the root joint where the rig's is (both at rest).
+    Points V = (*poser)(pose);
+    const Points J = model.jointRegressor * V;
+    V.rowwise() += joints.rest.row(0) - J.row(0);
+    writeModelBody(args.posedMesh, V, model);
+    const Points skinned = gltfSkin(joints, avatar.skin.weights, avatar.rest, pose);
+    const Points asked = posedJoints(joints, pose);
+    const Points got = model.jointRegressor * V;
+    std::printf(
+        "%s: PanoMan's mesh at the pose; its joints %.2f mm mean from the posed "
+        "skeleton\n",
+        args.posedMesh.c_str(), 1000 * (got - asked).rowwise().norm().mean());
+    for (const char* side : {"_l", "_r"}) {
+      const auto find = [&](const std::string& name) {
+        return static_cast<int>(std::find(joints.names.begin(), joints.names.end(), name + side) -
+                                joints.names.begin());
+      };
+      const int elbow = find("elbow"), wrist = find("wrist");
+      if (std::find(posed.begin(), posed.end(), elbow) == posed.end()) continue;
+      const auto ratio = [&](const Points& P, const Points& at) {
+        return forearmAreaRatio(avatar.rest, P, model.faces, at.row(elbow).transpose(),
+                                at.row(wrist).transpose());
+      };
+      std::printf("forearm%s cross-section kept: %.3f by the glTF skinning, %.3f by PanoMan\n",
+                  side, ratio(skinned, asked), ratio(V, got));
+    }
+  }
 }
 
 }  // namespace panoman::app

@@ -21,6 +21,8 @@ struct ExportRigArgs {
   std::vector<std::string> components;
   int correctives = 0;
   std::uint64_t seed = 1;
+  std::vector<std::string> pose;  ///< "NAME=x,y,z" (degrees, the joint's own frame)
+  std::string posedMesh;          ///< PanoMan's mesh at `pose`; empty: none
 };
 
 CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args);

@@ -2,7 +2,7 @@
 # what the file carries. Run through scripts/blender-check.sh:
 #
 #   blender -b --factory-startup --python-exit-code 1 --python scripts/blender_check.py -- \
-#       FILE KIND [--render PNG [--beside OTHER.glb]] [--bend DEG] [--twist DEG]
+#       FILE KIND [--render PNG [--beside OTHER.glb]] [--bend DEG] [--twist DEG] [--as-imported]
 #
 # KIND is what the file is: "mesh" (a body, optionally with morph targets), "rig" (`panoman
 # export-rig`: a skinned body) or "anim" (`panoman animate`: an animation). The expectations
@@ -19,6 +19,7 @@
 #   - anim: the scene's frame range covers the animation's key times at the file's frame rate
 #     (the frames that mesh.extras.fps names), and the body changes between the first and a later
 #     frame as the file's weights say.
+# --as-imported leaves a rig in the pose its file holds (export-rig --pose) instead of posing it.
 # --render writes a picture of the left arm as the checks left it (posed, for a rig), and with
 # --beside another export's body imported as it is (e.g. PanoMan's own mesh at the same pose)
 # to its right.
@@ -54,10 +55,14 @@ def parse_args():
         raise SystemExit("usage: blender_check.py -- FILE mesh|rig|anim [--render PNG] "
                          "[--bend DEG] [--twist DEG]")
     args = {"file": argv[0], "kind": argv[1], "render": None, "beside": None, "bend": 90.0,
-            "twist": 150.0}
+            "twist": 150.0, "as-imported": False}
     i = 2
     while i < len(argv):
         key = argv[i].lstrip("-")
+        if key == "as-imported":
+            args[key] = True
+            i += 1
+            continue
         if key not in ("render", "beside", "bend", "twist") or i + 1 >= len(argv):
             raise SystemExit(f"blender_check.py: unknown or incomplete option {argv[i]}")
         args[key] = argv[i + 1] if key in ("render", "beside") else float(argv[i + 1])
@@ -147,6 +152,10 @@ def check_rig(report, gltf, body, args):
     bones = [b.name for b in arm.data.bones]
     report.check("bone count", len(bones) == len(joints) and set(bones) == set(joints),
                  f"{len(bones)} bones, the skin has {len(joints)} joints")
+    if args["as-imported"]:
+        # The pose the file holds (export-rig --pose: a one-key animation), not the check's own.
+        bpy.context.scene.frame_set(0)
+        return
     for needed in ("shoulder_l", "elbow_l", "wrist_l", "ankle_r"):
         if needed not in bones:
             report.check("arm bones", False, f"no bone {needed}")
