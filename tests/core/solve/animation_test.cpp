@@ -13,6 +13,8 @@
 #include "core/geometry/topology.h"
 #include "core/io/bvh.h"
 #include "core/io/template_mesh.h"
+#include "core/rig/fold_free.h"
+#include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
 #include "core/rig/template_rig.h"
 #include "core/solve/rig_export.h"
@@ -190,4 +192,42 @@ TEST(RigExport, GltfSkinningIsTheRestAtRestAndRigidUnderARootMotion) {
   // A vertex without a weight is refused.
   Eigen::SparseMatrix<double, Eigen::RowMajor> empty(3, 2);
   EXPECT_THROW(limitInfluences(empty, 8), Error);
+}
+
+TEST(FoldFree, TonesOnlyTheFramesThatFoldUntilTheSkinningDoesNot) {
+  const TemplateRig& r = rig();
+  const Topology& topo = r.topo;
+  SkeletonPose rest;
+  rest.local.assign(r.skin.joints.names.size(), Eigen::Matrix3d::Identity());
+  // The left upper arm swung down and in, through the side of the chest (the armpit folds),
+  // and the knee bent far back.
+  SkeletonPose deep = rest;
+  const auto frames = anatomicalFrames(r.skin.joints);
+  const int shoulder = r.skeleton.index("shoulder_l"), knee = r.skeleton.index("knee_l");
+  deep.local[static_cast<std::size_t>(shoulder)] =
+      Eigen::AngleAxisd(0.9, frames[static_cast<std::size_t>(shoulder)].side).toRotationMatrix();
+  deep.local[static_cast<std::size_t>(knee)] =
+      Eigen::AngleAxisd(2.4, frames[static_cast<std::size_t>(knee)].flex).toRotationMatrix();
+  const auto folds = [&](const SkeletonPose& p) {
+    return foldedEdgeList(topo, r.mesh.V, skinMesh(r.skin, r.mesh.V, p),
+                          FoldFreeOptions{}.minRestCos)
+        .size();
+  };
+  ASSERT_GT(folds(deep), 0u) << "the test pose must fold the skinning";
+  std::vector<SkeletonPose> poses = {rest, deep};
+  FoldFreeOptions o;
+  o.window = 0;  // each frame on its own: the rest frame must stay as it is
+  const FoldFreeReport report = makeFoldFree(poses, topo, r.mesh.V, r.skin, o);
+  EXPECT_EQ(report.frames, 2);
+  EXPECT_EQ(report.toned, 1);
+  for (std::size_t j = 0; j < rest.local.size(); ++j)
+    EXPECT_EQ(poses[0].local[j], rest.local[j]) << "an unfolded frame is kept exactly";
+  EXPECT_EQ(folds(poses[1]) > 0 ? 1 : 0, report.stillFolded);
+  EXPECT_LT(folds(poses[1]), folds(deep));
+  EXPECT_LT(report.minSwingKept, 1.0);
+  EXPECT_GT(report.jointShiftMeanMm, 0.0);
+  // The untouched joints keep their rotation.
+  const int head = r.skeleton.index("head");
+  EXPECT_EQ(poses[1].local[static_cast<std::size_t>(head)],
+            deep.local[static_cast<std::size_t>(head)]);
 }
