@@ -1,14 +1,18 @@
 #include "app/export_commands.h"
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "app/body_export.h"
 #include "app/model_commands.h"
@@ -230,6 +234,7 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
       ->check(CLI::Range(0.0, 100.0));
   cmd->add_flag("--no-root-motion", args.noRootMotion,
                 "Keep the root in place (drop the clip's root rotation and travel)");
+  cmd->add_option("--threads", args.threads, "Frames posed at once (2)")->check(CLI::Range(1, 64));
   cmd->add_flag("--raw-retarget", args.rawRetarget,
                 "Keep the clip's poses as retargeted, also where they fold the skin");
   cmd->add_option("--report", args.report,
@@ -290,9 +295,45 @@ void runAnimate(const AnimateArgs& args) {
   int folds = 0, foldedFrames = 0, flatFolds = 0, flatFoldedFrames = 0;
   double jointMean = 0, jointWorstFrame = 0, jointRawMean = 0, twistMax = 0, twistRatio = 1,
          twistRatioAt = 0;
+  // The frames, posed on `threads` workers, each with its own poser and a contiguous share of
+  // the clip (neighbouring frames are alike, and each worker's evaluator starts from the last).
+  std::vector<Points> posedFrames(static_cast<std::size_t>(nk));
+  {
+    const int threads = std::max(1, std::min(args.threads, nk));
+    std::vector<FramePoser> posers;
+    posers.push_back(poser);
+    for (int t = 1; t < threads; ++t) posers.push_back(makeFramePoser(model, alpha, rig));
+    std::atomic<int> done{0};
+    std::mutex print;
+    std::exception_ptr failure;
+    auto work = [&](int t) {
+      try {
+        for (int k = t * nk / threads; k < (t + 1) * nk / threads; ++k) {
+          posedFrames[static_cast<std::size_t>(k)] =
+              posers[static_cast<std::size_t>(t)](clip.poses[static_cast<std::size_t>(k)]);
+          const int n = ++done;
+          if (n % std::max(1, nk / 10) == 0 || n == nk) {
+            const std::lock_guard<std::mutex> lock(print);
+            std::printf(
+                "frame %d/%d  %.1f s\n", n, nk,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+            std::fflush(stdout);
+          }
+        }
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(print);
+        failure = std::current_exception();
+      }
+    };
+    std::vector<std::thread> workers;
+    for (int t = 1; t < threads; ++t) workers.emplace_back(work, t);
+    work(0);
+    for (std::thread& w : workers) w.join();
+    if (failure) std::rethrow_exception(failure);
+  }
   for (int k = 0; k < nk; ++k) {
     const SkeletonPose& pose = clip.poses[static_cast<std::size_t>(k)];
-    Points mesh = poser(pose);
+    Points mesh = std::move(posedFrames[static_cast<std::size_t>(k)]);
     // With the root joint where it is at rest: the root's motion is the node's.
     const Points J = regressJoints(skeleton, mesh);
     mesh.rowwise() += joints.rest.row(pelvis) - J.row(pelvis);
@@ -324,12 +365,6 @@ void runAnimate(const AnimateArgs& args) {
       twistMax = std::max(twistMax, twist);
     }
     frames.push_back(std::move(mesh));
-    if ((k + 1) % std::max(1, nk / 10) == 0 || k + 1 == nk) {
-      const double s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::printf("frame %d/%d  %.1f s\n", k + 1, nk, s);
-      std::fflush(stdout);
-    }
   }
 
   AnimationStats stats;

@@ -37,7 +37,8 @@ struct AnimateArgs {
   double fps = 0;      ///< 0: the clip's rate
   double toleranceMm = 0.1;
   bool noRootMotion = false;
-  bool rawRetarget = false;  ///< keep the clip's poses where they fold the skin
+  bool rawRetarget = false;
+  int threads = 2;     ///< keep the clip's poses where they fold the skin
   std::string report;  ///< JSON with the figures; empty: none
 };
 
