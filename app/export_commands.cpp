@@ -1,15 +1,20 @@
 #include "app/export_commands.h"
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
 #include <sstream>
+#include <thread>
 
+#include "app/body_export.h"
 #include "app/model_commands.h"
 #include "core/base/error.h"
 #include "core/geometry/topology.h"
@@ -21,6 +26,8 @@
 #include "core/model/model_eval.h"
 #include "core/model/shape_semantic.h"
 #include "core/rig/eyes.h"
+#include "core/rig/fold_free.h"
+#include "core/rig/joint_angles.h"
 #include "core/rig/skeleton.h"
 #include "core/rig/template_rig.h"
 #include "core/solve/animation.h"
@@ -83,6 +90,11 @@ CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args) {
                   "Pose correctives at this many sampled poses (morph targets)")
       ->check(CLI::Range(0, 1000));
   cmd->add_option("--seed", args.seed, "Seed of the correctives' poses (1)");
+  cmd->add_option("--pose", args.pose,
+                  "NAME=x,y,z: a joint's angles (degrees, its own frame, as pose --joint, not "
+                  "limited), kept in the file as a one-key animation; repeat for more joints");
+  cmd->add_option("--posed-mesh", args.posedMesh,
+                  "With --pose: also write PanoMan's own mesh at that pose (.glb, .obj, .ply)");
   return cmd;
 }
 
@@ -99,8 +111,32 @@ void runExportRig(const ExportRigArgs& args) {
   o.components = args.components;
   o.correctives = args.correctives;
   o.seed = args.seed;
-  const FramePoser poser = makeFramePoser(model, alpha, rig);
-  const RiggedAvatar avatar = makeRiggedAvatar(model, alpha, rig.skin.weights, o, poser.mesh);
+  // The pose of --pose: each joint's rotation from its angles in its own frame
+  // (rotationFromAngles, core/rig/joint_angles.h), not limited, so a forearm can be twisted past
+  // what the limits allow to show what skinning does to it.
+  const Points rest = modelRestShape(model, alpha);
+  const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * rest};
+  SkeletonPose pose;
+  pose.local.assign(joints.names.size(), Eigen::Matrix3d::Identity());
+  std::vector<int> posed;
+  if (!args.pose.empty()) {
+    const std::vector<JointAxes> axes = jointAxes(joints);
+    for (const std::string& item : args.pose) {
+      const auto [name, degrees] = parseJointAngles(item, "--pose");
+      const auto it = std::find(joints.names.begin(), joints.names.end(), name);
+      if (it == joints.names.end()) throw Error("--pose '" + item + "': no joint '" + name + "'");
+      const auto j = static_cast<std::size_t>(it - joints.names.begin());
+      pose.local[j] = rotationFromAngles(axes[j], degrees);
+      posed.push_back(static_cast<int>(j));
+    }
+  } else if (!args.posedMesh.empty()) {
+    throw Error("--posed-mesh: give the pose with --pose NAME=x,y,z");
+  }
+  if (!args.posedMesh.empty()) checkWritablePath(args.posedMesh);
+  std::optional<FramePoser> poser;
+  if (args.correctives > 0 || !args.posedMesh.empty()) poser = makeFramePoser(model, alpha, rig);
+  const RiggedAvatar avatar =
+      makeRiggedAvatar(model, alpha, rig.skin.weights, o, poser ? poser->mesh : PoseMesher{});
 
   GlbOptions glb;
   glb.morphTargets = avatar.morphTargets;
@@ -115,9 +151,48 @@ void runExportRig(const ExportRigArgs& args) {
     for (int side : d->eyes.side) eyes.skinJoint.push_back(side == 0 ? eyeL : eyeR);
     glb.parts.push_back(std::move(eyes));
   }
+  if (!posed.empty()) {
+    // One key holding the pose, so a client shows the rig posed as it imports it.
+    GlbAnimation a;
+    a.name = "pose";
+    a.times_s = {0};
+    a.jointRotations.resize(joints.names.size());
+    for (int j : posed)
+      a.jointRotations[static_cast<std::size_t>(j)] = {
+          Eigen::Quaterniond(pose.local[static_cast<std::size_t>(j)])};
+    glb.animation = a;
+  }
   writeGlb(args.out, avatar.rest, avatar.F, glb);
   std::printf("%s: %d vertices, %d joints, %zu morph targets\n", args.out.c_str(),
               model.numVertices(), model.numJoints(), avatar.morphTargets.size());
+  if (!args.posedMesh.empty()) {
+    // PanoMan's own mesh at the pose, with the root joint where the rig's is (both at rest).
+    Points V = (*poser)(pose);
+    const Points J = model.jointRegressor * V;
+    V.rowwise() += joints.rest.row(0) - J.row(0);
+    writeModelBody(args.posedMesh, V, model);
+    const Points skinned = gltfSkin(joints, avatar.skin.weights, avatar.rest, pose);
+    const Points asked = posedJoints(joints, pose);
+    const Points got = model.jointRegressor * V;
+    std::printf(
+        "%s: PanoMan's mesh at the pose; its joints %.2f mm mean from the posed "
+        "skeleton\n",
+        args.posedMesh.c_str(), 1000 * (got - asked).rowwise().norm().mean());
+    for (const char* side : {"_l", "_r"}) {
+      const auto find = [&](const std::string& name) {
+        return static_cast<int>(std::find(joints.names.begin(), joints.names.end(), name + side) -
+                                joints.names.begin());
+      };
+      const int elbow = find("elbow"), wrist = find("wrist");
+      if (std::find(posed.begin(), posed.end(), elbow) == posed.end()) continue;
+      const auto ratio = [&](const Points& P, const Points& at) {
+        return forearmAreaRatio(avatar.rest, P, model.faces, at.row(elbow).transpose(),
+                                at.row(wrist).transpose());
+      };
+      std::printf("forearm%s cross-section kept: %.3f by the glTF skinning, %.3f by PanoMan\n",
+                  side, ratio(skinned, asked), ratio(V, got));
+    }
+  }
 }
 
 }  // namespace panoman::app
@@ -159,6 +234,9 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
       ->check(CLI::Range(0.0, 100.0));
   cmd->add_flag("--no-root-motion", args.noRootMotion,
                 "Keep the root in place (drop the clip's root rotation and travel)");
+  cmd->add_option("--threads", args.threads, "Frames posed at once (2)")->check(CLI::Range(1, 64));
+  cmd->add_flag("--raw-retarget", args.rawRetarget,
+                "Keep the clip's poses as retargeted, also where they fold the skin");
   cmd->add_option("--report", args.report,
                   "Also write the figures as JSON: time, bytes, folds, joint error, twist");
   return cmd;
@@ -181,7 +259,7 @@ void runAnimate(const AnimateArgs& args) {
 
   const Points rest = modelRestShape(model, alpha);
   const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * rest};
-  const Clip clip = retargetClip(motion, joints, args.clip, co);
+  Clip clip = retargetClip(motion, joints, args.clip, co);
   const int nk = static_cast<int>(clip.poses.size());
   const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
   const FramePoser poser = makeFramePoser(model, alpha, rig);
@@ -190,6 +268,23 @@ void runAnimate(const AnimateArgs& args) {
   std::fflush(stdout);
 
   const Topology topo(model.faces, model.numVertices(), path);
+  const SkinningRig identityRig = rigForIdentity(rig, rest, joints.rest);
+  // The clip as recorded folds our skin where its limbs go through our body (core/rig/
+  // fold_free.h): toned where the rig's skinning folds, unless asked for as it is.
+  const std::vector<SkeletonPose> raw = clip.poses;
+  int rigFoldedFrames = 0;  // the retargeted poses under the rig's skinning: what toning fixes
+  for (const SkeletonPose& pose : raw)
+    rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
+  FoldFreeReport toning;
+  if (!args.rawRetarget) {
+    toning = makeFoldFree(clip.poses, topo, rest, identityRig);
+    std::printf(
+        "toned %d of %d frames where the rig's skinning folds (%d fold before, %d after); "
+        "joints moved %.1f mm on average\n",
+        toning.toned, nk, rigFoldedFrames, toning.stillFolded, toning.jointShiftMeanMm);
+    std::fflush(stdout);
+  }
+
   const int pelvis = 0;
   const Skeleton skeleton{model.jointNames, model.jointParents,
                           Eigen::SparseMatrix<double, Eigen::RowMajor>(model.jointRegressor)};
@@ -197,12 +292,48 @@ void runAnimate(const AnimateArgs& args) {
   const int wristL = skeleton.index("wrist_l"), wristR = skeleton.index("wrist_r");
   std::vector<Points> frames;
   frames.reserve(static_cast<std::size_t>(nk));
-  int folds = 0, foldedFrames = 0, rigFoldedFrames = 0;
-  const SkinningRig identityRig = rigForIdentity(rig, rest, joints.rest);
-  double jointMean = 0, jointWorstFrame = 0, twistMax = 0, twistRatio = 1, twistRatioAt = 0;
+  int folds = 0, foldedFrames = 0, flatFolds = 0, flatFoldedFrames = 0;
+  double jointMean = 0, jointWorstFrame = 0, jointRawMean = 0, twistMax = 0, twistRatio = 1,
+         twistRatioAt = 0;
+  // The frames, posed on `threads` workers, each with its own poser and a contiguous share of
+  // the clip (neighbouring frames are alike, and each worker's evaluator starts from the last).
+  std::vector<Points> posedFrames(static_cast<std::size_t>(nk));
+  {
+    const int threads = std::max(1, std::min(args.threads, nk));
+    std::vector<FramePoser> posers;
+    posers.push_back(poser);
+    for (int t = 1; t < threads; ++t) posers.push_back(makeFramePoser(model, alpha, rig));
+    std::atomic<int> done{0};
+    std::mutex print;
+    std::exception_ptr failure;
+    auto work = [&](int t) {
+      try {
+        for (int k = t * nk / threads; k < (t + 1) * nk / threads; ++k) {
+          posedFrames[static_cast<std::size_t>(k)] =
+              posers[static_cast<std::size_t>(t)](clip.poses[static_cast<std::size_t>(k)]);
+          const int n = ++done;
+          if (n % std::max(1, nk / 10) == 0 || n == nk) {
+            const std::lock_guard<std::mutex> lock(print);
+            std::printf(
+                "frame %d/%d  %.1f s\n", n, nk,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+            std::fflush(stdout);
+          }
+        }
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(print);
+        failure = std::current_exception();
+      }
+    };
+    std::vector<std::thread> workers;
+    for (int t = 1; t < threads; ++t) workers.emplace_back(work, t);
+    work(0);
+    for (std::thread& w : workers) w.join();
+    if (failure) std::rethrow_exception(failure);
+  }
   for (int k = 0; k < nk; ++k) {
     const SkeletonPose& pose = clip.poses[static_cast<std::size_t>(k)];
-    Points mesh = poser(pose);
+    Points mesh = std::move(posedFrames[static_cast<std::size_t>(k)]);
     // With the root joint where it is at rest: the root's motion is the node's.
     const Points J = regressJoints(skeleton, mesh);
     mesh.rowwise() += joints.rest.row(pelvis) - J.row(pelvis);
@@ -210,11 +341,15 @@ void runAnimate(const AnimateArgs& args) {
     const double err = (Jm - Jp).rowwise().norm().mean();
     jointMean += err / nk;
     jointWorstFrame = std::max(jointWorstFrame, err);
+    jointRawMean +=
+        (Jm - posedJoints(joints, raw[static_cast<std::size_t>(k)])).rowwise().norm().mean() / nk;
     const int f = foldedEdges(topo, rest, mesh);
     folds += f;
     foldedFrames += f > 0 ? 1 : 0;
-    // The same measure on the rig's own skinning at the pose: whether the pose itself folds.
-    rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
+    // Of them, the folds of skin that is flat at rest (not a crease already, fold_free.h).
+    const auto flat = foldedEdgeList(topo, rest, mesh, FoldFreeOptions{}.minRestCos).size();
+    flatFolds += static_cast<int>(flat);
+    flatFoldedFrames += flat > 0 ? 1 : 0;
     for (const auto& [elbow, wrist] : {std::pair{elbowL, wristL}, std::pair{elbowR, wristR}}) {
       const Eigen::Vector3d axis =
           (joints.rest.row(wrist) - joints.rest.row(elbow)).transpose().normalized();
@@ -230,12 +365,6 @@ void runAnimate(const AnimateArgs& args) {
       twistMax = std::max(twistMax, twist);
     }
     frames.push_back(std::move(mesh));
-    if ((k + 1) % std::max(1, nk / 10) == 0 || k + 1 == nk) {
-      const double s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      std::printf("frame %d/%d  %.1f s\n", k + 1, nk, s);
-      std::fflush(stdout);
-    }
   }
 
   AnimationStats stats;
@@ -254,12 +383,15 @@ void runAnimate(const AnimateArgs& args) {
       nk, seconds, nk / seconds, bytes, bytes / nk, 100 * stats.movedFraction,
       1000 * stats.maxError_m);
   std::printf(
-      "folds: %d edges in %d of %d frames (the rig's skinning at the same poses: %d "
-      "frames); joints %.2f mm mean from the retargeted "
-      "skeleton (worst frame %.2f mm); forearm twist up to %.0f deg, cross-section kept "
-      "%.3f (at %.0f deg)\n",
-      folds, foldedFrames, nk, rigFoldedFrames, 1000 * jointMean, 1000 * jointWorstFrame, twistMax,
-      twistRatio, twistRatioAt);
+      "folds: %d edges in %d of %d frames, %d of them on skin flat at rest (in %d "
+      "frames); the rig's skinning of the clip as retargeted folds in %d frames\n",
+      folds, foldedFrames, nk, flatFolds, flatFoldedFrames, rigFoldedFrames);
+  std::printf(
+      "joints %.2f mm mean from the retargeted skeleton (worst frame %.2f mm; %.2f mm from "
+      "the clip before toning); forearm twist up to %.0f deg, cross-section kept %.3f "
+      "(at %.0f deg)\n",
+      1000 * jointMean, 1000 * jointWorstFrame, 1000 * jointRawMean, twistMax, twistRatio,
+      twistRatioAt);
   if (!args.report.empty()) {
     const nlohmann::json j = {{"frames", nk},
                               {"fps", clip.fps},
@@ -271,7 +403,14 @@ void runAnimate(const AnimateArgs& args) {
                               {"max_stored_error_mm", 1000 * stats.maxError_m},
                               {"folded_edges", folds},
                               {"folded_frames", foldedFrames},
+                              {"flat_folded_edges", flatFolds},
+                              {"flat_folded_frames", flatFoldedFrames},
                               {"rig_skinning_folded_frames", rigFoldedFrames},
+                              {"toned_frames", toning.toned},
+                              {"toned_rig_still_folded_frames", toning.stillFolded},
+                              {"toning_joint_shift_mean_mm", toning.jointShiftMeanMm},
+                              {"toning_min_swing_kept", toning.minSwingKept},
+                              {"joint_mean_mm_from_clip_as_recorded", 1000 * jointRawMean},
                               {"joint_mean_mm", 1000 * jointMean},
                               {"joint_worst_frame_mm", 1000 * jointWorstFrame},
                               {"twist_max_deg", twistMax},

@@ -21,6 +21,8 @@ struct ExportRigArgs {
   std::vector<std::string> components;
   int correctives = 0;
   std::uint64_t seed = 1;
+  std::vector<std::string> pose;  ///< "NAME=x,y,z" (degrees, the joint's own frame)
+  std::string posedMesh;          ///< PanoMan's mesh at `pose`; empty: none
 };
 
 CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args);
@@ -35,6 +37,8 @@ struct AnimateArgs {
   double fps = 0;      ///< 0: the clip's rate
   double toleranceMm = 0.1;
   bool noRootMotion = false;
+  bool rawRetarget = false;
+  int threads = 2;     ///< keep the clip's poses where they fold the skin
   std::string report;  ///< JSON with the figures; empty: none
 };
 
