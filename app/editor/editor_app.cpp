@@ -101,6 +101,8 @@ ComponentMap componentMap(const PanoManModel& model, const ComponentRef& c) {
 
 void openModel(EditorState& s, const std::string& path, std::function<void()> notify) {
   s.modelPath = path;
+  if (s.faceControls.valid()) s.faceControls.wait();  // it reads the model about to go
+  s.faceControls = {};
   s.worker.reset();
   s.model.reset();
   s.dressing.reset();
@@ -124,18 +126,21 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
   s.facePresets.clear();
   if (s.model->numVertices() == kMhBodyVertexCount) {
     // Labels and presets come from MakeHuman's face units; without them the ids stand alone.
-    try {
-      const MakeHumanAssets mh = loadMakeHumanAssets(defaultAssetsDir() + "/makehuman");
-      const Topology topo(s.model->faces, s.model->numVertices(), path);
-      for (const FaceComponentLabel& l :
-           labelFaceComponents(*s.model, topo, faceUnitTargets(s.model->shapeMean, mh))) {
-        const int k = l.id.find(".rl.") != std::string::npos ? kKindRl : kKindRa;
-        s.faceLabels[k].push_back(l.label);
+    const PanoManModel* model = s.model.get();
+    s.faceControls = std::async(std::launch::async, [model, path] {
+      EditorState::FaceControls c;
+      try {
+        const MakeHumanAssets mh = loadMakeHumanAssets(defaultAssetsDir() + "/makehuman");
+        const Topology topo(model->faces, model->numVertices(), path);
+        for (const FaceComponentLabel& l :
+             labelFaceComponents(*model, topo, faceUnitTargets(model->shapeMean, mh)))
+          c.labels[l.id.find(".rl.") != std::string::npos ? kKindRl : kKindRa].push_back(l.label);
+        c.presets = faceExpressionPresets(*model, topo, mh);
+      } catch (const std::exception& e) {
+        c.error = std::string("face labels unavailable: ") + e.what();
       }
-      s.facePresets = faceExpressionPresets(*s.model, topo, mh);
-    } catch (const std::exception& e) {
-      s.status = std::string("face labels unavailable: ") + e.what();
-    }
+      return c;
+    });
   }
   s.doc = neutralDoc(*s.model);
   s.history.reset(s.doc);
@@ -176,7 +181,19 @@ void submitIfDirty(EditorState& s) {
   s.refineNext = false;
 }
 
+bool takeFaceControls(EditorState& s, bool wait) {
+  if (!s.faceControls.valid()) return false;
+  if (!wait && s.faceControls.wait_for(std::chrono::seconds(0)) != std::future_status::ready)
+    return false;
+  EditorState::FaceControls c = s.faceControls.get();
+  for (int k = 0; k < kModelKinds; ++k) s.faceLabels[k] = std::move(c.labels[k]);
+  s.facePresets = std::move(c.presets);
+  if (!c.error.empty()) s.status = c.error;
+  return true;
+}
+
 bool takeResult(EditorState& s) {
+  takeFaceControls(s);
   if (!s.worker) return false;
   std::optional<MeshResult> r = s.worker->take();
   if (!r) return false;

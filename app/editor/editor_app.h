@@ -4,6 +4,7 @@
 // whether the document changed.
 #include <chrono>
 #include <functional>
+#include <future>
 #include <memory>
 #include <optional>
 #include <string>
@@ -95,8 +96,16 @@ struct EditorState {
 
   // Named expression controls (core/model/face_labels.h), for a model of the template: each face
   // component's label (faceLabels[kind][index], shown beside its id) and the one-click presets.
+  // They are computed on a thread of their own when a model opens (MakeHuman's assets take a
+  // second or two to read) and taken in by takeFaceControls.
   std::vector<std::string> faceLabels[kModelKinds];
   std::vector<BetaPreset> facePresets;
+  struct FaceControls {
+    std::vector<std::string> labels[kModelKinds];
+    std::vector<BetaPreset> presets;
+    std::string error;
+  };
+  std::future<FaceControls> faceControls;
   int facePreset = 0;
   double facePresetStrength = 1.0;
 
@@ -140,6 +149,9 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
 void submitIfDirty(EditorState& s);
 /// Takes the worker's newest result into s.V / s.N. Returns whether one arrived.
 bool takeResult(EditorState& s);
+/// Takes the face labels and presets in once they are computed; `wait`: blocks until then.
+/// Returns whether they arrived in this call.
+bool takeFaceControls(EditorState& s, bool wait = false);
 /// Marks a document change (an edit in progress: the worker may draft); commit() ends the
 /// edit: records it as an undo step and asks the worker for the finished mesh.
 void changed(EditorState& s);

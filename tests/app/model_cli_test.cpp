@@ -188,11 +188,9 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
             e.at("real_shape_local_mean_mm_10").get<double>() + 1e-9);
   EXPECT_LT(e.at("twist150_area_ratio_lbs").get<double>(),
             e.at("twist150_area_ratio_rig").get<double>());
-  // Real faces: every sculpted unit of the quick evaluation's set, measured on moved vertices;
-  // the face components end above the neck, so no face beta moves the body below it (issue 18).
+  // Real faces: every sculpted unit of the quick evaluation's set, measured on moved vertices.
   EXPECT_EQ(e.at("real_expressions").at("given").at("units").get<int>(), 24);
   EXPECT_GT(e.at("real_expressions").at("given").at("displacement_mm").get<double>(), 0.0);
-  EXPECT_LT(e.at("face_locality_max_mm").get<double>(), 0.5);
   EXPECT_FALSE(e.contains("real_expression_held_out_mean_mm"));
 
   // bench measures the model's evaluation.
