@@ -388,6 +388,7 @@ void runEval(const EvalArgs& a) {
         "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "
         "%.2f mm mean\n",
         jp.draft.jointMeanMm, jp.draft.jointMaxMm, jp.draft.vertexMeanMm);
+  std::printf(
       "real expressions (MakeHuman's units, mm on the moved vertices): given %.3f (%.0f %% "
       "of %.3f), pose units %.3f (%.0f %%)",
       faces.given.meanMm, 100 * faces.given.relative, faces.given.displacementMm,
