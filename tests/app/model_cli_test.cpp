@@ -12,6 +12,8 @@
 #include "core/io/npy_file.h"
 #include "core/io/template_mesh.h"
 #include "core/model/model.h"
+#include "core/rig/face_rig.h"
+#include "core/rig/face_units.h"
 #include "tests/support/files.h"
 #include "tests/support/process.h"
 #include "tests/support/synthetic_model.h"
@@ -58,7 +60,10 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_EQ(j.at("vertices"), 13380);
   EXPECT_GT(j.at("mlp").at("hidden").get<int>(), 0);
   EXPECT_EQ(j.at("theta_mlp").at("hidden").size(), 2u);
-  EXPECT_EQ(j.at("theta_mlp").at("inputs"), 10 + 3 * 54 + 43);
+  // theta: alpha, the joints' axis-angles, the face rig's expressions and MakeHuman's units.
+  const int thetaInputs = 10 + 3 * 54 + static_cast<int>(expressionNames().size()) +
+                          static_cast<int>(faceUnitColumnNames().size());
+  EXPECT_EQ(j.at("theta_mlp").at("inputs"), thetaInputs);
 
   // pose: the neutral pose is the template; a beta and an alpha change it; .glb works too.
   const TriMesh templ = loadTemplate();
@@ -291,7 +296,9 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
                  shellQuoted(data) + " --theta-mlp-hidden 8,12 --out " + shellQuoted(re),
              dir);
   ASSERT_EQ(retrained.exitCode, 0) << retrained.err;
-  EXPECT_NE(retrained.out.find("theta mlp: 215 -> 8 -> 12"), std::string::npos) << retrained.out;
+  EXPECT_NE(retrained.out.find("theta mlp: " + std::to_string(thetaInputs) + " -> 8 -> 12"),
+            std::string::npos)
+      << retrained.out;
   const auto reInfo = nlohmann::json::parse(runCli("info --json " + shellQuoted(re), dir).out);
   EXPECT_EQ(reInfo.at("theta_mlp").at("hidden"), nlohmann::json::array({8, 12}));
   EXPECT_EQ(reInfo.at("mlp"), j.at("mlp"));
