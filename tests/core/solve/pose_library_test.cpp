@@ -173,5 +173,8 @@ TEST(PoseLibrary, RejectsMalformedPresetFiles) {
            {R"({"format": "panoman-pose-preset", "version": 1, "name": "a", "joints": {},
                "thumbnail": "x.jpg"})",
             "thumbnail"}})
-    testfiles::expectError([&] { parsePosePreset(text, "p.json"); }, {"p.json", part});
+  {
+    const std::string& body = text;  // clang 14 cannot capture a structured binding
+    testfiles::expectError([&] { parsePosePreset(body, "p.json"); }, {"p.json", part});
+  }
 }
