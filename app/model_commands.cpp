@@ -456,18 +456,33 @@ void runEval(const EvalArgs& a) {
   o.betaSolver = a.solver;
   ProgressBar bar;
   o.progress = std::ref(bar);
-  const HeldOutReport r = evaluateHeldOut(model, rig, o);
-  nlohmann::json j = toJson(r);
-  JointPosingOptions jo;
-  jo.quick = a.quick;
-  jo.seed = a.seed;
-  jo.betaSolver = a.solver;
-  jo.progress = std::ref(bar);
-  const JointPosingReport jp = evaluateJointPosing(model, rig, jo);
-  j.update(toJson(jp));
-  const RealExpressionReport faces = evaluateRealExpressions(
-      model, rig, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"), a.holdOutUnits, a.quick);
-  j.update(toJson(faces));
+  const auto wanted = [&](const std::string& part) {
+    return a.only.empty() || std::find(a.only.begin(), a.only.end(), part) != a.only.end();
+  };
+  nlohmann::json j = nlohmann::json::object();
+  std::optional<HeldOutReport> r;
+  std::optional<JointPosingReport> jp;
+  std::optional<RealExpressionReport> faces;
+  if (wanted("held-out")) {
+    r = evaluateHeldOut(model, rig, o);
+    j.update(toJson(*r));
+  }
+  if (wanted("joint-posing")) {
+    JointPosingOptions jo;
+    jo.quick = a.quick;
+    jo.seed = a.seed;
+    jo.refine = a.jointPose;
+    jo.refine.betaSolver = a.solver;
+    jo.progress = std::ref(bar);
+    jp = evaluateJointPosing(model, rig, jo);
+    j.update(toJson(*jp));
+  }
+  if (wanted("faces")) {
+    faces =
+        evaluateRealExpressions(model, rig, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"),
+                                a.holdOutUnits, a.quick);
+    j.update(toJson(*faces));
+  }
   j["model"] = path;
   j["solver"] = solverName(a.solver);
   if (a.json) {
@@ -475,37 +490,48 @@ void runEval(const EvalArgs& a) {
     return;
   }
   std::printf("held-out errors of %s (mm, after rigid alignment)\n", path.c_str());
-  std::printf("%-28s %8s %10s %10s %14s %12s\n", "subset", "samples", "mean", "max",
-              "mean (no MLP)", "region mean");
-  for (const SubsetErrors* e : {&r.body, &r.bodyGenerator, &r.face, &r.hand, &r.motion, &r.composite})
-    std::printf("%-28s %8d %10.3f %10.3f %14.3f %12.3f\n", e->name.c_str(), e->samples, e->meanMm,
-                e->maxMm, e->meanMmComponentsOnly, e->regionMeanMm);
-  for (const TwistResult& t : r.twist)
-    std::printf("forearm twist %3.0f deg: min section area %.3f (PanoMan), %.3f (LBS), %.3f (rig)\n",
-                t.degrees, t.areaRatio, t.areaRatioLbs, t.areaRatioRig);
-  std::printf(
-      "posing by joints, %d poses: refined joints %.2f mm mean, %.2f max, vertices %.2f mm "
-      "mean (the rest mesh's joints %.2f mm)\n",
-      jp.poses, jp.refined.jointMeanMm, jp.refined.jointMaxMm, jp.refined.vertexMeanMm,
-      jp.restJointMeanMm);
-  if (jp.hasDraft)
+  if (r) {
+    std::printf("%-28s %8s %10s %10s %14s %12s\n", "subset", "samples", "mean", "max",
+                "mean (no MLP)", "region mean");
+    for (const SubsetErrors* e :
+         {&r->body, &r->bodyGenerator, &r->face, &r->hand, &r->motion, &r->composite})
+      std::printf("%-28s %8d %10.3f %10.3f %14.3f %12.3f\n", e->name.c_str(), e->samples, e->meanMm,
+                  e->maxMm, e->meanMmComponentsOnly, e->regionMeanMm);
+    for (const TwistResult& t : r->twist)
+      std::printf(
+          "forearm twist %3.0f deg: min section area %.3f (PanoMan), %.3f (LBS), %.3f (rig)\n",
+          t.degrees, t.areaRatio, t.areaRatioLbs, t.areaRatioRig);
+  }
+  if (jp) {
     std::printf(
-        "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "
-        "%.2f mm mean\n",
-        jp.draft.jointMeanMm, jp.draft.jointMaxMm, jp.draft.vertexMeanMm);
-  std::printf(
-      "real expressions (MakeHuman's units, mm on the moved vertices): given %.3f (%.0f %% "
-      "of %.3f), pose units %.3f (%.0f %%)",
-      faces.given.meanMm, 100 * faces.given.relative, faces.given.displacementMm,
-      faces.poses.meanMm, 100 * faces.poses.relative);
-  if (!faces.heldOutNames.empty())
-    std::printf(", held out %.3f (%.0f %%)", faces.heldOut.meanMm, 100 * faces.heldOut.relative);
-  std::printf("; face locality %.3f mm (%s)\n", faces.localityMaxMm, faces.localityWorst.c_str());
-  std::printf(
-      "mirroring: by theta %.2f mm, by beta %.2f mm from the reflected mesh; beta "
-      "mirrored twice %.4f mm at most\n",
-      jp.mirrorThetaMeanMm, jp.mirrorBetaMeanMm, jp.mirrorTwiceMaxMm);
-  std::printf("non-zeros per edge %.2f; %.1f s\n", r.nonzerosPerEdge, r.seconds);
+        "posing by joints, %d poses: refined joints %.2f mm mean, %.2f max, vertices %.2f mm "
+        "mean (the rest mesh's joints %.2f mm)\n",
+        jp->poses, jp->refined.jointMeanMm, jp->refined.jointMaxMm, jp->refined.vertexMeanMm,
+        jp->restJointMeanMm);
+    if (jp->hasDraft)
+      std::printf(
+          "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "
+          "%.2f mm mean\n",
+          jp->draft.jointMeanMm, jp->draft.jointMaxMm, jp->draft.vertexMeanMm);
+  }
+  if (faces) {
+    std::printf(
+        "real expressions (MakeHuman's units, mm on the moved vertices): given %.3f (%.0f %% "
+        "of %.3f), pose units %.3f (%.0f %%)",
+        faces->given.meanMm, 100 * faces->given.relative, faces->given.displacementMm,
+        faces->poses.meanMm, 100 * faces->poses.relative);
+    if (!faces->heldOutNames.empty())
+      std::printf(", held out %.3f (%.0f %%)", faces->heldOut.meanMm,
+                  100 * faces->heldOut.relative);
+    std::printf("; face locality %.3f mm (%s)\n", faces->localityMaxMm,
+                faces->localityWorst.c_str());
+  }
+  if (jp)
+    std::printf(
+        "mirroring: by theta %.2f mm, by beta %.2f mm from the reflected mesh; beta "
+        "mirrored twice %.4f mm at most\n",
+        jp->mirrorThetaMeanMm, jp->mirrorBetaMeanMm, jp->mirrorTwiceMaxMm);
+  if (r) std::printf("non-zeros per edge %.2f; %.1f s\n", r->nonzerosPerEdge, r->seconds);
 }
 
 }  // namespace panoman::app

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/base/solver_choice.h"
+#include "core/solve/joint_pose.h"
 
 namespace panoman::app {
 
@@ -76,6 +77,9 @@ struct EvalArgs {
   int threads = 2;
   Solver solver = Solver::Own;  ///< of the robust beta fits
   std::vector<std::string> holdOutUnits;  ///< face units reported apart
+  /// Which parts to measure: "held-out", "joint-posing", "faces" (empty: all).
+  std::vector<std::string> only;
+  JointPoseOptions jointPose;  ///< of the joint-posing part (its beta solver is `solver`)
 };
 void runEval(const EvalArgs& args);
 

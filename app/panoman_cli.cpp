@@ -513,6 +513,21 @@ int main(int argc, char** argv) {
   eval->add_option("--hold-out-units", evalArgs.holdOutUnits,
                    "Face units to report apart (real_expression_held_out_*), with partners")
       ->delimiter(',');
+  eval->add_option("--only", evalArgs.only,
+                   "Measure only these parts: held-out, joint-posing, faces (default: all)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"held-out", "joint-posing", "faces"}));
+  const std::map<std::string, JointStage> jointStages = {
+      {"none", JointStage::None}, {"bones", JointStage::Bones}, {"shell", JointStage::Shell}};
+  eval->add_option("--joint-stage", evalArgs.jointPose.jointStage,
+                   "How joint posing moves g's mesh onto the joints: bones (default), shell, none")
+      ->transform(CLI::CheckedTransformer(jointStages, CLI::ignore_case));
+  eval->add_option("--joint-iterations", evalArgs.jointPose.jointIterations,
+                   "Passes (bones) or Gauss-Newton steps (shell) of joint posing's joint stage")
+      ->check(CLI::Range(0, 100));
+  eval->add_option("--joint-weight", evalArgs.jointPose.jointWeight,
+                   "lambda of joint posing's joint stage (1/m^2)")
+      ->check(CLI::Range(1e-3, 1e9));
 
   auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
   bool json = false;

@@ -9,6 +9,8 @@
 #include "core/model/beta_fit.h"
 #include "core/model/theta_mlp.h"
 #include "core/rig/pose_sampler.h"
+#include "core/solve/shell_energy.h"
+#include "core/solve/shell_solver.h"
 
 namespace panoman {
 
@@ -22,6 +24,143 @@ struct JointPoser::Impl {
   ModelEvaluator evaluator;
   BetaFitter fitRl, fitRa;
   bool haveIdentity = false;
+  // The joint stage (header): Eq. 6 on the identity's rest shape, one constraint per joint
+  // (its regressor row), built on first use; restChanged: the energy's rest shape is stale.
+  std::optional<ShellEnergy> shell;
+  std::optional<ShellSolver> shellSolver;
+  bool restChanged = true;
+  double shellLambda = 0;
+
+  // The Bones stage (header). The correction is a chain of small rotations, one per joint
+  // about its regressed position, composed from the root down (forward kinematics), plus the
+  // root's translation: bone j moves by G_j = G_parent(j) o Rot(omega_j about J_j). The mesh
+  // moves by the artist weights' blend of the G_j, and the regressed joints with it: linearised
+  // in (u_root, omega), the regressed joints move by A x, with A (3 #J by 3 + 3 #J) the
+  // regressor times the weights times the chains' derivatives. Each pass solves
+  //     min_x |J + A x - T|^2 + eps |omega|^2
+  // (eps keeps the joints no regressed joint sees, e.g. a toe's, at rest) and applies the exact
+  // motions, so the next pass removes the linearisation's error.
+  std::vector<std::vector<int>> chain;  ///< per joint: its ancestors and itself, root first
+  /// eps (m^2 / rad^2): a correcting rotation of 0.1 rad costs what 3 cm of joint error does.
+  /// On the built-in model's held-out poses (docs/measurements.md) smaller values meet the
+  /// joints slightly better and move the vertices away from the rig's pose: the joints no
+  /// regressor can reach (a bent elbow's, below) pull the limbs about.
+  static constexpr double kBonesRidge = 0.1;
+
+  void bonesStage(const JointPoseOptions& o, JointPoseResult& out) {
+    using Eigen::Index;
+    const int nj = model.numJoints();
+    const auto idx = [](int j) { return static_cast<std::size_t>(j); };
+    if (chain.empty()) {
+      chain.resize(idx(nj));
+      for (int j = 0; j < nj; ++j) {
+        const int p = model.jointParents[idx(j)];
+        if (p >= 0) chain[idx(j)] = chain[idx(p)];  // parents come first
+        chain[idx(j)].push_back(j);
+      }
+    }
+    const Eigen::SparseMatrix<double>& Rg = model.jointRegressor;  // #J by #V, column-major
+    const auto& W = skin.weights;                                  // #V by #J, row-major
+    const Index nx = 3 + 3 * nj;
+    const Eigen::Map<const Eigen::VectorXd> target(out.joints.data(), 3 * nj);  // row-major
+    const auto cross = [](const Eigen::Vector3d& r) {
+      Eigen::Matrix3d m;
+      m << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
+      return m;
+    };
+    for (int pass = 0; pass < o.jointIterations; ++pass) {
+      const Points J = Rg * out.V;
+      // A: d(regressed joint a)/dx = sum_i c_ai sum_j w_ij dG_j(v_i)/dx, where
+      // dG_j(v)/du = I and dG_j(v)/domega_k = -[v - J_k]_x for k on j's chain.
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * nj, nx);
+      for (Index i = 0; i < Rg.outerSize(); ++i) {
+        Eigen::SparseMatrix<double>::InnerIterator first(Rg, i);
+        if (!first) continue;
+        const Eigen::Vector3d v = out.V.row(i).transpose();
+        // dv_i/dx, 3 by nx, accumulated over the vertex's weights.
+        Eigen::MatrixXd D = Eigen::MatrixXd::Zero(3, nx);
+        for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator w(W, i); w; ++w) {
+          D.leftCols<3>() += w.value() * Eigen::Matrix3d::Identity();
+          for (const int k : chain[idx(static_cast<int>(w.col()))])
+            D.middleCols<3>(3 + 3 * k) -= w.value() * cross(v - J.row(k).transpose());
+        }
+        for (Eigen::SparseMatrix<double>::InnerIterator it(Rg, i); it; ++it)
+          A.middleRows<3>(3 * it.row()) += it.value() * D;
+      }
+      const Eigen::Map<const Eigen::VectorXd> now(J.data(), 3 * nj);
+      Eigen::MatrixXd N = A.transpose() * A;
+      N.diagonal().tail(3 * nj).array() += kBonesRidge;
+      N.diagonal().head<3>().array() += 1e-12;
+      const Eigen::VectorXd x = N.ldlt().solve(A.transpose() * (target - now));
+      if (!x.allFinite()) break;
+      // The exact motions, root first.
+      std::vector<Eigen::Matrix3d> R(idx(nj));
+      std::vector<Eigen::Vector3d> t(idx(nj));
+      for (int j = 0; j < nj; ++j) {
+        const Eigen::Vector3d w = x.segment<3>(3 + 3 * j);
+        const Eigen::Matrix3d Rj =
+            w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                         : Eigen::Matrix3d::Identity();
+        const Eigen::Vector3d c = J.row(j).transpose();
+        // Rot(omega_j about c): y = Rj (v - c) + c.
+        const int p = model.jointParents[idx(j)];
+        const Eigen::Matrix3d Rp = p >= 0 ? R[idx(p)] : Eigen::Matrix3d::Identity();
+        const Eigen::Vector3d tp = p >= 0 ? t[idx(p)] : Eigen::Vector3d(x.head<3>());
+        R[idx(j)] = Rp * Rj;
+        t[idx(j)] = Rp * (c - Rj * c) + tp;
+      }
+      Points moved(out.V.rows(), 3);
+      for (Index v = 0; v < W.outerSize(); ++v) {
+        const Eigen::Vector3d p = out.V.row(v).transpose();
+        Eigen::Vector3d y = Eigen::Vector3d::Zero();
+        double sum = 0;
+        for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it) {
+          y += it.value() *
+               (R[idx(static_cast<int>(it.col()))] * p + t[idx(static_cast<int>(it.col()))]);
+          sum += it.value();
+        }
+        moved.row(v) = (sum > 0 ? Eigen::Vector3d(y / sum) : p).transpose();
+      }
+      out.V = std::move(moved);
+      ++out.jointIterations;
+    }
+  }
+
+  void shellStage(const JointPoseOptions& o, JointPoseResult& out) {
+    if (!shell) {
+      shell.emplace(evaluator.topology(), rest);
+      restChanged = false;
+      std::vector<PointConstraint> c(static_cast<std::size_t>(model.numJoints()));
+      const Eigen::SparseMatrix<double>& R = model.jointRegressor;
+      for (Eigen::Index v = 0; v < R.outerSize(); ++v)
+        for (Eigen::SparseMatrix<double>::InnerIterator it(R, v); it; ++it)
+          if (it.value() != 0)
+            c[static_cast<std::size_t>(it.row())].coefficients.emplace_back(static_cast<int>(v),
+                                                                            it.value());
+      for (int j = 0; j < model.numJoints(); ++j)
+        c[static_cast<std::size_t>(j)].name = model.jointNames[static_cast<std::size_t>(j)];
+      shell->setConstraints(std::move(c), o.jointWeight);
+      shellLambda = o.jointWeight;
+      shellSolver.emplace(*shell);
+    }
+    if (shellLambda != o.jointWeight) {
+      shell->setConstraints(shell->constraints(), o.jointWeight);
+      shellLambda = o.jointWeight;
+    }
+    // The targets are the RL / RA g was given for out.params (the blend with the MLP's
+    // correction), on this identity's rest shape.
+    if (restChanged) {
+      shell->setTargets(rest, evaluator.lastRl(), evaluator.lastRa());
+      restChanged = false;
+    } else {
+      shell->setTargets(evaluator.lastRl(), evaluator.lastRa());
+    }
+    for (int j = 0; j < model.numJoints(); ++j)
+      shell->setConstraintTarget(j, out.joints.row(j).transpose());
+    ShellSolveOptions so;
+    so.maxIterations = o.jointIterations;
+    out.jointIterations = shellSolver->solve(out.V, so).iterations;
+  }
 
   Impl(const PanoManModel& m, const TemplateRig& r)
       : model(m), rig(r), evaluator(m), fitRl(m, kKindRl), fitRa(m, kKindRa) {}
@@ -40,6 +179,7 @@ struct JointPoser::Impl {
     skin = rigForIdentity(rig, rest, J);
     axes = jointAxes(skin.joints);
     haveIdentity = true;
+    restChanged = true;
   }
 };
 
@@ -108,6 +248,10 @@ JointPoseResult JointPoser::pose(const SkeletonPose& pose, const JointPoseOption
     out.params.alpha = m.alpha;
   }
   out.V = placeOnJoints(m.model, m.evaluator.evaluate(out.params), out.joints);
+  if (out.refined && options.jointIterations > 0) {
+    if (options.jointStage == JointStage::Bones) m.bonesStage(options, out);
+    if (options.jointStage == JointStage::Shell) m.shellStage(options, out);
+  }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

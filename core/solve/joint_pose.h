@@ -2,7 +2,7 @@
 // Posing the model by its joints (forward kinematics), as an artist does: rotations of the
 // skeleton's joints (core/rig/joint_angles.h gives them from angles in degrees) -> beta -> V.
 //
-// This is PanoMan, not skinning: the mesh is always g(alpha, beta) (Eq. 3-5). Two ways to beta:
+// This is PanoMan, not skinning: the mesh is g(alpha, beta) (Eq. 3-5). Two ways to beta:
 //   draft    beta = the model's theta -> beta MLP (the paper's second MLP, Fig. 9) at alpha and
 //            the pose; one network evaluation, for live feedback while a joint is dragged.
 //   refined  the identity's rest shape B_S(alpha) (Eq. 2) is skinned at the pose with the
@@ -14,7 +14,27 @@
 // Either way the mesh is placed rigidly (rotation and translation, no scale) so that its
 // regressed joints best meet where the rotations put the skeleton's joints: the global
 // orientation and the root translation are the root's, which RL / RA do not see.
-
+//
+// The refined mesh then meets the joints. g integrates RL / RA from a fixed triangle outwards,
+// so small errors of the fitted beta add up along a limb: a hand can land centimetres from its
+// wrist joint. A last stage (JointStage) moves the placed g(alpha, beta) onto the joints:
+//   Bones  the smallest chain of bone rotations (one per joint, about the joint, composed from
+//          the root down as forward kinematics composes them, plus the root's translation) that
+//          takes the regressed joints onto where the rotations put them, the bones' motions
+//          blended by the artist weights: a linear least-squares problem in 3 + 3 #J unknowns,
+//          solved and applied exactly a few times over. The motions are g's drift (a few
+//          degrees), so the blend adds no skinning artefact: the shape, creases and twist stay
+//          g's. Some joints no regressor can meet: bending an elbow or a knee squeezes the
+//          inside of the ring of vertices its regressor averages, so even the rig's own posed
+//          mesh puts the regressed elbow centimetres from the skeleton's (docs/measurements.md).
+//   Shell  the energy of the paper's fit (§5, Eq. 6 with the point constraints of Eq. 11),
+//              E(V) = E_S + E_B + lambda sum_j |r_j . V - J_j|^2,
+//          over the vertices, beta held, by damped Gauss-Newton (core/solve/shell_solver.h): each
+//          joint's regressor row r_j pulled to its place J_j while the mesh keeps beta's lengths
+//          and angles. Exact, but each step factors a matrix that the joints' dense regressor
+//          rows fill: seconds per pose (docs/measurements.md), for comparison.
+// With a joint stage the mesh is no longer g(alpha, beta) exactly, but g's mesh moved onto the
+// joints.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
@@ -27,11 +47,20 @@
 
 namespace panoman {
 
+/// How a refined pose is moved onto the asked joints (header).
+enum class JointStage { None, Bones, Shell };
+
 struct JointPoseOptions {
   /// false: the draft only (the theta MLP). A model without a theta MLP is always refined.
   bool refine = true;
   /// Solver of the robust beta fit (BetaFitter::fit).
   Solver betaSolver = Solver::Own;
+  /// The joint stage of a refined pose (header).
+  JointStage jointStage = JointStage::Bones;
+  /// Its iterations: blend passes (Bones) or Gauss-Newton steps (Shell); 0: none.
+  int jointIterations = 3;
+  /// lambda of the Shell stage's constraints (1 / m^2, as FitOptions::lambda).
+  double jointWeight = 1e5;
 };
 
 struct JointPoseResult {
@@ -41,6 +70,7 @@ struct JointPoseResult {
   Points rigV;         ///< #V by 3 rig-posed mesh the refined beta was fitted to; empty for
                        ///< a draft
   bool refined = false;
+  int jointIterations = 0;  ///< passes (Bones) or accepted Gauss-Newton steps (Shell)
   double seconds = 0;
 };
 

@@ -67,8 +67,8 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
     const PlausiblePose p =
         makePlausible(rig.topo, poser.rest(), poser.rest(), poser.skin(), drawn);
 
-    JointPoseOptions refine;
-    refine.betaSolver = o.betaSolver;
+    JointPoseOptions refine = o.refine;
+    refine.refine = true;
     const JointPoseResult r = poser.pose(p.pose, refine);
     add(rep.refined, r, model, p.V);
     const Eigen::VectorXd d0 =

@@ -17,13 +17,15 @@
 #include "core/base/solver_choice.h"
 #include "core/model/model.h"
 #include "core/rig/template_rig.h"
+#include "core/solve/joint_pose.h"
 
 namespace panoman {
 
 struct JointPosingOptions {
   bool quick = false;  ///< 3 poses on 2 identities (tests); else 40 poses on 8 identities
   std::uint64_t seed = 7;
-  Solver betaSolver = Solver::Own;
+  /// How the refined poses are made (its `refine` is not read: they are refined).
+  JointPoseOptions refine;
   std::function<void(const std::string&, int, int)> progress;
 };
 

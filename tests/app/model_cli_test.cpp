@@ -198,6 +198,15 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_EQ(e.at("real_expressions").at("given").at("units").get<int>(), 24);
   EXPECT_GT(e.at("real_expressions").at("given").at("displacement_mm").get<double>(), 0.0);
   EXPECT_FALSE(e.contains("real_expression_held_out_mean_mm"));
+  // --only measures the parts it names and no other; a part it does not know is refused.
+  const auto only = runCli(
+      "eval --quick --json --only joint-posing --joint-stage none " + shellQuoted(model), dir);
+  ASSERT_EQ(only.exitCode, 0) << only.err;
+  const auto o = nlohmann::json::parse(only.out);
+  EXPECT_TRUE(o.contains("joint_pose_joint_mm"));
+  EXPECT_FALSE(o.contains("body_mean_mm"));
+  EXPECT_FALSE(o.contains("real_expression_mean_mm"));
+  EXPECT_NE(runCli("eval --quick --only posing " + shellQuoted(model), dir).exitCode, 0);
 
   // bench measures the model's evaluation.
   const auto b = runCli("bench --json --runs 2 --model " + shellQuoted(model), dir);

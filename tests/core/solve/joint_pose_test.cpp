@@ -188,3 +188,29 @@ TEST(JointPose, TheEvaluationReportsEveryKey) {
                           "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"})
     EXPECT_TRUE(j.at(key).is_number()) << key;
 }
+
+TEST(JointPose, EachJointStageBringsTheRegressedJointsNearer) {
+  JointPoser poser(model(), templateRig());
+  const SkeletonPose pose = poseFromAngles(poser.joints(), poser.axes(),
+                                           {{"elbow_l", {65, 20, 0}}, {"knee_l", {70, 0, 0}}});
+  JointPoseOptions none;
+  none.jointStage = JointStage::None;
+  const JointPoseResult plain = poser.pose(pose, none);
+  EXPECT_EQ(plain.jointIterations, 0);
+  for (const JointStage stage : {JointStage::Bones, JointStage::Shell}) {
+    JointPoseOptions o;
+    o.jointStage = stage;
+    if (stage == JointStage::Shell) o.jointIterations = 1;  // seconds per step on the template
+    const JointPoseResult r = poser.pose(pose, o);
+    ASSERT_TRUE(r.V.allFinite());
+    EXPECT_GT(r.jointIterations, 0);
+    EXPECT_LT(meanJointError(r), meanJointError(plain)) << static_cast<int>(stage);
+    // The beta is the refined one either way: the stage moves the mesh, not the parameters.
+    for (int g = 0; g < kModelGroups; ++g)
+      EXPECT_EQ(r.params.beta[kKindRa][g], plain.params.beta[kKindRa][g]);
+  }
+  // No iterations: no stage.
+  JointPoseOptions zero;
+  zero.jointIterations = 0;
+  EXPECT_EQ((poser.pose(pose, zero).V - plain.V).norm(), 0.0);
+}
