@@ -85,7 +85,8 @@ CLI::App* addExportRigCommand(CLI::App& app, ExportRigArgs& args) {
   cmd->add_option("--alpha", args.alpha, "Shape coefficients a0,a1,... in place of --shape");
   cmd->add_option("--components", args.components,
                   "Components as morph targets: GROUP.KIND.INDEX,... (body.ra.3) or all")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->allow_extra_args(false);
   cmd->add_option("--correctives", args.correctives,
                   "Pose correctives at this many sampled poses (morph targets)")
       ->check(CLI::Range(0, 1000));
@@ -186,11 +187,12 @@ void runExportRig(const ExportRigArgs& args) {
       const int elbow = find("elbow"), wrist = find("wrist");
       if (std::find(posed.begin(), posed.end(), elbow) == posed.end()) continue;
       const auto ratio = [&](const Points& P, const Points& at) {
-        return forearmAreaRatio(avatar.rest, P, model.faces, at.row(elbow).transpose(),
+        return forearmAreaRatio(avatar.rest, P, model.faces, joints.rest.row(elbow).transpose(),
+                                joints.rest.row(wrist).transpose(), at.row(elbow).transpose(),
                                 at.row(wrist).transpose());
       };
       std::printf("forearm%s cross-section kept: %.3f by the glTF skinning, %.3f by PanoMan\n",
-                  side, ratio(skinned, asked), ratio(V, got));
+                  side, ratio(skinned, asked), ratio(V, asked));
     }
   }
 }
@@ -355,8 +357,10 @@ void runAnimate(const AnimateArgs& args) {
           (joints.rest.row(wrist) - joints.rest.row(elbow)).transpose().normalized();
       const double twist = twistDegrees(pose.local[static_cast<std::size_t>(elbow)], axis);
       if (twist > 30) {
-        const double ratio = forearmAreaRatio(rest, mesh, model.faces, Jm.row(elbow).transpose(),
-                                              Jm.row(wrist).transpose());
+        const double ratio =
+            forearmAreaRatio(rest, mesh, model.faces, joints.rest.row(elbow).transpose(),
+                             joints.rest.row(wrist).transpose(), Jp.row(elbow).transpose(),
+                             Jp.row(wrist).transpose());
         if (ratio < twistRatio) {
           twistRatio = ratio;
           twistRatioAt = twist;

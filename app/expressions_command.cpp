@@ -28,7 +28,8 @@ CLI::App* addExpressionsCommand(CLI::App& app, ExpressionsArgs& args) {
   cmd->add_option("--held-out-model", args.heldOutModel,
                   "A validation model trained with build-model --hold-out-units");
   cmd->add_option("--hold-out-units", args.holdOutUnits, "The units it was trained without")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->allow_extra_args(false);
   return cmd;
 }
 

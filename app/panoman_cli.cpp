@@ -512,10 +512,12 @@ int main(int argc, char** argv) {
   eval->add_option("--template", templatePath, "Template file (.zae or .dae)");
   eval->add_option("--hold-out-units", evalArgs.holdOutUnits,
                    "Face units to report apart (real_expression_held_out_*), with partners")
-      ->delimiter(',');
+      ->delimiter(',')
+      ->allow_extra_args(false);
   eval->add_option("--only", evalArgs.only,
                    "Measure only these parts: held-out, joint-posing, faces (default: all)")
       ->delimiter(',')
+      ->allow_extra_args(false)
       ->check(CLI::IsMember({"held-out", "joint-posing", "faces"}));
   const std::map<std::string, JointStage> jointStages = {
       {"none", JointStage::None}, {"bones", JointStage::Bones}, {"shell", JointStage::Shell}};

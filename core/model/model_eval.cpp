@@ -92,15 +92,20 @@ std::vector<char> handRegion(const SkinningRig& skin) {
 }
 
 /// Smallest ratio of posed to rest cross-section area over planes across the forearm.
+/// The planes cross the rest forearm from restElbow to restWrist and the posed one from
+/// elbow to wrist at the same fractions.
 double minForearmRatio(const Points& rest, const Points& posed, const Triangles& F,
+                       const Eigen::Vector3d& restElbow, const Eigen::Vector3d& restWrist,
                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist) {
   const Eigen::Vector3d axis = (wrist - elbow).normalized();
+  const Eigen::Vector3d restAxis = (restWrist - restElbow).normalized();
   double worst = std::numeric_limits<double>::infinity();
   // From just past the elbow, where the skin of a linear blend passes from the upper arm's
   // weights to the forearm's, to 80 % of the way to the wrist.
   for (const double f : {0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8}) {
     const Eigen::Vector3d c = elbow + f * (wrist - elbow);
-    const double a0 = crossSectionArea(rest, F, c, axis, 0.06);
+    const double a0 =
+        crossSectionArea(rest, F, restElbow + f * (restWrist - restElbow), restAxis, 0.06);
     if (a0 > 0) worst = std::min(worst, crossSectionArea(posed, F, c, axis, 0.06) / a0);
   }
   return worst;
@@ -110,7 +115,13 @@ double minForearmRatio(const Points& rest, const Points& posed, const Triangles&
 
 double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
                         const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist) {
-  return minForearmRatio(rest, posed, F, elbow, wrist);
+  return minForearmRatio(rest, posed, F, elbow, wrist, elbow, wrist);
+}
+
+double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
+                        const Eigen::Vector3d& restElbow, const Eigen::Vector3d& restWrist,
+                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist) {
+  return minForearmRatio(rest, posed, F, restElbow, restWrist, elbow, wrist);
 }
 
 PanoManModel withoutMlp(const PanoManModel& model) {
@@ -410,9 +421,9 @@ HeldOutReport evaluateHeldOut(const PanoManModel& model, const TemplateRig& rig,
     const Points ours = rigidlyAligned(withMlp.evaluate(p), target);
     TwistResult t;
     t.degrees = degrees;
-    t.areaRatio = minForearmRatio(rig.mesh.V, ours, F, e, w);
-    t.areaRatioLbs = minForearmRatio(rig.mesh.V, lbs, F, e, w);
-    t.areaRatioRig = minForearmRatio(rig.mesh.V, target, F, e, w);
+    t.areaRatio = minForearmRatio(rig.mesh.V, ours, F, e, w, e, w);
+    t.areaRatioLbs = minForearmRatio(rig.mesh.V, lbs, F, e, w, e, w);
+    t.areaRatioRig = minForearmRatio(rig.mesh.V, target, F, e, w, e, w);
     rep.twist.push_back(t);
   }
   rep.nonzerosPerEdge = describeModel(model, "").nonzerosPerEdge;

@@ -131,6 +131,11 @@ nlohmann::json toJson(const HeldOutReport& report);
 /// collapses): the twist test's measure.
 double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
                         const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist);
+/// The same for a forearm that moved (a bent elbow): the rest mesh's planes cross it between
+/// its rest joints, the posed mesh's between its posed joints.
+double forearmAreaRatio(const Points& rest, const Points& posed, const Triangles& F,
+                        const Eigen::Vector3d& restElbow, const Eigen::Vector3d& restWrist,
+                        const Eigen::Vector3d& elbow, const Eigen::Vector3d& wrist);
 
 /// The model without its MLP correction (H = 0), for the components-alone figures.
 PanoManModel withoutMlp(const PanoManModel& model);

@@ -31,6 +31,12 @@ struct JointPoser::Impl {
   bool restChanged = true;
   double shellLambda = 0;
 
+  /// Where the joint stage takes the regressed joints: the rig-posed body's own regressed
+  /// joints (header: a correctly bent elbow's regressed joint is not the skeleton's).
+  Points stageTargets(const JointPoseResult& out) const {
+    return out.rigV.rows() > 0 ? Points(model.jointRegressor * out.rigV) : out.joints;
+  }
+
   // The Bones stage (header). The correction is a chain of small rotations, one per joint
   // about its regressed position, composed from the root down (forward kinematics), plus the
   // root's translation: bone j moves by G_j = G_parent(j) o Rot(omega_j about J_j). The mesh
@@ -62,7 +68,8 @@ struct JointPoser::Impl {
     const Eigen::SparseMatrix<double>& Rg = model.jointRegressor;  // #J by #V, column-major
     const auto& W = skin.weights;                                  // #V by #J, row-major
     const Index nx = 3 + 3 * nj;
-    const Eigen::Map<const Eigen::VectorXd> target(out.joints.data(), 3 * nj);  // row-major
+    const Points goal = stageTargets(out);
+    const Eigen::Map<const Eigen::VectorXd> target(goal.data(), 3 * nj);  // row-major
     const auto cross = [](const Eigen::Vector3d& r) {
       Eigen::Matrix3d m;
       m << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
@@ -155,8 +162,9 @@ struct JointPoser::Impl {
     } else {
       shell->setTargets(evaluator.lastRl(), evaluator.lastRa());
     }
+    const Points goal = stageTargets(out);
     for (int j = 0; j < model.numJoints(); ++j)
-      shell->setConstraintTarget(j, out.joints.row(j).transpose());
+      shell->setConstraintTarget(j, goal.row(j).transpose());
     ShellSolveOptions so;
     so.maxIterations = o.jointIterations;
     out.jointIterations = shellSolver->solve(out.V, so).iterations;

@@ -17,22 +17,24 @@
 //
 // The refined mesh then meets the joints. g integrates RL / RA from a fixed triangle outwards,
 // so small errors of the fitted beta add up along a limb: a hand can land centimetres from its
-// wrist joint. A last stage (JointStage) moves the placed g(alpha, beta) onto the joints:
+// wrist joint. A last stage (JointStage) moves the placed g(alpha, beta) so that its regressed
+// joints meet the rig-posed body's regressed joints. Not the skeleton's joints themselves: no
+// mesh bent as the rig bends it meets those, because bending squeezes the inside of the ring of
+// vertices an elbow's or a knee's regressor averages (the rig's own posed mesh puts a bent
+// elbow's regressed joint centimetres from the skeleton's, docs/measurements.md); a stage that
+// chased the skeleton's joints bent the arm further than asked to drag that average along.
 //   Bones  the smallest chain of bone rotations (one per joint, about the joint, composed from
 //          the root down as forward kinematics composes them, plus the root's translation) that
-//          takes the regressed joints onto where the rotations put them, the bones' motions
-//          blended by the artist weights: a linear least-squares problem in 3 + 3 #J unknowns,
-//          solved and applied exactly a few times over. The motions are g's drift (a few
-//          degrees), so the blend adds no skinning artefact: the shape, creases and twist stay
-//          g's. Some joints no regressor can meet: bending an elbow or a knee squeezes the
-//          inside of the ring of vertices its regressor averages, so even the rig's own posed
-//          mesh puts the regressed elbow centimetres from the skeleton's (docs/measurements.md).
+//          takes the regressed joints onto their targets, the bones' motions blended by the
+//          artist weights: a linear least-squares problem in 3 + 3 #J unknowns, solved and
+//          applied exactly a few times over. The motions are g's drift (a few degrees), so the
+//          blend adds no skinning artefact: the shape, creases and twist stay g's.
 //   Shell  the energy of the paper's fit (§5, Eq. 6 with the point constraints of Eq. 11),
 //              E(V) = E_S + E_B + lambda sum_j |r_j . V - J_j|^2,
 //          over the vertices, beta held, by damped Gauss-Newton (core/solve/shell_solver.h): each
-//          joint's regressor row r_j pulled to its place J_j while the mesh keeps beta's lengths
-//          and angles. Exact, but each step factors a matrix that the joints' dense regressor
-//          rows fill: seconds per pose (docs/measurements.md), for comparison.
+//          joint's regressor row r_j pulled to its target J_j while the mesh keeps beta's
+//          lengths and angles. Exact, but each step factors a matrix that the joints' dense
+//          regressor rows fill: seconds per pose (docs/measurements.md), for comparison.
 // With a joint stage the mesh is no longer g(alpha, beta) exactly, but g's mesh moved onto the
 // joints.
 #include <Eigen/Core>

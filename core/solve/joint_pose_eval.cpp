@@ -76,6 +76,9 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
             .rowwise()
             .norm();
     rep.restJointMeanMm += 1e3 * d0.mean();
+    const Eigen::VectorXd dr = (model.jointRegressor * p.V - r.joints).rowwise().norm();
+    rep.rigJointMeanMm += 1e3 * dr.mean();
+    rep.rigJointMaxMm = std::max(rep.rigJointMaxMm, 1e3 * dr.maxCoeff());
     // Mirroring, both routes, against the refined mesh reflected.
     const Points reflected = mirrorMesh(r.V, vertexMirror);
     JointPoseOptions mirrorRefine = refine;
@@ -98,6 +101,7 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
   average(rep.refined, rep.poses);
   average(rep.draft, rep.poses);
   rep.restJointMeanMm /= rep.poses;
+  rep.rigJointMeanMm /= rep.poses;
   rep.mirrorThetaMeanMm /= rep.poses;
   rep.mirrorBetaMeanMm /= rep.poses;
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -111,6 +115,8 @@ nlohmann::json toJson(const JointPosingReport& r) {
                       {"joint_pose_vertex_max_mm", r.refined.vertexMaxMm},
                       {"joint_pose_s", r.refined.secondsPerPose},
                       {"joint_pose_rest_joint_mm", r.restJointMeanMm},
+                      {"joint_pose_rig_joint_mm", r.rigJointMeanMm},
+                      {"joint_pose_rig_joint_max_mm", r.rigJointMaxMm},
                       {"joint_pose_poses", r.poses},
                       {"mirror_theta_mm", r.mirrorThetaMeanMm},
                       {"mirror_beta_mm", r.mirrorBetaMeanMm},

@@ -179,13 +179,15 @@ TEST(JointPose, TheEvaluationReportsEveryKey) {
   // Refining can only help on a model whose components are the rig's poses.
   EXPECT_LE(r.refined.jointMeanMm, r.restJointMeanMm);
   EXPECT_LE(r.refined.jointMeanMm, r.refined.jointMaxMm);
+  EXPECT_LE(r.rigJointMeanMm, r.rigJointMaxMm);
   // Mirroring twice gives the pose back (the beta mirror is an involution).
   EXPECT_LT(r.mirrorTwiceMaxMm, 0.5);
   EXPECT_GT(r.mirrorThetaMeanMm, 0);
   const nlohmann::json j = toJson(r);
-  for (const char* key : {"joint_pose_joint_mm", "joint_pose_joint_max_mm", "joint_pose_vertex_mm",
-                          "joint_pose_draft_joint_mm", "joint_pose_draft_vertex_mm",
-                          "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"})
+  for (const char* key :
+       {"joint_pose_joint_mm", "joint_pose_joint_max_mm", "joint_pose_vertex_mm",
+        "joint_pose_draft_joint_mm", "joint_pose_draft_vertex_mm", "joint_pose_rig_joint_mm",
+        "joint_pose_rig_joint_max_mm", "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"})
     EXPECT_TRUE(j.at(key).is_number()) << key;
 }
 
@@ -213,4 +215,29 @@ TEST(JointPose, EachJointStageBringsTheRegressedJointsNearer) {
   JointPoseOptions zero;
   zero.jointIterations = 0;
   EXPECT_EQ((poser.pose(pose, zero).V - plain.V).norm(), 0.0);
+}
+
+TEST(JointPose, AForearmMovedRigidlyKeepsItsWholeCrossSection) {
+  // The section measure of a bent arm crosses the rest forearm between its rest joints and the
+  // posed one between its posed joints: a rigid motion of the body keeps every section.
+  const TemplateRig& rig = templateRig();
+  const Joints& J = rig.skin.joints;
+  const auto joint = [&](const char* name) {
+    return static_cast<Eigen::Index>(std::find(J.names.begin(), J.names.end(), name) -
+                                     J.names.begin());
+  };
+  const Eigen::Index elbow = joint("elbow_l"), wrist = joint("wrist_l");
+  const Eigen::Matrix3d R = rotation(1.2, {0.3, -1.0, 0.4});
+  const Eigen::RowVector3d t(0.4, 0.1, -0.7);
+  const Points moved = (rig.mesh.V * R.transpose()).rowwise() + t;
+  const Points movedJ = (J.rest * R.transpose()).rowwise() + t;
+  EXPECT_NEAR(forearmAreaRatio(rig.mesh.V, moved, rig.mesh.F, J.rest.row(elbow).transpose(),
+                               J.rest.row(wrist).transpose(), movedJ.row(elbow).transpose(),
+                               movedJ.row(wrist).transpose()),
+              1.0, 1e-9);
+  // The one-plane form (for a twist in place) sees the moved forearm elsewhere.
+  EXPECT_GT(std::abs(forearmAreaRatio(rig.mesh.V, moved, rig.mesh.F, movedJ.row(elbow).transpose(),
+                                      movedJ.row(wrist).transpose()) -
+                     1.0),
+            0.01);
 }
