@@ -1,6 +1,7 @@
 add_executable(panoman panoman_cli.cpp model_commands.cpp curve_command.cpp fit_command.cpp
   bench_drag.cpp bench_arap.cpp makehuman_command.cpp shapes_command.cpp export_commands.cpp
-  expressions_command.cpp)
+  expressions_command.cpp
+  components_command.cpp)
 target_link_libraries(panoman PRIVATE core CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # CGAL (Debian's libcgal-dev, header-only) only for the ARAP peer in `panoman bench`, in one

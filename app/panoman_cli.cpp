@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "app/bench_drag.h"
+#include "app/components_command.h"
 #include "app/curve_command.h"
 #include "app/export_commands.h"
 #include "app/expressions_command.h"
@@ -573,6 +574,8 @@ int main(int argc, char** argv) {
   auto* animate = app::addAnimateCommand(app, animateArgs);
   app::ExpressionsArgs expressionsArgs;
   auto* expressions = app::addExpressionsCommand(app, expressionsArgs);
+  app::ComponentsArgs componentsArgs;
+  auto* components = app::addComponentsCommand(app, componentsArgs);
 
   try {
     app.parse(argc, argv);
@@ -619,6 +622,7 @@ int main(int argc, char** argv) {
     if (*exportRig) app::runExportRig(exportRigArgs);
     if (*animate) app::runAnimate(animateArgs);
     if (*expressions) app::runExpressions(expressionsArgs);
+    if (*components) app::runComponents(componentsArgs);
   } catch (const Error& e) {
     std::fprintf(stderr, "panoman: %s\n", e.what());
     return kBadInput;

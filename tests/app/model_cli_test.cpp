@@ -208,6 +208,21 @@ TEST(ModelCli, BuildPoseInfoEvalBench) {
   EXPECT_FALSE(o.contains("real_expression_mean_mm"));
   EXPECT_NE(runCli("eval --quick --only posing " + shellQuoted(model), dir).exitCode, 0);
 
+  // components: a name beside every id; --filter keeps the matching ones.
+  const auto names = runCli("components --json " + shellQuoted(model), dir);
+  ASSERT_EQ(names.exitCode, 0) << names.err;
+  const auto all = nlohmann::json::parse(names.out).at("components");
+  std::size_t total = 0;
+  for (int k = 0; k < 2; ++k)
+    for (const char* g : {"body", "face", "hand"})
+      total += j.at("components").at(k == 0 ? "rl" : "ra").at(g).get<std::size_t>();
+  EXPECT_EQ(all.size(), total);
+  for (const auto& c : all) EXPECT_FALSE(c.at("region").get<std::string>().empty()) << c;
+  const auto ra = runCli("components --json --filter body.ra " + shellQuoted(model), dir);
+  ASSERT_EQ(ra.exitCode, 0) << ra.err;
+  for (const auto& c : nlohmann::json::parse(ra.out).at("components"))
+    EXPECT_EQ(c.at("id").get<std::string>().rfind("body.ra.", 0), 0u) << c;
+
   // bench measures the model's evaluation.
   const auto b = runCli("bench --json --runs 2 --model " + shellQuoted(model), dir);
   ASSERT_EQ(b.exitCode, 0) << b.err;
