@@ -1,12 +1,14 @@
 #include "app/export_commands.h"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -22,6 +24,7 @@
 #include "core/io/bvh.h"
 #include "core/io/gltf_io.h"
 #include "core/io/template_mesh.h"
+#include "core/model/component_names.h"
 #include "core/model/model.h"
 #include "core/model/model_eval.h"
 #include "core/model/shape_semantic.h"
@@ -295,6 +298,7 @@ void runAnimate(const AnimateArgs& args) {
   std::vector<Points> frames;
   frames.reserve(static_cast<std::size_t>(nk));
   int folds = 0, foldedFrames = 0, flatFolds = 0, flatFoldedFrames = 0;
+  std::map<std::string, int> foldRegions;  // folded edges over all frames, by region
   double jointMean = 0, jointWorstFrame = 0, jointRawMean = 0, twistMax = 0, twistRatio = 1,
          twistRatioAt = 0;
   // The frames, posed on `threads` workers, each with its own poser and a contiguous share of
@@ -345,9 +349,16 @@ void runAnimate(const AnimateArgs& args) {
     jointWorstFrame = std::max(jointWorstFrame, err);
     jointRawMean +=
         (Jm - posedJoints(joints, raw[static_cast<std::size_t>(k)])).rowwise().norm().mean() / nk;
-    const int f = foldedEdges(topo, rest, mesh);
+    const std::vector<int> folded = foldedEdgeList(topo, rest, mesh);
+    const int f = static_cast<int>(folded.size());
     folds += f;
     foldedFrames += f > 0 ? 1 : 0;
+    // Where they are: each folded edge's region by the skin weights of its two ends.
+    for (const int e : folded) {
+      Eigen::VectorXd ends = Eigen::VectorXd::Zero(rest.rows());
+      ends[topo.edges()(e, 0)] = ends[topo.edges()(e, 1)] = 1;
+      ++foldRegions[regionOf(model, identityRig, ends)];
+    }
     // Of them, the folds of skin that is flat at rest (not a crease already, fold_free.h).
     const auto flat = foldedEdgeList(topo, rest, mesh, FoldFreeOptions{}.minRestCos).size();
     flatFolds += static_cast<int>(flat);
@@ -390,6 +401,15 @@ void runAnimate(const AnimateArgs& args) {
       "folds: %d edges in %d of %d frames, %d of them on skin flat at rest (in %d "
       "frames); the rig's skinning of the clip as retargeted folds in %d frames\n",
       folds, foldedFrames, nk, flatFolds, flatFoldedFrames, rigFoldedFrames);
+  if (!foldRegions.empty()) {
+    std::vector<std::pair<int, std::string>> worst;
+    for (const auto& [region, n] : foldRegions) worst.emplace_back(n, region);
+    std::sort(worst.rbegin(), worst.rend());
+    std::printf("folds by region:");
+    for (std::size_t i = 0; i < worst.size() && i < 6; ++i)
+      std::printf("%s %s %d", i ? "," : "", worst[i].second.c_str(), worst[i].first);
+    std::printf("\n");
+  }
   std::printf(
       "joints %.2f mm mean from the retargeted skeleton (worst frame %.2f mm; %.2f mm from "
       "the clip before toning); forearm twist up to %.0f deg, cross-section kept %.3f "
@@ -409,6 +429,7 @@ void runAnimate(const AnimateArgs& args) {
                               {"folded_frames", foldedFrames},
                               {"flat_folded_edges", flatFolds},
                               {"flat_folded_frames", flatFoldedFrames},
+                              {"folded_edges_by_region", foldRegions},
                               {"rig_skinning_folded_frames", rigFoldedFrames},
                               {"toned_frames", toning.toned},
                               {"toned_rig_still_folded_frames", toning.stillFolded},

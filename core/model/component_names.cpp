@@ -47,14 +47,48 @@ std::string segmentDisplayName(const std::string& joint) {
   return side + (it != segments.end() ? it->second : spacedDigits(base));
 }
 
-std::vector<ComponentName> nameComponents(const PanoManModel& model, const SkinningRig& skin) {
-  const Eigen::Index nv = model.numVertices();
-  const int nj = model.numJoints();
-  if (skin.weights.rows() != nv || skin.weights.cols() != nj)
+namespace {
+
+void checkWeights(const PanoManModel& model, const SkinningRig& skin) {
+  if (skin.weights.rows() != model.numVertices() || skin.weights.cols() != model.numJoints())
     throw Error("component names: the skin weights are " + std::to_string(skin.weights.rows()) +
                 " by " + std::to_string(skin.weights.cols()) + ", the model has " +
-                std::to_string(nv) + " vertices and " + std::to_string(nj) + " joints");
+                std::to_string(model.numVertices()) + " vertices and " +
+                std::to_string(model.numJoints()) + " joints");
+}
+
+}  // namespace
+
+std::string regionOf(const PanoManModel& model, const SkinningRig& skin,
+                     const Eigen::VectorXd& vertexWeight) {
+  checkWeights(model, skin);
+  const int nj = model.numJoints();
   const auto parentOf = [&](int j) { return model.jointParents[static_cast<std::size_t>(j)]; };
+  Eigen::VectorXd score = Eigen::VectorXd::Zero(nj);
+  for (Eigen::Index v = 0; v < vertexWeight.size() && v < skin.weights.rows(); ++v) {
+    if (vertexWeight[v] == 0) continue;
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator w(skin.weights, v); w; ++w)
+      score[w.col()] += vertexWeight[v] * w.value();
+  }
+  Eigen::Index top = 0;
+  if (score.maxCoeff(&top) <= 0) return "nowhere";
+  // The neighbour (parent or child) of the top bone that scores most.
+  int neighbour = -1;
+  for (int j = 0; j < nj; ++j)
+    if ((j == parentOf(static_cast<int>(top)) || parentOf(j) == top) &&
+        (neighbour < 0 || score[j] > score[neighbour]))
+      neighbour = j;
+  if (neighbour >= 0 && score[neighbour] >= kJointShare * (score[top] + score[neighbour])) {
+    // The joint between the two bones is the child's.
+    const int child = parentOf(neighbour) == top ? neighbour : static_cast<int>(top);
+    return jointDisplayName(model.jointNames[static_cast<std::size_t>(child)]);
+  }
+  return segmentDisplayName(model.jointNames[static_cast<std::size_t>(top)]);
+}
+
+std::vector<ComponentName> nameComponents(const PanoManModel& model, const SkinningRig& skin) {
+  checkWeights(model, skin);
+  const Eigen::Index nv = model.numVertices();
   std::vector<ComponentName> names;
   for (const int g : {kGroupBody, kGroupHand})
     for (int k = 0; k < kModelKinds; ++k) {
@@ -66,36 +100,11 @@ std::vector<ComponentName> nameComponents(const PanoManModel& model, const Skinn
             double& m = magnitude[model.edges(it.row(), end)];
             m = std::max(m, std::abs(it.value()));
           }
-        Eigen::VectorXd score = Eigen::VectorXd::Zero(nj);
-        for (Eigen::Index v = 0; v < nv; ++v) {
-          if (magnitude[v] == 0) continue;
-          for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator w(skin.weights, v); w;
-               ++w)
-            score[w.col()] += magnitude[v] * w.value();
-        }
         ComponentName n;
         n.id = std::string(kModelGroupNames[g]) + "." + kModelKindNames[k] + "." +
                std::to_string(c);
         n.action = k == kKindRa ? "bend" : "stretch";
-        Eigen::Index top = 0;
-        if (score.maxCoeff(&top) <= 0) {
-          n.region = "nowhere";
-        } else {
-          // The neighbour (parent or child) of the top bone that scores most.
-          int neighbour = -1;
-          for (int j = 0; j < nj; ++j)
-            if ((j == parentOf(static_cast<int>(top)) || parentOf(j) == top) &&
-                (neighbour < 0 || score[j] > score[neighbour]))
-              neighbour = j;
-          const bool atJoint = neighbour >= 0 && score[neighbour] >= kJointShare * (score[top] + score[neighbour]);
-          if (atJoint) {
-            // The joint between the two bones is the child's.
-            const int child = parentOf(neighbour) == top ? neighbour : static_cast<int>(top);
-            n.region = jointDisplayName(model.jointNames[static_cast<std::size_t>(child)]);
-          } else {
-            n.region = segmentDisplayName(model.jointNames[static_cast<std::size_t>(top)]);
-          }
-        }
+        n.region = regionOf(model, skin, magnitude);
         names.push_back(std::move(n));
       }
     }

@@ -37,7 +37,12 @@ std::string jointDisplayName(const std::string& joint);
 /// "knee_r" -> "right shin", "pelvis" -> "pelvis".
 std::string segmentDisplayName(const std::string& joint);
 
-/// Names of every body and hand component of `model` (rl then ra, body then hand, in index
+/// The region (as a component's, above) of a weighting of the vertices (#V, >= 0): e.g. the
+/// ends of folded edges, to say where a pose folds. "nowhere" for an all-zero weighting.
+std::string regionOf(const PanoManModel& model, const SkinningRig& skin,
+                     const Eigen::VectorXd& vertexWeight);
+
+/// Names of every body and hand component of `model` (body then hand, rl then ra, in index
 /// order), from `skin` (#V by #J weights of the model's skeleton, the template's artist weights).
 /// Throws Error if the weights do not have the model's vertex and joint counts.
 std::vector<ComponentName> nameComponents(const PanoManModel& model, const SkinningRig& skin);
