@@ -195,6 +195,13 @@ TEST(ExportCli, AnimationOfAFewFramesIsValidReportsItsFiguresAndPlaysInBlender) 
   EXPECT_GT(figures.at("bytes_per_frame").get<double>(), 0);
   EXPECT_LE(figures.at("max_stored_error_mm").get<double>(), 0.1 * std::sqrt(3.0) + 1e-6);
   EXPECT_TRUE(std::isfinite(figures.at("joint_mean_mm").get<double>()));
+  // Every folded edge is in one region.
+  int byRegion = 0;
+  for (const auto& [region, n] : figures.at("folded_edges_by_region").items()) {
+    EXPECT_FALSE(region.empty());
+    byRegion += n.get<int>();
+  }
+  EXPECT_EQ(byRegion, figures.at("folded_edges").get<int>());
 
   // MakeHuman's Z-up BVH (one frame) is read and retargeted too.
   const fs::path mh = dir / "benchmark.glb";
