@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "app/editor/posing.h"
 #include "app/editor/session_file.h"
 #include "core/base/error.h"
 #include "core/io/gltf_io.h"
@@ -102,6 +103,7 @@ ComponentMap componentMap(const PanoManModel& model, const ComponentRef& c) {
 void openModel(EditorState& s, const std::string& path, std::function<void()> notify) {
   s.modelPath = path;
   if (s.faceControls.valid()) s.faceControls.wait();  // it reads the model about to go
+  if (s.posingAssets.valid()) s.posingAssets.wait();
   s.faceControls = {};
   s.worker.reset();
   s.model.reset();
@@ -155,6 +157,7 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
   s.docDirty = true;
   s.activeHandle = -1;
   s.coloured.reset();
+  startPosing(s);
   frameAll(s);
 }
 
@@ -194,6 +197,7 @@ bool takeFaceControls(EditorState& s, bool wait) {
 
 bool takeResult(EditorState& s) {
   takeFaceControls(s);
+  takePosing(s);
   if (!s.worker) return false;
   std::optional<MeshResult> r = s.worker->take();
   if (!r) return false;
@@ -205,6 +209,7 @@ bool takeResult(EditorState& s) {
     s.V = std::move(r->V);
     s.N = std::move(r->N);
     s.meshDirty = true;
+    updateSkeletonJoints(s, r->joints);
   }
   s.shownRequest = r->id;
   if (r->eval_ms > 0) s.times.eval_ms = r->eval_ms;
@@ -334,7 +339,10 @@ void resetParams(EditorState& s, const std::string& which) {
   for (int g = 0; g < kModelGroups; ++g)
     if (which == "all" || which == kModelGroupNames[g])
       for (int k = 0; k < kModelKinds; ++k) s.doc.params.beta[k][g] = neutral.beta[k][g];
-  if (which == "all") s.doc.handles.clear();
+  if (which == "all") {
+    s.doc.handles.clear();
+    s.doc.jointsDeg.clear();
+  }
   s.activeHandle = -1;
   changed(s);
   commit(s);

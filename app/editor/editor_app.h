@@ -18,6 +18,10 @@
 #include "core/model/model.h"
 #include "core/model/shape_semantic.h"
 #include "core/rig/eyes.h"
+#include "core/rig/joint_angles.h"
+#include "core/rig/template_rig.h"
+#include "core/solve/pose_library.h"
+#include "core/solve/pose_mirror.h"
 #include "render/camera.h"
 
 namespace panoman::editor {
@@ -139,6 +143,33 @@ struct EditorState {
   /// Viewport pixels count from its own left edge (window x - viewport_x) and the top.
   int window_w = 1, window_h = 1;
   int viewport_x = 0, viewport_w = 1, viewport_h = 1;
+
+  // Posing by joints (issue 19; app/editor/posing.h). The skeleton is the model's joints with
+  // their rest on the mean shape; its frames and limits are the ones the sliders clamp to.
+  Joints skeleton;  ///< empty names: the model has no skeleton to pose
+  std::vector<JointAxes> jointLimits;
+  std::vector<int> jointMirror;  ///< per joint its left / right partner (itself on the midline)
+  Points skeletonJoints;         ///< #J by 3 where the skeleton is drawn (m)
+  bool skeletonOn = true, skeletonXray = true;  ///< shown; drawn through the body (key X)
+  bool symmetric = false;                       ///< an edit of a left / right joint applies to both
+  int selectedJoint = -1;
+  bool draggingJoint = false;  ///< a joint slider is held
+  struct PosingAssets {
+    std::shared_ptr<const TemplateRig> rig;
+    PoseLibrary library;
+    std::string error;
+  };
+  std::future<PosingAssets> posingAssets;
+  std::shared_ptr<const TemplateRig> rig;        ///< null until loaded: joint edits wait for it
+  std::shared_ptr<const BetaMirror> betaMirror;  ///< built on the first mirror of a beta pose
+  PoseLibrary poseLibrary;
+  std::string poseFolder;  ///< user poses (userPoseFolder())
+  int libraryPreset = 0;
+  double libraryAmount = 1.0;
+  std::string newPoseName = "my pose";
+  /// Scroll the panel to the Joints (1) or Pose library (2) section on the next frame (a joint
+  /// selected, a preset applied by a script), as openInspector does for the inspector.
+  int showPosing = 0;
 };
 
 /// Loads the model at `path` into `s` (worker started, camera framed, history reset) or sets

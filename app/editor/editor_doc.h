@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <deque>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -18,10 +19,16 @@ struct EditorHandle {
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
 };
 
-/// The edited state: shape alpha (10), motion beta (every group, both kinds), handles.
+/// The edited state: shape alpha (10), motion beta (every group, both kinds), handles, and the
+/// joint angles.
 struct EditorDoc {
   ModelParams params;
   std::vector<EditorHandle> handles;
+  /// Angles (x, y, z) in degrees in each joint's own frame (core/rig/joint_angles.h), by joint
+  /// name; a joint not named is at rest. Empty: the body is not posed by joints (its pose is
+  /// the beta sliders'); otherwise the mesh is posed by them (core/solve/joint_pose.h) and the
+  /// body's beta comes from the rotations.
+  std::map<std::string, Eigen::Vector3d> jointsDeg;
 };
 
 bool sameParams(const ModelParams& a, const ModelParams& b);

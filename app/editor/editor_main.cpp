@@ -18,6 +18,7 @@
 
 #include "app/editor/editor_app.h"
 #include "app/editor/editor_script.h"
+#include "app/editor/posing.h"
 #include "app/omp_limit.h"
 #include "core/base/error.h"
 #include "core/geometry/vertex_normals.h"
@@ -25,6 +26,7 @@
 #include "core/io/mesh_image.h"
 #include "core/rig/template_rig.h"
 #include "render/renderer.h"
+#include "render/skeleton_view.h"
 
 #if defined(__SANITIZE_ADDRESS__)
 #include <dlfcn.h>
@@ -78,9 +80,10 @@ double median(std::vector<double> v) {
 
 /// Frame and mesh-update rates of one scripted drag (for --stats).
 struct DragMeasure {
-  std::string kind;  // "slider" or "handle"
+  std::string kind;  // "slider", "handle" or "rotate"
   int frames = 0, meshUpdates = 0;
   double seconds = 0;
+  double settle_s = -1;  // from the release to the final (refined) mesh; -1: not measured
   std::vector<double> frameMs, evalMs, solveMs;
 };
 
@@ -99,6 +102,16 @@ class ScriptRunner {
     }
     if (waiting_) {
       if (!s.worker || (!s.docDirty && s.worker->idle() && s.shownRequest >= s.lastSubmitted)) {
+        if (timing_) {
+          // The action's final mesh is shown: how long it took (preset_apply_s, a rotation's
+          // refinement after release).
+          const double t = secondsSince(timedStart_);
+          if (*timing_ == "preset")
+            presetSeconds_.push_back(t);
+          else if (!measures_.empty())
+            measures_.back().settle_s = t;
+          timing_.reset();
+        }
         if (waitFrames_ > 0) {
           --waitFrames_;
           return;
@@ -124,6 +137,7 @@ class ScriptRunner {
     return r;
   }
   std::vector<DragMeasure>& measures() { return measures_; }
+  const std::vector<double>& presetSeconds() const { return presetSeconds_; }
 
  private:
   EditorScript script_;
@@ -132,6 +146,12 @@ class ScriptRunner {
   int waitFrames_ = 0;
   std::optional<std::string> screenshot_;
   std::vector<DragMeasure> measures_;
+  std::vector<double> presetSeconds_;
+  std::optional<std::string> timing_;  // the action whose final mesh is awaited, timed
+  Clock::time_point timedStart_;
+  // A joint rotated over frames.
+  int rotateJoint_ = -1;
+  Eigen::Vector3d rotateFrom_, rotateTo_;
   // A drag over frames.
   bool inDrag_ = false;
   int dragFrames_ = 0, dragFrame_ = 0;
@@ -142,6 +162,12 @@ class ScriptRunner {
 
   void requireModel(const EditorState& s) {
     if (!s.model) throw Error("no model loaded: " + s.modelError);
+  }
+  /// Joint actions wait for the rig and the pose library (loaded on a thread at start).
+  void requirePosing(EditorState& s) {
+    if (s.skeleton.names.empty()) throw Error("this model has no skeleton to pose by joints");
+    takePosing(s, true);
+    if (!canPoseJoints(s)) throw Error("posing by joints is unavailable: " + s.status);
   }
 
   void run(EditorState& s, const ScriptAction& a) {
@@ -224,6 +250,42 @@ class ScriptRunner {
       loadSessionFile(s, j["load"].get<std::string>());
     } else if (v == "export") {
       exportMesh(s, j["export"].get<std::string>());
+    } else if (v == "rotate_joint") {
+      requirePosing(s);
+      const int joint = jointIndex(s, j["rotate_joint"].get<std::string>());
+      const Eigen::Vector3d to(j["angles"][0].get<double>(), j["angles"][1].get<double>(),
+                               j["angles"][2].get<double>());
+      s.selectedJoint = joint;
+      if (j.value("drag", false)) {
+        rotateJoint_ = joint;
+        rotateFrom_ = jointAngles(s, joint);
+        rotateTo_ = to;
+        startDrag("rotate", j.value("frames", 30));
+      } else {
+        setJointAngles(s, joint, to, false);
+      }
+    } else if (v == "select_joint") {
+      requirePosing(s);
+      s.selectedJoint =
+          j["select_joint"].is_null() ? -1 : jointIndex(s, j["select_joint"].get<std::string>());
+      if (s.selectedJoint >= 0) s.showPosing = 1;
+    } else if (v == "preset") {
+      requirePosing(s);
+      timing_ = "preset";
+      timedStart_ = Clock::now();
+      s.showPosing = 2;
+      applyPosePreset(s, j["preset"].get<std::string>(), j.value("amount", 1.0));
+    } else if (v == "mirror") {
+      requirePosing(s);
+      mirrorPose(s, j["mirror"].get<std::string>());
+    } else if (v == "symmetric") {
+      s.symmetric = j["symmetric"].get<bool>();
+    } else if (v == "skeleton") {
+      s.skeletonOn = j["skeleton"].get<bool>();
+      if (j.contains("xray")) s.skeletonXray = j["xray"].get<bool>();
+    } else if (v == "save_pose") {
+      requirePosing(s);
+      savePoseToLibrary(s, j["save_pose"].get<std::string>());
     } else if (v == "export_morphs") {
       exportMorphs(s, j["export_morphs"].get<std::string>(),
                    j.value("components", std::vector<std::string>{}),
@@ -251,6 +313,7 @@ class ScriptRunner {
         ++m.meshUpdates;
         if (m.kind == "slider" && s.times.eval_ms > 0) m.evalMs.push_back(s.times.eval_ms);
         if (m.kind == "handle") m.solveMs.push_back(s.times.solve_ms);
+        if (m.kind == "rotate" && s.times.eval_ms > 0) m.evalMs.push_back(s.times.eval_ms);
       }
     }
     lastFrame_ = now;
@@ -261,6 +324,10 @@ class ScriptRunner {
       waiting_ = true;
       if (m.kind == "slider") {
         commit(s);
+      } else if (m.kind == "rotate") {
+        endJointEdit(s);
+        timing_ = "rotate";
+        timedStart_ = Clock::now();
       } else {
         endHandleDrag(s);
       }
@@ -271,13 +338,17 @@ class ScriptRunner {
     if (m.kind == "slider") {
       *slider_ = sliderFrom_ + t * (sliderTo_ - sliderFrom_);
       changed(s);
+    } else if (m.kind == "rotate") {
+      s.draggingJoint = true;
+      setJointAngles(s, rotateJoint_, rotateFrom_ + t * (rotateTo_ - rotateFrom_), true);
     } else {
       dragHandleTo(s, handleFrom_ + t * (handleTo_ - handleFrom_));
     }
   }
 };
 
-nlohmann::json statsJson(const std::vector<DragMeasure>& ms, double firstFrame_s,
+nlohmann::json statsJson(const std::vector<DragMeasure>& ms,
+                         const std::vector<double>& presetSeconds, double firstFrame_s,
                          double modelReady_s, const std::string& renderer) {
   nlohmann::json j;
   j["start_to_first_frame_s"] = firstFrame_s;
@@ -294,7 +365,20 @@ nlohmann::json statsJson(const std::vector<DragMeasure>& ms, double firstFrame_s
     d["mesh_updates_per_s"] = m.seconds > 0 ? m.meshUpdates / m.seconds : 0.0;
     if (!m.evalMs.empty()) d["eval_ms_median"] = median(m.evalMs);
     if (!m.solveMs.empty()) d["solve_ms_median"] = median(m.solveMs);
+    if (m.settle_s >= 0) d["refined_after_release_s"] = m.settle_s;
     j[m.kind].push_back(d);
+    if (m.kind == "rotate") {
+      // The last joint drag, at the top level (issue 19's targets): frames and mesh updates
+      // per second while it moved, and the refined mesh after the release.
+      j["rotate_fps"] = d["fps"];
+      j["rotate_mesh_updates_per_s"] = d["mesh_updates_per_s"];
+      if (m.settle_s >= 0) j["rotate_refined_s"] = m.settle_s;
+    }
+  }
+  if (!presetSeconds.empty()) {
+    // From the preset action to its final mesh: the slowest of the run, and each.
+    j["preset_apply_s"] = *std::max_element(presetSeconds.begin(), presetSeconds.end());
+    j["preset_apply_s_each"] = presetSeconds;
   }
   return j;
 }
@@ -371,10 +455,12 @@ int main(int argc, char** argv) {
   int exitCode = 0;
   {
     std::optional<render::Renderer> renderer;
+    std::optional<render::SkeletonView> skeletonView;
     EditorState s;
     std::string fatal;
     try {
       renderer.emplace(defaultShaderDir());
+      skeletonView.emplace(defaultShaderDir());
     } catch (const Error& e) {
       fatal = e.what();
     }
@@ -440,6 +526,16 @@ int main(int argc, char** argv) {
         view.handles.push_back({{t.x(), t.y(), t.z()}, static_cast<int>(i) == s.activeHandle});
       }
       renderer->draw(view);
+      if (s.skeletonOn && s.skeletonJoints.rows() > 0) {
+        render::SkeletonOverlay o;
+        for (Eigen::Index j = 0; j < s.skeletonJoints.rows(); ++j)
+          o.joints.emplace_back(s.skeletonJoints(j, 0), s.skeletonJoints(j, 1),
+                                s.skeletonJoints(j, 2));
+        o.parents = s.skeleton.parents;
+        o.selected = s.selectedJoint;
+        o.xray = s.skeletonXray;
+        skeletonView->draw(o, s.camera, s.viewport_x, s.viewport_w, s.viewport_h);
+      }
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
     };
 
@@ -467,9 +563,9 @@ int main(int argc, char** argv) {
             if (!screenshotPath.empty())
               writePng(screenshotPath, renderer->readPixels(s.window_w, s.window_h));
             if (!statsPath.empty())
-              writeFileAtomically(statsPath, statsJson(runner->measures(), firstFrame_s,
-                                                       modelMesh_s, glRenderer)
-                                                 .dump(1) +
+              writeFileAtomically(statsPath, statsJson(runner->measures(), runner->presetSeconds(),
+                                                       firstFrame_s, modelMesh_s, glRenderer)
+                                                     .dump(1) +
                                                  "\n");
             break;
           }

@@ -60,10 +60,14 @@ struct Checker {
 };
 
 const std::set<std::string> kVerbs = {
-    "set", "slider", "pin", "pin_at", "drag", "unpin", "clear_handles", "undo", "redo", "reset",
-    "random_shape", "view", "frame", "orbit", "zoom", "wireframe", "grid", "inspect", "save",
-    "load", "export", "export_morphs", "screenshot", "wait"};
-const std::set<std::string> kArguments = {"value", "to", "frames", "components", "poses"};
+    "set",           "slider",       "pin",    "pin_at",        "drag",         "unpin",
+    "clear_handles", "undo",         "redo",   "reset",         "random_shape", "view",
+    "frame",         "orbit",        "zoom",   "wireframe",     "grid",         "inspect",
+    "save",          "load",         "export", "export_morphs", "screenshot",   "wait",
+    "rotate_joint",  "select_joint", "preset", "mirror",        "symmetric",    "skeleton",
+    "save_pose"};
+const std::set<std::string> kArguments = {"value", "to",     "frames", "components",
+                                          "poses", "angles", "amount", "xray"};
 
 constexpr long long kMaxVertex = 100000000, kMaxFrames = 100000;
 
@@ -109,6 +113,29 @@ void checkAction(const ScriptAction& a, const Checker& c) {
       const std::string ext = dot == std::string::npos ? "" : f.substr(dot);
       if (ext != ".glb" && ext != ".obj") c.fail("'export' must name a .glb or .obj file");
     }
+  } else if (v == "rotate_joint") {
+    c.string(j, "rotate_joint");
+    c.numbers(j, "angles", 3);
+    if (j.contains("drag")) c.boolean(j, "drag");
+    if (j.contains("frames")) c.integer(j, "frames", 1, kMaxFrames);
+  } else if (v == "select_joint") {
+    if (!j["select_joint"].is_null()) c.string(j, "select_joint");
+  } else if (v == "preset") {
+    c.string(j, "preset");
+    if (j.contains("amount")) {
+      c.number(j, "amount");
+      const double amount = j["amount"].get<double>();
+      if (amount < 0.0 || amount > 1.0) c.fail("'amount' must be in [0, 1]");
+    }
+  } else if (v == "mirror") {
+    c.oneOf(j, "mirror", {"pose", "left_to_right", "right_to_left"});
+  } else if (v == "symmetric") {
+    c.boolean(j, "symmetric");
+  } else if (v == "skeleton") {
+    c.boolean(j, "skeleton");
+    if (j.contains("xray")) c.boolean(j, "xray");
+  } else if (v == "save_pose") {
+    c.string(j, "save_pose");
   } else if (v == "export_morphs") {
     c.string(j, "export_morphs");
     c.strings(j, "components");
@@ -151,7 +178,10 @@ EditorScript parseEditorScript(const std::string& text, const std::string& path)
       Checker c{path, "action " + std::to_string(i) + ": "};
       if (!a.is_object() || a.empty()) c.fail("must be a non-empty object");
       ScriptAction act;
+      // "drag" is an action of its own, and rotate_joint's argument (a drag of the joint).
+      const bool rotate = a.is_object() && a.contains("rotate_joint");
       for (const auto& [key, value] : a.items()) {
+        if (rotate && key == "drag") continue;
         if (kVerbs.count(key)) {
           if (!act.verb.empty()) c.fail("names two actions, '" + act.verb + "' and '" + key + "'");
           act.verb = key;

@@ -22,8 +22,17 @@
 //   {"export_morphs": FILE.glb, "components": [NAME, ...], "poses": [FILE.json, ...]}
 //   {"screenshot": FILE.png}
 //   {"wait": frames}
-// After every action but "slider" and "drag" frames the script waits until the mesh is up to
-// date; during those it runs frame by frame, as a mouse drag does.
+//   {"rotate_joint": JOINT, "angles": [x, y, z], "drag": bool, "frames": n}
+//                       set a joint's angles (degrees, its frame); with "drag": true over n
+//                       frames (default 30) as a slider drag, the refined pose on release
+//   {"select_joint": JOINT | null}
+//   {"preset": NAME, "amount": a}                             apply / blend a library pose
+//   {"mirror": "pose" | "left_to_right" | "right_to_left"}
+//   {"symmetric": bool}
+//   {"skeleton": bool, "xray": bool}                          skeleton shown; X-ray optional
+//   {"save_pose": NAME}                       the current pose into the user pose library
+// After every action but "slider", "drag" and a dragged "rotate_joint" frames the script waits
+// until the mesh is up to date; during those it runs frame by frame, as a mouse drag does.
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "app/editor/editor_app.h"
+#include "app/editor/posing_panel.h"
 #include "core/base/error.h"
 #include "render/picking.h"
 
@@ -270,9 +271,11 @@ void viewPanel(EditorState& s) {
   ImGui::Checkbox("Wireframe", &s.wireframe);
   ImGui::SameLine();
   ImGui::Checkbox("Grid", &s.grid);
-  ImGui::TextWrapped("Mouse: left drag orbits, right or Shift+left drag pans, wheel zooms. Keys: "
-                     "F frame, 1 / 3 / 7 front / side / top, W wireframe, Delete removes the "
-                     "selected handle, Ctrl+Z / Ctrl+Shift+Z undo / redo.");
+  ImGui::TextWrapped(
+      "Mouse: left drag orbits, right or Shift+left drag pans, wheel zooms. Keys: "
+      "F frame, 1 / 3 / 7 front / side / top, W wireframe, X skeleton X-ray, click a joint "
+      "to select it, Delete removes the "
+      "selected handle, Ctrl+Z / Ctrl+Shift+Z undo / redo.");
 }
 
 void overlay(const EditorState& s) {
@@ -313,6 +316,8 @@ void drawPanels(EditorState& s) {
     if (ImGui::Button("Reset all")) resetParams(s, "all");
     shapePanel(s);
     posePanel(s);
+    jointsPanel(s);
+    poseLibraryPanel(s);
     handlesPanel(s);
     inspectorPanel(s);
     viewPanel(s);
@@ -373,6 +378,7 @@ void handleViewportInput(EditorState& s) {
       if (ImGui::IsKeyPressed(GLFW_KEY_3)) s.camera.setView(render::ViewPreset::Side);
       if (ImGui::IsKeyPressed(GLFW_KEY_7)) s.camera.setView(render::ViewPreset::Top);
       if (ImGui::IsKeyPressed(GLFW_KEY_W)) s.wireframe = !s.wireframe;
+      if (ImGui::IsKeyPressed(GLFW_KEY_X)) s.skeletonXray = !s.skeletonXray;
       if (ImGui::IsKeyPressed(GLFW_KEY_DELETE) && s.activeHandle >= 0) removeHandle(s, s.activeHandle);
     }
   }
@@ -394,6 +400,7 @@ void handleViewportInput(EditorState& s) {
       beginHandleDrag(s, k);
       return;
     }
+    if (!io.KeyCtrl && clickSkeleton(s, x, y)) return;
     if (io.KeyCtrl) {
       const int v = pickVertex(s, x, y);
       if (v >= 0) guarded(s, [&] { pinVertex(s, v); });

@@ -7,6 +7,7 @@
 #include "core/geometry/mesh_measure.h"
 #include "core/geometry/vertex_normals.h"
 #include "core/solve/fit.h"
+#include "core/solve/joint_pose.h"
 
 namespace panoman::editor {
 
@@ -42,6 +43,12 @@ struct MeshWorker::Impl {
   std::optional<DragSession> session;
   std::vector<int> sessionPins;
   std::vector<int> sessionVertices;
+  // Posing by joints: the rig (set by the UI thread, under mutex), the poser, what it last posed.
+  std::shared_ptr<const TemplateRig> rig;
+  std::unique_ptr<JointPoser> poser;
+  std::optional<EditorDoc> posedDoc;  // alpha and joint angles of `guidance` when posed by joints
+  bool posedRefined = false;
+  Points posedJoints;
   std::thread thread;
 
   Impl(const PanoManModel& m, std::function<void()> n, double b, int u)
@@ -95,6 +102,7 @@ struct MeshWorker::Impl {
         r.V = lastGood;
         r.error = e.what();
         session.reset();
+        posedDoc.reset();
         evaluatedParams.reset();
         lastEvaluator = nullptr;
         publish(std::move(r));
@@ -102,7 +110,61 @@ struct MeshWorker::Impl {
     }
   }
 
+  void processJoints(const MeshRequest& req) {
+    MeshResult r;
+    r.id = req.id;
+    const bool same = posedDoc && posedDoc->jointsDeg == req.doc.jointsDeg &&
+                      posedDoc->params.alpha == req.doc.params.alpha &&
+                      (posedRefined || !req.refine);
+    if (!same) {
+      if (!poser) {
+        std::shared_ptr<const TemplateRig> rg;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          rg = rig;
+        }
+        if (!rg) throw Error("the skeleton is still loading; the joints apply once it has");
+        poser = std::make_unique<JointPoser>(model, *rg, req.doc.params.alpha);
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      posedDoc.reset();
+      poser->setAlpha(req.doc.params.alpha);
+      const SkeletonPose pose = poseFromAngles(poser->joints(), poser->axes(), req.doc.jointsDeg);
+      JointPoseOptions options;
+      options.refine = req.refine;
+      const JointPoseResult res = poser->pose(pose, options);
+      if (!allFinite(res.V)) throw Error("posing by the joints gave a non-finite mesh");
+      const double folded =
+          invertedTriangleFraction(draftEvaluator.topology(), poser->rest(), res.V);
+      if (folded > kFitMaxFolds)
+        throw Error("this joint pose folds " +
+                    std::to_string(static_cast<int>(
+                        std::lround(folded * static_cast<double>(model.numFaces())))) +
+                    " triangles of the mesh; kept the last good pose");
+      guidance = res.V;
+      posedJoints = res.joints;
+      posedRefined = res.refined;
+      posedDoc = req.doc;
+      r.eval_ms = msSince(t0);
+      // The beta path's cache no longer holds what is shown.
+      evaluatedParams.reset();
+      lastEvaluator = nullptr;
+    }
+    session.reset();
+    r.V = guidance;
+    r.joints = posedJoints;
+    r.draft = !posedRefined;
+    r.final = true;
+    lastGood = r.V;
+    publish(std::move(r));
+  }
+
   void process(const MeshRequest& req) {
+    if (!req.doc.jointsDeg.empty()) {
+      processJoints(req);
+      return;
+    }
+    posedDoc.reset();
     MeshResult r;
     r.id = req.id;
     const bool paramsChanged = !evaluatedParams || !sameParams(*evaluatedParams, req.doc.params) ||
@@ -229,6 +291,11 @@ std::optional<MeshResult> MeshWorker::take() {
 bool MeshWorker::idle() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->finished >= impl_->submitted;
+}
+
+void MeshWorker::setRig(std::shared_ptr<const TemplateRig> rig) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->rig = std::move(rig);
 }
 
 bool MeshWorker::waitIdle(double timeout_s) {

@@ -11,6 +11,11 @@
 // `maxUpdates` steps have run; then, if the request asks for it (the mouse was released),
 // DragSession::refine. The UI takes the newest result once per frame.
 //
+// A document with joint angles is posed by them instead (core/solve/joint_pose.h, issue 19): a
+// request without `refine` (a joint being dragged) takes the draft (the theta -> beta MLP, then
+// g), the one with `refine` (released) the robust beta fit to the rig-posed rest, then g; the
+// result carries the posed skeleton's joints. Handles do not act on a pose by joints.
+//
 // While a slider moves (a request without `refine`), g's frame solve is capped at
 // kDraftFrameIterations nonlinear-CG steps (about 40 % less time; on the built-in model the
 // mesh differs from the converged one by ~0.02 mm); the request sent when the slider is released
@@ -32,6 +37,7 @@
 
 #include "app/editor/editor_doc.h"
 #include "core/model/model.h"
+#include "core/rig/template_rig.h"
 #include "core/solve/drag_session.h"
 
 namespace panoman::editor {
@@ -57,6 +63,9 @@ struct MeshResult {
   double solve_ms = 0;        ///< the last solver call (DragSession update or refine)
   int solverIterations = 0;   ///< accepted steps of the last solver call
   std::string error;          ///< non-empty: the request failed; V is the last good mesh
+  /// Posed by joints (the document has joint angles): where the rotations put the skeleton's
+  /// joints (#J by 3, JointPoseResult::joints); empty otherwise.
+  Points joints;
 };
 
 class MeshWorker {
@@ -77,6 +86,9 @@ class MeshWorker {
   bool idle() const;
   /// Blocks until idle() or `timeout_s` passed; returns idle().
   bool waitIdle(double timeout_s);
+  /// The template's rig, needed to pose by joints (JointPoser; core/solve/joint_pose.h). Until
+  /// it is set, a request with joint angles fails (the last good mesh stays).
+  void setRig(std::shared_ptr<const TemplateRig> rig);
 
  private:
   struct Impl;

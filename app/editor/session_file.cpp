@@ -1,5 +1,6 @@
 #include "app/editor/session_file.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -7,6 +8,7 @@
 #include <utility>
 
 #include "core/base/error.h"
+#include "core/base/message_text.h"
 #include "core/io/atomic_file.h"
 #include "core/model/shape_semantic.h"
 
@@ -87,6 +89,11 @@ void saveSession(const std::string& path, const SessionFile& s, const PanoManMod
   for (const EditorHandle& h : s.doc.handles)
     j["handles"].push_back(
         {{"vertex", h.vertex}, {"target", pointJson(h.target.x(), h.target.y(), h.target.z())}});
+  if (!s.doc.jointsDeg.empty()) {
+    // Posed by joints: the angles are what a load uses (the beta above is the sliders').
+    nlohmann::json& jj = j["joints"];
+    for (const auto& [name, d] : s.doc.jointsDeg) jj[name] = pointJson(d.x(), d.y(), d.z());
+  }
   if (s.camera) {
     const render::OrbitCamera& c = *s.camera;
     j["camera"] = {{"target", pointJson(c.target.x, c.target.y, c.target.z)},
@@ -155,6 +162,19 @@ SessionFile parseSession(const std::string& text, const std::string& path,
       for (const EditorHandle& h : s.doc.handles)
         if (h.vertex == vi) r.fail(where, "repeats vertex " + std::to_string(vi));
       s.doc.handles.push_back({static_cast<int>(vi), Eigen::Vector3d(t[0], t[1], t[2])});
+    }
+  }
+  if (j.contains("joints")) {  // absent in files of editors before issue 19: not posed by joints
+    const nlohmann::json& js = j["joints"];
+    if (!js.is_object()) r.fail("'joints'", "must be an object of joint name: [x, y, z] degrees");
+    for (const auto& [name, value] : js.items()) {
+      const std::string where = "'joints." + messageText(name) + "'";
+      if (std::find(model.jointNames.begin(), model.jointNames.end(), name) ==
+          model.jointNames.end())
+        r.fail(where, "is not a joint of the model");
+      const Eigen::VectorXd d = r.vector(value, where, 3);
+      if (d.cwiseAbs().maxCoeff() > 360.0) r.fail(where, "has an angle beyond 360 degrees");
+      s.doc.jointsDeg[name] = Eigen::Vector3d(d[0], d[1], d[2]);
     }
   }
   if (j.contains("camera")) {

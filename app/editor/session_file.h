@@ -4,9 +4,10 @@
 //    "alpha": [10 numbers],
 //    "beta": {"body": {"rl": [K], "ra": [K]}, "face": {...}, "hand": {...}},
 //    "handles": [{"vertex": i, "target": [x, y, z]}, ...],
+//    "joints": {"elbow_l": [x, y, z], ...},   degrees in the joints' frames (posed by joints)
 //    "camera": {"target": [x, y, z], "distance_m": d, "yaw_rad": y, "pitch_rad": p,
 //               "fov_y_rad": f}}
-// "handles" and "camera" may be absent (no handles; the camera is left as it is). Written
+// "handles", "joints" and "camera" may be absent (no handles; the camera is left as it is). Written
 // atomically (core/io/atomic_file.h).
 #include <optional>
 #include <string>

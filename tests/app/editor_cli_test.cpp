@@ -258,3 +258,80 @@ TEST(EditorCli, AnAutosaveOutlivesAKilledSessionAndACleanExitRemovesIt) {
   EXPECT_EQ(clean.exitCode, 0) << clean.err;
   EXPECT_FALSE(fs::exists(autosave));
 }
+
+// Issue 19: a scripted posing session on the --quick model: a joint dragged, a library pose,
+// a joint set, the pose mirrored, saved as a session and as a user pose; the stats hold the
+// rotation's and the preset's timings.
+TEST(EditorCli, PosesByJointsPresetsAndMirrors) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli");
+  const PanoManModel m = loadModel(model);
+  const fs::path pose = dir / "joints.json", stats = dir / "stats.json", shot = dir / "joints.png",
+                 library = dir / "poses";
+  nlohmann::json script = {
+      {"window", {800, 600}},
+      {"actions",
+       {{{"rotate_joint", "elbow_l"}, {"angles", {90, 0, 0}}, {"drag", true}, {"frames", 8}},
+        {{"preset", "T-pose"}},
+        {{"preset", "fist (left hand)"}, {"amount", 0.5}},
+        {{"rotate_joint", "elbow_l"}, {"angles", {45, 0, 500}}},
+        {{"skeleton", true}, {"xray", false}},
+        {{"select_joint", "elbow_l"}},
+        {{"mirror", "pose"}},
+        {{"save", pose.string()}},
+        {{"save_pose", "mirrored elbow"}}}}};
+  const fs::path scriptPath = dir / "script.json";
+  testfiles::writeFile(scriptPath, script.dump());
+  const auto r =
+      run("env PANOMAN_POSES=" + shellQuoted(library.string()) + " " +
+              editorCommand(shellQuoted(model) + " --script " + shellQuoted(scriptPath.string()) +
+                            " --screenshot " + shellQuoted(shot.string()) + " --stats " +
+                            shellQuoted(stats.string())),
+          dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_GT(foreground(readPng(shot.string()), 420).first, 0.03);
+
+  // The pose file holds the joints: the mirror put the left elbow's angles (z clamped to the
+  // elbow's limit, within +-10 degrees) on the right one.
+  const editor::SessionFile s = editor::loadSession(pose.string(), m);
+  ASSERT_EQ(s.doc.jointsDeg.count("elbow_r"), 1u);
+  const Eigen::Vector3d e = s.doc.jointsDeg.at("elbow_r");
+  EXPECT_EQ(e.x(), 45.0);
+  EXPECT_GT(e.z(), 0.0);
+  EXPECT_LT(e.z(), 500.0) << "clamped to the joint's limits";
+  // The T-pose named every body joint, mirrored onto the other side.
+  EXPECT_GT(s.doc.jointsDeg.size(), 10u);
+
+  // The user pose: a preset file in the library folder with the same joints.
+  const fs::path user = library / "mirrored_elbow.json";
+  ASSERT_TRUE(fs::exists(user));
+  const nlohmann::json u = nlohmann::json::parse(testfiles::readFile(user));
+  EXPECT_EQ(u["name"], "mirrored elbow");
+  EXPECT_EQ(u["joints"]["elbow_r"][0].get<double>(), 45.0);
+  ASSERT_EQ(u["thumbnail"], "mirrored_elbow.png");
+  const Picture thumb = readPng((library / "mirrored_elbow.png").string());
+  EXPECT_GT(thumb.w, 0) << "the thumbnail beside the pose";
+
+  // The stats: the joint drag's rates and refinement, the presets' times.
+  const nlohmann::json st = nlohmann::json::parse(testfiles::readFile(stats));
+  EXPECT_EQ(st["rotate"][0]["frames"].get<int>(), 8);
+  EXPECT_GT(st["rotate_fps"].get<double>(), 0.0);
+  // A drag of 8 frames may end before the first draft arrives on a loaded machine: the rate is
+  // there, not necessarily positive; the refined mesh after the release always comes.
+  ASSERT_TRUE(st["rotate_mesh_updates_per_s"].is_number());
+  EXPECT_GE(st["rotate_mesh_updates_per_s"].get<double>(), 0.0);
+  EXPECT_GT(st["rotate_refined_s"].get<double>(), 0.0);
+  EXPECT_GT(st["preset_apply_s"].get<double>(), 0.0);
+  EXPECT_EQ(st["preset_apply_s_each"].size(), 2u);
+
+  // A joint the model does not have, a preset the library does not have: one line, exit 2.
+  const fs::path bad = dir / "bad.json";
+  testfiles::writeFile(bad, R"({"actions": [{"rotate_joint": "tail", "angles": [1, 2, 3]}]})");
+  expectOneLineError(
+      run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(bad.string())), dir),
+      {"action 0", "rotate_joint", "tail"});
+  testfiles::writeFile(bad, R"({"actions": [{"preset": "moonwalk"}]})");
+  expectOneLineError(
+      run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(bad.string())), dir),
+      {"action 0", "preset", "moonwalk"});
+}

@@ -10,6 +10,7 @@
 #include "app/editor/editor_doc.h"
 #include "app/editor/editor_script.h"
 #include "app/editor/mesh_worker.h"
+#include "app/editor/posing.h"
 #include "app/editor/session_file.h"
 #include "core/base/error.h"
 #include "core/geometry/mesh_measure.h"
@@ -514,4 +515,103 @@ TEST(EditorState, SemanticControlsFollowAlphaAndSetIt) {
   ASSERT_TRUE(s.semantic.height_cm.has_value());
   EXPECT_DOUBLE_EQ(*s.semantic.height_cm, bodyHeightCm(modelRestShape(*s.model, s.doc.params.alpha)));
   EXPECT_EQ(s.semanticAlpha, s.doc.params.alpha);
+}
+
+// Issue 19: the joint angles are part of the document: compared, undone, saved and loaded, and
+// an older file without them loads as a pose by beta.
+TEST(EditorDoc, JointAnglesAreStateUndoStepsAndRoundTrip) {
+  const PanoManModel& m = smallModel();  // joints "pelvis", "épaule_l", "手"
+  EditorDoc a = neutralDoc(m);
+  EditorDoc b = a;
+  b.jointsDeg["épaule_l"] = Eigen::Vector3d(10, -5, 2.5);
+  EXPECT_FALSE(a == b);
+  UndoStack h;
+  h.reset(a);
+  EXPECT_TRUE(h.commit(b));
+  EditorDoc cur = b;
+  ASSERT_TRUE(h.undo(cur));
+  EXPECT_TRUE(cur.jointsDeg.empty());
+  ASSERT_TRUE(h.redo(cur));
+  EXPECT_TRUE(cur == b);
+
+  const fs::path dir = scratch();
+  SessionFile s;
+  s.doc = someDoc(m);
+  const std::string plain = (dir / "plain.json").string();
+  saveSession(plain, s, m);
+  EXPECT_EQ(testfiles::readFile(plain).find("\"joints\""), std::string::npos)
+      << "a pose by beta writes no joints";
+  EXPECT_TRUE(loadSession(plain, m).doc.jointsDeg.empty());
+  s.doc.jointsDeg = b.jointsDeg;
+  s.doc.jointsDeg["pelvis"] = Eigen::Vector3d(0, 90, -0.125);
+  const std::string posed = (dir / "posed.json").string();
+  saveSession(posed, s, m);
+  EXPECT_TRUE(loadSession(posed, m).doc == s.doc);
+
+  const std::string text = testfiles::readFile(posed);
+  auto variant = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::string t = text;
+    const auto at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    const fs::path p = dir / name;
+    testfiles::writeFile(p, t);
+    return p.string();
+  };
+  expectError([&] { loadSession(variant("name.json", "\"pelvis\"", "\"hip\""), m); },
+              {"name.json", "'joints.hip'", "not a joint"});
+  expectError([&] { loadSession(variant("count.json", "\"pelvis\": [", "\"pelvis\": [1,"), m); },
+              {"count.json", "'joints.pelvis'", "4 entries"});
+  expectError([&] { loadSession(variant("type.json", "\"joints\": {", "\"joints\": [{"), m); },
+              {"type.json"});
+  SessionFile far = s;
+  far.doc.jointsDeg["pelvis"] = Eigen::Vector3d(400, 0, 0);
+  const std::string farPath = (dir / "far.json").string();
+  saveSession(farPath, far, m);
+  expectError([&] { loadSession(farPath, m); }, {"far.json", "'joints.pelvis'", "360"});
+}
+
+TEST(Posing, MirroredAnglesSwapSidesAndMirrorTwiceIsTheIdentity) {
+  const std::vector<std::string> names = {"root", "spine", "upperarm_l", "upperarm_r", "hand_l"};
+  std::map<std::string, Eigen::Vector3d> d;
+  d["spine"] = Eigen::Vector3d(10, 20, -30);
+  d["upperarm_l"] = Eigen::Vector3d(40, 5, 6);
+  d["hand_l"] = Eigen::Vector3d(-7, 8, 9);
+  d["unknown"] = Eigen::Vector3d(1, 1, 1);
+  const auto once = mirroredAngles(d, names);
+  EXPECT_EQ(once.count("unknown"), 0u) << "names the skeleton lacks are dropped";
+  ASSERT_EQ(once.count("upperarm_r"), 1u);
+  EXPECT_EQ(once.at("upperarm_r"), d["upperarm_l"]) << "the same numbers are the mirror image";
+  EXPECT_EQ(once.count("upperarm_l"), 0u) << "the left arm is at rest in the mirror image";
+  // hand_r is not a joint: hand_l has no partner and is mirrored as a midline joint.
+  EXPECT_EQ(once.at("hand_l"), Eigen::Vector3d(-7, -8, -9));
+  EXPECT_EQ(once.at("spine"), Eigen::Vector3d(10, -20, 30));
+  d.erase("unknown");
+  const auto twice = mirroredAngles(mirroredAngles(d, names), names);
+  EXPECT_EQ(twice, d);
+}
+
+TEST(EditorScript, ParsesThePosingActionsAndRejectsBadOnes) {
+  const std::string ok = R"({"actions": [
+    {"rotate_joint": "lowerarm_l", "angles": [60, 0, 0]},
+    {"rotate_joint": "lowerarm_l", "angles": [90, 0, 0], "drag": true, "frames": 12},
+    {"select_joint": "head"}, {"select_joint": null}, {"preset": "T-pose"},
+    {"preset": "fist_l", "amount": 0.5}, {"mirror": "pose"}, {"mirror": "left_to_right"},
+    {"mirror": "right_to_left"}, {"symmetric": true}, {"skeleton": true, "xray": false},
+    {"save_pose": "mine"}]})";
+  const EditorScript s = parseEditorScript(ok, "ok.json");
+  ASSERT_EQ(s.actions.size(), 12u);
+  EXPECT_EQ(s.actions[1].verb, "rotate_joint") << "'drag' is rotate_joint's argument here";
+  auto bad = [](const std::string& text, const std::vector<std::string>& parts) {
+    expectError([&] { parseEditorScript(text, "s.json"); }, parts);
+  };
+  bad(R"({"actions": [{"rotate_joint": "x"}]})", {"s.json", "action 0", "'angles'"});
+  bad(R"({"actions": [{"rotate_joint": "x", "angles": [1, 2]}]})", {"action 0", "'angles'"});
+  bad(R"({"actions": [{"rotate_joint": "x", "angles": [1, 2, 3], "drag": 1}]})",
+      {"action 0", "'drag'"});
+  bad(R"({"actions": [{"rotate_joint": "", "angles": [1, 2, 3]}]})", {"action 0", "rotate_joint"});
+  bad(R"({"actions": [{"preset": "T-pose", "amount": 2}]})", {"action 0", "'amount'"});
+  bad(R"({"actions": [{"mirror": "up"}]})", {"action 0", "'mirror'", "left_to_right"});
+  bad(R"({"actions": [{"symmetric": "yes"}]})", {"action 0", "'symmetric'"});
+  bad(R"({"actions": [{"skeleton": true, "xray": 1}]})", {"action 0", "'xray'"});
 }
