@@ -6,6 +6,7 @@
 #include "core/base/error.h"
 #include "core/geometry/mesh_measure.h"
 #include "core/geometry/vertex_normals.h"
+#include "core/model/theta_mlp.h"
 #include "core/solve/fit.h"
 #include "core/solve/joint_pose.h"
 
@@ -45,7 +46,8 @@ struct MeshWorker::Impl {
   std::vector<int> sessionVertices;
   // Posing by joints: the rig (set by the UI thread, under mutex), the poser, what it last posed.
   std::shared_ptr<const TemplateRig> rig;
-  std::unique_ptr<JointPoser> poser;
+  std::unique_ptr<JointPoser> poser;  // worker thread only (the wait predicate reads it there)
+  bool poserFailed = false;
   std::optional<EditorDoc> posedDoc;  // alpha and joint angles of `guidance` when posed by joints
   bool posedRefined = false;
   Points posedJoints;
@@ -86,12 +88,29 @@ struct MeshWorker::Impl {
   void run() {
     for (;;) {
       MeshRequest req;
+      std::shared_ptr<const TemplateRig> prepare;
       {
         std::unique_lock<std::mutex> lock(mutex);
-        wake.wait(lock, [this] { return stop || pending.has_value(); });
+        wake.wait(lock, [this] {
+          return stop || pending.has_value() || (rig && !poser && !poserFailed);
+        });
         if (stop) return;
-        req = std::move(*pending);
-        pending.reset();
+        if (pending) {
+          req = std::move(*pending);
+          pending.reset();
+        } else {
+          prepare = rig;
+        }
+      }
+      if (prepare) {
+        // Idle with the rig just set: make the poser now (its fitters take a second or two on
+        // the full model), not on the first joint dragged.
+        try {
+          poser = std::make_unique<JointPoser>(model, *prepare, Eigen::VectorXd());
+        } catch (const std::exception&) {
+          poserFailed = true;  // the first joint request reports why
+        }
+        continue;
       }
       try {
         process(req);
@@ -130,9 +149,19 @@ struct MeshWorker::Impl {
       posedDoc.reset();
       poser->setAlpha(req.doc.params.alpha);
       const SkeletonPose pose = poseFromAngles(poser->joints(), poser->axes(), req.doc.jointsDeg);
-      JointPoseOptions options;
-      options.refine = req.refine;
-      const JointPoseResult res = poser->pose(pose, options);
+      JointPoseResult res;
+      if (!req.refine && hasThetaMlp(model)) {
+        // The draft as JointPoser makes it (theta -> beta MLP, g, placed on the joints), but g
+        // by the worker's own draft evaluator: warm-started from the previous update and its
+        // frame solve capped (header), as a dragged slider's.
+        res.joints = panoman::posedJoints(poser->joints(), pose);
+        thetaToBeta(model, req.doc.params.alpha, thetaOfPose(model, pose), res.params);
+        res.V = placeOnJoints(model, draftEvaluator.evaluate(res.params), res.joints);
+      } else {
+        JointPoseOptions options;
+        options.refine = true;
+        res = poser->pose(pose, options);
+      }
       if (!allFinite(res.V)) throw Error("posing by the joints gave a non-finite mesh");
       const double folded =
           invertedTriangleFraction(draftEvaluator.topology(), poser->rest(), res.V);
@@ -294,8 +323,11 @@ bool MeshWorker::idle() const {
 }
 
 void MeshWorker::setRig(std::shared_ptr<const TemplateRig> rig) {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  impl_->rig = std::move(rig);
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->rig = std::move(rig);
+  }
+  impl_->wake.notify_all();
 }
 
 bool MeshWorker::waitIdle(double timeout_s) {

@@ -169,6 +169,7 @@ void applyPosePreset(EditorState& s, const std::string& name, double amount) {
   if (!(amount >= 0.0 && amount <= 1.0)) throw Error("a preset's amount must be in [0, 1]");
   const PosePreset* p = s.poseLibrary.find(name);
   if (!p) throw Error("preset '" + name + "': no such preset in the pose library");
+  s.libraryPreset = static_cast<int>(p - s.poseLibrary.presets.data());  // the panel shows it
   if (p->isBeta()) {
     applyBetaPreset(*s.model, p->betaPreset, amount, s.doc.params);
   } else if (amount == 1.0) {

@@ -111,6 +111,7 @@ void poseLibraryPanel(EditorState& s) {
       ImGui::TextDisabled("%s", category.c_str());
     }
     ImGui::PushID(i);
+    if (bringIntoView && i == s.libraryPreset) ImGui::SetScrollHereY(0.5f);
     if (ImGui::Selectable(p.name.c_str(), i == s.libraryPreset,
                           ImGuiSelectableFlags_AllowDoubleClick)) {
       s.libraryPreset = i;
