@@ -6,7 +6,9 @@
 #include "core/base/error.h"
 #include "core/geometry/mesh_measure.h"
 #include "core/geometry/vertex_normals.h"
+#include "core/model/theta_mlp.h"
 #include "core/solve/fit.h"
+#include "core/solve/joint_pose.h"
 
 namespace panoman::editor {
 
@@ -42,6 +44,13 @@ struct MeshWorker::Impl {
   std::optional<DragSession> session;
   std::vector<int> sessionPins;
   std::vector<int> sessionVertices;
+  // Posing by joints: the rig (set by the UI thread, under mutex), the poser, what it last posed.
+  std::shared_ptr<const TemplateRig> rig;
+  std::unique_ptr<JointPoser> poser;  // worker thread only (the wait predicate reads it there)
+  bool poserFailed = false;
+  std::optional<EditorDoc> posedDoc;  // alpha and joint angles of `guidance` when posed by joints
+  bool posedRefined = false;
+  Points posedJoints;
   std::thread thread;
 
   Impl(const PanoManModel& m, std::function<void()> n, double b, int u)
@@ -79,12 +88,29 @@ struct MeshWorker::Impl {
   void run() {
     for (;;) {
       MeshRequest req;
+      std::shared_ptr<const TemplateRig> prepare;
       {
         std::unique_lock<std::mutex> lock(mutex);
-        wake.wait(lock, [this] { return stop || pending.has_value(); });
+        wake.wait(lock, [this] {
+          return stop || pending.has_value() || (rig && !poser && !poserFailed);
+        });
         if (stop) return;
-        req = std::move(*pending);
-        pending.reset();
+        if (pending) {
+          req = std::move(*pending);
+          pending.reset();
+        } else {
+          prepare = rig;
+        }
+      }
+      if (prepare) {
+        // Idle with the rig just set: make the poser now (its fitters take a second or two on
+        // the full model), not on the first joint dragged.
+        try {
+          poser = std::make_unique<JointPoser>(model, *prepare, Eigen::VectorXd());
+        } catch (const std::exception&) {
+          poserFailed = true;  // the first joint request reports why
+        }
+        continue;
       }
       try {
         process(req);
@@ -95,6 +121,7 @@ struct MeshWorker::Impl {
         r.V = lastGood;
         r.error = e.what();
         session.reset();
+        posedDoc.reset();
         evaluatedParams.reset();
         lastEvaluator = nullptr;
         publish(std::move(r));
@@ -102,7 +129,71 @@ struct MeshWorker::Impl {
     }
   }
 
+  void processJoints(const MeshRequest& req) {
+    MeshResult r;
+    r.id = req.id;
+    const bool same = posedDoc && posedDoc->jointsDeg == req.doc.jointsDeg &&
+                      posedDoc->params.alpha == req.doc.params.alpha &&
+                      (posedRefined || !req.refine);
+    if (!same) {
+      if (!poser) {
+        std::shared_ptr<const TemplateRig> rg;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          rg = rig;
+        }
+        if (!rg) throw Error("the skeleton is still loading; the joints apply once it has");
+        poser = std::make_unique<JointPoser>(model, *rg, req.doc.params.alpha);
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      posedDoc.reset();
+      poser->setAlpha(req.doc.params.alpha);
+      const SkeletonPose pose = poseFromAngles(poser->joints(), poser->axes(), req.doc.jointsDeg);
+      JointPoseResult res;
+      if (!req.refine && hasThetaMlp(model)) {
+        // The draft as JointPoser makes it (theta -> beta MLP, g, placed on the joints), but g
+        // by the worker's own draft evaluator: warm-started from the previous update and its
+        // frame solve capped (header), as a dragged slider's.
+        res.joints = panoman::posedJoints(poser->joints(), pose);
+        thetaToBeta(model, req.doc.params.alpha, thetaOfPose(model, pose), res.params);
+        res.V = placeOnJoints(model, draftEvaluator.evaluate(res.params), res.joints);
+      } else {
+        JointPoseOptions options;
+        options.refine = true;
+        res = poser->pose(pose, options);
+      }
+      if (!allFinite(res.V)) throw Error("posing by the joints gave a non-finite mesh");
+      const double folded =
+          invertedTriangleFraction(draftEvaluator.topology(), poser->rest(), res.V);
+      if (folded > kFitMaxFolds)
+        throw Error("this joint pose folds " +
+                    std::to_string(static_cast<int>(
+                        std::lround(folded * static_cast<double>(model.numFaces())))) +
+                    " triangles of the mesh; kept the last good pose");
+      guidance = res.V;
+      posedJoints = res.joints;
+      posedRefined = res.refined;
+      posedDoc = req.doc;
+      r.eval_ms = msSince(t0);
+      // The beta path's cache no longer holds what is shown.
+      evaluatedParams.reset();
+      lastEvaluator = nullptr;
+    }
+    session.reset();
+    r.V = guidance;
+    r.joints = posedJoints;
+    r.draft = !posedRefined;
+    r.final = true;
+    lastGood = r.V;
+    publish(std::move(r));
+  }
+
   void process(const MeshRequest& req) {
+    if (!req.doc.jointsDeg.empty()) {
+      processJoints(req);
+      return;
+    }
+    posedDoc.reset();
     MeshResult r;
     r.id = req.id;
     const bool paramsChanged = !evaluatedParams || !sameParams(*evaluatedParams, req.doc.params) ||
@@ -229,6 +320,14 @@ std::optional<MeshResult> MeshWorker::take() {
 bool MeshWorker::idle() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->finished >= impl_->submitted;
+}
+
+void MeshWorker::setRig(std::shared_ptr<const TemplateRig> rig) {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->rig = std::move(rig);
+  }
+  impl_->wake.notify_all();
 }
 
 bool MeshWorker::waitIdle(double timeout_s) {
