@@ -352,6 +352,9 @@ std::string componentLabel(const EditorState& s, const ComponentRef& c) {
   std::string n = componentName(c);
   if (c.group == kGroupFace && c.index < static_cast<int>(s.faceLabels[c.kind].size()))
     n += " " + s.faceLabels[c.kind][static_cast<std::size_t>(c.index)];
+  const auto& names = s.componentNames[c.kind][c.group];
+  if (c.index < static_cast<int>(names.size()) && !names[static_cast<std::size_t>(c.index)].empty())
+    n += " · " + names[static_cast<std::size_t>(c.index)];
   return n;
 }
 

@@ -14,6 +14,7 @@
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
 #include "core/io/mesh_image.h"
+#include "core/model/component_names.h"
 #include "core/model/face_labels.h"
 #include "core/model/model.h"
 #include "core/model/shape_semantic.h"
@@ -103,6 +104,11 @@ struct EditorState {
   // They are computed on a thread of their own when a model opens (MakeHuman's assets take a
   // second or two to read) and taken in by takeFaceControls.
   std::vector<std::string> faceLabels[kModelKinds];
+  // Body and hand components' names (core/model/component_names.h), "left elbow · bend" per
+  // kind, group and index, once the rig is loaded (takePosing); empty before. sortByRegion: the
+  // pose panel lists the sliders by region.
+  std::vector<std::string> componentNames[kModelKinds][kModelGroups];
+  bool sortByRegion = false;
   std::vector<BetaPreset> facePresets;
   struct FaceControls {
     std::vector<std::string> labels[kModelKinds];
@@ -157,6 +163,7 @@ struct EditorState {
   struct PosingAssets {
     std::shared_ptr<const TemplateRig> rig;
     PoseLibrary library;
+    std::vector<ComponentName> names;  ///< of the body and hand components
     std::string error;
   };
   std::future<PosingAssets> posingAssets;

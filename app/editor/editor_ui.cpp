@@ -124,19 +124,36 @@ void posePanel(EditorState& s) {
       ImGui::SameLine();
       if (ImGui::Button("Apply")) applyFacePreset(s, s.facePreset, s.facePresetStrength);
     }
+    if (g != kGroupFace) ImGui::Checkbox("by region", &s.sortByRegion);
     ImGui::BeginChild("sliders", ImVec2(0, 260), true);
+    // Each slider: its label (kind, index and the component's name or face unit) and its ref;
+    // by region, sorted by the name (region first), else rl then ra in index order.
+    std::vector<std::pair<std::string, ComponentRef>> rows;
     for (int k = 0; k < kModelKinds; ++k) {
       const int K = s.model->numComponents(k, g);
       for (int i = 0; i < K; ++i) {
         std::string label = std::string(kModelKindNames[k]) + " " + std::to_string(i);
         if (g == kGroupFace && i < static_cast<int>(s.faceLabels[k].size()))
           label += "  " + s.faceLabels[k][static_cast<std::size_t>(i)];
+        const auto& names = s.componentNames[k][g];
+        if (i < static_cast<int>(names.size())) label += "  " + names[static_cast<std::size_t>(i)];
         if (!s.filter.empty() && label.find(s.filter) == std::string::npos) continue;
-        if (parameterSlider(s, label.c_str(), s.doc.params.beta[k][g][i], kBetaRange,
-                            neutral.beta[k][g][i]))
-          s.hovered = ComponentRef{k, g, i};
+        rows.emplace_back(label, ComponentRef{k, g, i});
       }
     }
+    if (s.sortByRegion && g != kGroupFace)
+      std::stable_sort(rows.begin(), rows.end(), [&](const auto& a, const auto& b) {
+        const auto name = [&](const ComponentRef& c) -> const std::string& {
+          static const std::string none;
+          const auto& n = s.componentNames[c.kind][c.group];
+          return c.index < static_cast<int>(n.size()) ? n[static_cast<std::size_t>(c.index)] : none;
+        };
+        return name(a.second) < name(b.second);
+      });
+    for (const auto& [label, c] : rows)
+      if (parameterSlider(s, label.c_str(), s.doc.params.beta[c.kind][c.group][c.index], kBetaRange,
+                          neutral.beta[c.kind][c.group][c.index]))
+        s.hovered = c;
     ImGui::EndChild();
     ImGui::EndTabItem();
   }

@@ -59,13 +59,16 @@ void startPosing(EditorState& s) {
   s.skeletonJoints = s.skeleton.rest;
   const std::vector<std::string> names = m.jointNames;
   const std::string folder = s.poseFolder;
-  s.posingAssets = std::async(std::launch::async, [names, folder] {
+  // openModel waits for this thread before the model goes.
+  const PanoManModel* model = s.model.get();
+  s.posingAssets = std::async(std::launch::async, [names, folder, model] {
     EditorState::PosingAssets a;
     try {
       auto rig = std::make_shared<TemplateRig>(buildTemplateRig(kTemplatePath, defaultAssetsDir()));
       if (rig->skin.joints.names != names)
         throw Error("the model's joints are not the template skeleton's");
       a.library = builtinPoseLibrary(*rig);
+      a.names = nameComponents(*model, rig->skin);
       a.rig = std::move(rig);
       try {
         addUserPoses(a.library, folder);
@@ -87,6 +90,15 @@ bool takePosing(EditorState& s, bool wait) {
   EditorState::PosingAssets a = s.posingAssets.get();
   s.rig = std::move(a.rig);
   s.poseLibrary = std::move(a.library);
+  for (auto& kind : s.componentNames)
+    for (auto& group : kind) group.clear();
+  for (const ComponentName& n : a.names) {
+    const ComponentRef c = parseComponent(n.id, *s.model);
+    auto& list = s.componentNames[c.kind][c.group];
+    if (list.size() <= static_cast<std::size_t>(c.index))
+      list.resize(static_cast<std::size_t>(c.index) + 1);
+    list[static_cast<std::size_t>(c.index)] = n.region + " · " + n.action;
+  }
   if (s.worker && s.rig) s.worker->setRig(s.rig);
   if (!a.error.empty()) s.status = a.error;
   return true;

@@ -615,3 +615,15 @@ TEST(EditorScript, ParsesThePosingActionsAndRejectsBadOnes) {
   bad(R"({"actions": [{"symmetric": "yes"}]})", {"action 0", "'symmetric'"});
   bad(R"({"actions": [{"skeleton": true, "xray": 1}]})", {"action 0", "'xray'"});
 }
+
+// Issue 19, item 6: a component's name stands beside its id, which stays as it is.
+TEST(EditorState, ComponentLabelsShowTheNameBesideTheId) {
+  EditorState s;
+  s.model = std::make_unique<PanoManModel>(smallModel());
+  const ComponentRef c{kKindRa, kGroupBody, 1};
+  EXPECT_EQ(componentLabel(s, c), "body.ra.1");  // before the names arrive
+  s.componentNames[kKindRa][kGroupBody] = {"right hip · bend", "left elbow · bend"};
+  EXPECT_EQ(componentLabel(s, c), "body.ra.1 · left elbow · bend");
+  EXPECT_EQ(componentLabel(s, ComponentRef{kKindRa, kGroupBody, 2}), "body.ra.2");
+  EXPECT_EQ(parseComponent("body.ra.1", *s.model), c);
+}
