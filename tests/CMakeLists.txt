@@ -13,7 +13,8 @@ find_program(NODE_EXECUTABLE node REQUIRED)
 file(GLOB_RECURSE PANOMAN_UNIT_TEST_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/render/*_test.cpp)
-list(APPEND PANOMAN_UNIT_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_model_test.cpp)
+list(APPEND PANOMAN_UNIT_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_model_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_timeline_test.cpp)
 set(PANOMAN_TEST_DEFINITIONS
   PANOMAN_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   PANOMAN_ASSETS_DIR="${PROJECT_SOURCE_DIR}/assets"
@@ -59,7 +60,8 @@ if(PANOMAN_FUZZ)
 endif()
 
 file(GLOB PANOMAN_E2E_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*_test.cpp)
-list(REMOVE_ITEM PANOMAN_E2E_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_model_test.cpp)
+list(REMOVE_ITEM PANOMAN_E2E_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_model_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/app/editor_timeline_test.cpp)
 add_executable(panoman_e2e_tests ${PANOMAN_E2E_TEST_SOURCES})
 target_link_libraries(panoman_e2e_tests PRIVATE
   core editor_model render_math GTest::gtest_main nlohmann_json::nlohmann_json stb::headers)

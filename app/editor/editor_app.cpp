@@ -103,6 +103,7 @@ void openModel(EditorState& s, const std::string& path, std::function<void()> no
   s.modelPath = path;
   if (s.faceControls.valid()) s.faceControls.wait();  // it reads the model about to go
   s.faceControls = {};
+  s.timeline = TimelineState{};  // its player uses the model about to go
   s.worker.reset();
   s.model.reset();
   s.dressing.reset();
@@ -423,6 +424,7 @@ void saveSessionFile(const EditorState& s, const std::string& path) {
   SessionFile f;
   f.doc = s.doc;
   f.camera = s.camera;
+  f.keyframes = s.timeline.keyframes;
   saveSession(path, f, *s.model);
 }
 
@@ -431,6 +433,11 @@ void loadSessionFile(EditorState& s, const std::string& path) {
   SessionFile f = loadSession(path, *s.model);
   s.doc = std::move(f.doc);
   if (f.camera) s.camera = *f.camera;
+  if (!f.keyframes.empty() || !s.timeline.keyframes.empty()) {
+    s.timeline.keyframes = std::move(f.keyframes);
+    s.timeline.selectedKeyframe = -1;
+    ++s.timeline.keyframesVersion;
+  }
   s.activeHandle = -1;
   s.refineNext = true;
   changed(s);

@@ -13,6 +13,7 @@
 #include "app/editor/editor_doc.h"
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
+#include "app/editor/timeline.h"
 #include "core/io/mesh_image.h"
 #include "core/model/face_labels.h"
 #include "core/model/model.h"
@@ -139,6 +140,10 @@ struct EditorState {
   /// Viewport pixels count from its own left edge (window x - viewport_x) and the top.
   int window_w = 1, window_h = 1;
   int viewport_x = 0, viewport_w = 1, viewport_h = 1;
+
+  /// The timeline (issue 20): a clip's or the keyframes' frames, keyframes, their exports. Last,
+  /// so that it is destroyed first (its player's thread uses the model).
+  TimelineState timeline;
 };
 
 /// Loads the model at `path` into `s` (worker started, camera framed, history reset) or sets

@@ -89,13 +89,24 @@ class ScriptRunner {
  public:
   explicit ScriptRunner(EditorScript script) : script_(std::move(script)) {}
 
-  bool finished() const { return next_ >= script_.actions.size() && !inDrag_ && !waiting_; }
+  bool finished() const {
+    return next_ >= script_.actions.size() && !inDrag_ && !waiting_ && !inTimeline_;
+  }
 
   /// Called once per frame before the panels; may throw Error (the action at fault is named).
   void step(EditorState& s, bool resultArrived) {
     if (inDrag_) {
       dragFrame(s, resultArrived);
       return;
+    }
+    if (inTimeline_) {
+      try {
+        if (!timeline_.step(s, secondsSince(t0_))) return;
+      } catch (const Error& e) {
+        throw Error("script action " + std::to_string(timelineAction_) + ": " + e.what());
+      }
+      inTimeline_ = false;
+      waiting_ = true;
     }
     if (waiting_) {
       if (!s.worker || (!s.docDirty && s.worker->idle() && s.shownRequest >= s.lastSubmitted)) {
@@ -124,6 +135,7 @@ class ScriptRunner {
     return r;
   }
   std::vector<DragMeasure>& measures() { return measures_; }
+  const TimelineScript& timeline() const { return timeline_; }
 
  private:
   EditorScript script_;
@@ -139,6 +151,11 @@ class ScriptRunner {
   double sliderFrom_ = 0, sliderTo_ = 0;
   Eigen::Vector3d handleFrom_, handleTo_;
   Clock::time_point dragStart_, lastFrame_;
+  // A timeline action (app/editor/timeline.h) that runs over frames.
+  TimelineScript timeline_;
+  bool inTimeline_ = false;
+  int timelineAction_ = 0;
+  Clock::time_point t0_ = Clock::now();
 
   void requireModel(const EditorState& s) {
     if (!s.model) throw Error("no model loaded: " + s.modelError);
@@ -161,6 +178,14 @@ class ScriptRunner {
       s.camera.setView(w == "front"  ? render::ViewPreset::Front
                        : w == "side" ? render::ViewPreset::Side
                                      : render::ViewPreset::Top);
+      return;
+    }
+    if (TimelineScript::handles(v, j)) {
+      requireModel(s);
+      waiting_ = false;
+      timelineAction_ = a.index;
+      inTimeline_ = !timeline_.start(s, v, j, secondsSince(t0_));
+      if (!inTimeline_) waiting_ = true;
       return;
     }
     if (v == "frame") { frameAll(s); return; }
@@ -447,7 +472,8 @@ int main(int argc, char** argv) {
     int framesThisSecond = 0;
     auto fpsStart = Clock::now();
     while (exitCode == 0 && !glfwWindowShouldClose(window)) {
-      const bool animating = (s.worker && !s.worker->idle()) || s.draggingHandle || runner;
+      const bool animating =
+          (s.worker && !s.worker->idle()) || s.draggingHandle || runner || timelineBusy(s);
       if (animating)
         glfwPollEvents();
       else
@@ -457,6 +483,7 @@ int main(int argc, char** argv) {
       setWindowSize(s, fbw, fbh);
       const bool arrived = takeResult(s);
       if (arrived && modelMesh_s < 0) modelMesh_s = secondsSince(start);
+      updateTimeline(s, arrived, secondsSince(start));
       std::optional<std::string> shot;
       try {
         if (runner) {
@@ -466,11 +493,12 @@ int main(int argc, char** argv) {
             if (firstFrame_s < 0) firstFrame_s = secondsSince(start);
             if (!screenshotPath.empty())
               writePng(screenshotPath, renderer->readPixels(s.window_w, s.window_h));
-            if (!statsPath.empty())
-              writeFileAtomically(statsPath, statsJson(runner->measures(), firstFrame_s,
-                                                       modelMesh_s, glRenderer)
-                                                 .dump(1) +
-                                                 "\n");
+            if (!statsPath.empty()) {
+              nlohmann::json st =
+                  statsJson(runner->measures(), firstFrame_s, modelMesh_s, glRenderer);
+              st.update(runner->timeline().stats());  // playback_fps, scrub_s, ...
+              writeFileAtomically(statsPath, st.dump(1) + "\n");
+            }
             break;
           }
           runner->step(s, arrived);

@@ -7,6 +7,7 @@
 
 #include "core/base/error.h"
 #include "core/base/message_text.h"
+#include "core/solve/animation.h"
 
 namespace panoman::editor {
 
@@ -62,8 +63,11 @@ struct Checker {
 const std::set<std::string> kVerbs = {
     "set", "slider", "pin", "pin_at", "drag", "unpin", "clear_handles", "undo", "redo", "reset",
     "random_shape", "view", "frame", "orbit", "zoom", "wireframe", "grid", "inspect", "save",
-    "load", "export", "export_morphs", "screenshot", "wait"};
-const std::set<std::string> kArguments = {"value", "to", "frames", "components", "poses"};
+    "load", "export", "export_morphs", "screenshot", "wait",
+    // The timeline (app/editor/timeline.h).
+    "load_clip", "wait_clip", "play", "keyframe", "export_animation", "export_rig"};
+const std::set<std::string> kArguments = {"value", "to",  "frames", "components",
+                                          "poses", "fps", "source"};
 
 constexpr long long kMaxVertex = 100000000, kMaxFrames = 100000;
 
@@ -85,6 +89,8 @@ void checkAction(const ScriptAction& a, const Checker& c) {
     c.integer(j, "drag", 0, kMaxVertex);
     c.numbers(j, "to", 3);
     c.integer(j, "frames", 1, kMaxFrames);
+  } else if (v == "frame" && j["frame"].is_number()) {
+    c.integer(j, "frame", 0, kMaxFrames);  // a timeline frame; true frames the view
   } else if (v == "clear_handles" || v == "frame" || v == "wireframe" || v == "grid") {
     c.boolean(j, v.c_str());
   } else if (v == "undo" || v == "redo" || v == "wait") {
@@ -108,6 +114,38 @@ void checkAction(const ScriptAction& a, const Checker& c) {
       const auto dot = f.rfind('.');
       const std::string ext = dot == std::string::npos ? "" : f.substr(dot);
       if (ext != ".glb" && ext != ".obj") c.fail("'export' must name a .glb or .obj file");
+    }
+  } else if (v == "load_clip") {
+    c.string(j, "load_clip");
+    if (j.contains("fps")) {
+      c.number(j, "fps");
+      if (j["fps"].get<double>() <= 0 || j["fps"].get<double>() > 1000)
+        c.fail("'fps' must be in (0, 1000]");
+    }
+    if (j.contains("frames")) {
+      c.string(j, "frames");
+      ClipOptions o;
+      try {
+        parseFrameRange(j["frames"].get<std::string>(), "'frames'", o);
+      } catch (const Error& e) {
+        c.fail(e.what());
+      }
+    }
+  } else if (v == "wait_clip" || v == "play") {
+    c.number(j, v.c_str());
+    if (j[v].get<double>() <= 0 || j[v].get<double>() > 3600)
+      c.fail("'" + v + "' must be in (0, 3600] seconds");
+  } else if (v == "keyframe") {
+    c.number(j, "keyframe");
+    if (j["keyframe"].get<double>() < 0) c.fail("'keyframe' (a time in seconds) must be >= 0");
+  } else if (v == "export_animation" || v == "export_rig") {
+    c.string(j, v.c_str());
+    const std::string f = j[v].get<std::string>();
+    if (f.size() < 4 || f.substr(f.size() - 4) != ".glb")
+      c.fail("'" + v + "' must name a .glb file");
+    if (j.contains("source")) {
+      if (v != "export_animation") c.fail("'source' belongs to export_animation");
+      c.oneOf(j, "source", {"clip", "keyframes"});
     }
   } else if (v == "export_morphs") {
     c.string(j, "export_morphs");

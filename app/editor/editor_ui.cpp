@@ -317,10 +317,12 @@ void drawPanels(EditorState& s) {
     inspectorPanel(s);
     viewPanel(s);
     filePanel(s);
+    timelinePanel(s);
     ImGui::Separator();
     ImGui::TextWrapped("%s", s.status.c_str());
     ImGui::End();
     overlay(s);
+    timelineBar(s);
   }
   if (s.restoreOffer && !ImGui::IsPopupOpen("Restore")) ImGui::OpenPopup("Restore");
   ImGui::SetNextWindowPos(ImVec2(static_cast<float>(s.window_w) * 0.5f, static_cast<float>(s.window_h) * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));

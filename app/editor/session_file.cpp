@@ -55,7 +55,11 @@ struct Reader {
 
 }  // namespace
 
-void saveSession(const std::string& path, const SessionFile& s, const PanoManModel& model) {
+namespace {
+
+/// The file's object without its keyframes (a keyframe's "pose" is one of these too).
+nlohmann::json sessionJson(const std::string& path, const SessionFile& s,
+                           const PanoManModel& model) {
   nlohmann::json j;
   j["format"] = "panoman-pose";
   j["version"] = 1;
@@ -95,6 +99,30 @@ void saveSession(const std::string& path, const SessionFile& s, const PanoManMod
                    {"pitch_rad", c.pitch_rad},
                    {"fov_y_rad", c.fovY_rad}};
   }
+  return j;
+}
+
+SessionFile parseSessionJson(const nlohmann::json& j, const std::string& path,
+                             const PanoManModel& model);
+
+}  // namespace
+
+void saveSession(const std::string& path, const SessionFile& s, const PanoManModel& model) {
+  nlohmann::json j = sessionJson(path, s, model);
+  // The timeline's keyframes (issue 20): each its time and its document, as the file's own
+  // fields. Absent when there are none, so files without keyframes read as before.
+  if (!s.keyframes.empty()) {
+    j["keyframes"] = nlohmann::json::array();
+    for (const Keyframe& k : s.keyframes) {
+      SessionFile pose;
+      pose.doc = k.doc;
+      nlohmann::json p = sessionJson(path, pose, model);
+      p.erase("format");
+      p.erase("version");
+      p.erase("shape");
+      j["keyframes"].push_back({{"time_s", k.time_s}, {"pose", p}});
+    }
+  }
   writeFileAtomically(path, j.dump(1) + "\n");
 }
 
@@ -116,6 +144,31 @@ SessionFile parseSession(const std::string& text, const std::string& path,
   } catch (const nlohmann::json::exception&) {  // out_of_range: a number such as 1e999
     throw Error(path + ": not valid JSON (a number out of the range of a double)");
   }
+  SessionFile s = parseSessionJson(j, path, model);
+  if (j.contains("keyframes")) {
+    const Reader r{path};
+    const nlohmann::json& ks = j["keyframes"];
+    if (!ks.is_array()) r.fail("'keyframes'", "must be an array");
+    for (std::size_t i = 0; i < ks.size(); ++i) {
+      const std::string where = "keyframe " + std::to_string(i);
+      const double time = r.number(r.member(ks[i], "time_s", where), where + " 'time_s'");
+      const nlohmann::json& pose = r.member(ks[i], "pose", where);
+      if (pose.is_object() && pose.contains("keyframes")) r.fail(where, "holds keyframes");
+      if (time < 0) r.fail(where + " 'time_s'", "must be >= 0");
+      Keyframe k{time, parseSessionJson(pose, path + ": " + where, model).doc};
+      for (const Keyframe& o : s.keyframes)
+        if (std::abs(o.time_s - time) < kKeyframeTimeEpsilon_s)
+          r.fail(where, "repeats the time of another keyframe");
+      insertKeyframe(s.keyframes, std::move(k));
+    }
+  }
+  return s;
+}
+
+namespace {
+
+SessionFile parseSessionJson(const nlohmann::json& j, const std::string& path,
+                             const PanoManModel& model) {
   const Reader r{path};
   if (!j.is_object()) r.fail("the file", "must hold a JSON object");
   if (j.contains("format") && j["format"] != "panoman-pose")
@@ -173,5 +226,7 @@ SessionFile parseSession(const std::string& text, const std::string& path,
   }
   return s;
 }
+
+}  // namespace
 
 }  // namespace panoman::editor

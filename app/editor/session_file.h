@@ -5,13 +5,15 @@
 //    "beta": {"body": {"rl": [K], "ra": [K]}, "face": {...}, "hand": {...}},
 //    "handles": [{"vertex": i, "target": [x, y, z]}, ...],
 //    "camera": {"target": [x, y, z], "distance_m": d, "yaw_rad": y, "pitch_rad": p,
-//               "fov_y_rad": f}}
-// "handles" and "camera" may be absent (no handles; the camera is left as it is). Written
-// atomically (core/io/atomic_file.h).
+//               "fov_y_rad": f},
+//    "keyframes": [{"time_s": t, "pose": {"alpha", "beta", "handles"}}, ...]}
+// "handles", "camera" and "keyframes" may be absent (no handles; the camera is left as it is).
+// Written atomically (core/io/atomic_file.h).
 #include <optional>
 #include <string>
 
 #include "app/editor/editor_doc.h"
+#include "app/editor/keyframes.h"
 #include "render/camera.h"
 
 namespace panoman::editor {
@@ -19,6 +21,7 @@ namespace panoman::editor {
 struct SessionFile {
   EditorDoc doc;
   std::optional<render::OrbitCamera> camera;
+  std::vector<Keyframe> keyframes;  ///< the timeline's, sorted by time (issue 20)
 };
 
 /// Writes `session` to `path` atomically. Throws Error naming `path` when it cannot be written.

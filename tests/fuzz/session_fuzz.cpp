@@ -1,5 +1,7 @@
 // libFuzzer target: the editor's pose / session files (editor::parseSession, loadSession's
 // parser) against the small synthetic model of fuzz_support.h. See fuzz_support.h for what counts as a bug.
+#include <cmath>
+
 #include "app/editor/session_file.h"
 #include "tests/fuzz/fuzz_support.h"
 
@@ -14,6 +16,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int k = 0; k < kModelKinds; ++k)
       for (int g = 0; g < kModelGroups; ++g)
         if (s.doc.params.beta[k][g].size() != model.numComponents(k, g)) __builtin_trap();
+    // The keyframes (issue 20): finite, non-negative, strictly increasing times.
+    for (std::size_t i = 0; i < s.keyframes.size(); ++i) {
+      const double t = s.keyframes[i].time_s;
+      if (!std::isfinite(t) || t < 0) __builtin_trap();
+      if (i > 0 && !(s.keyframes[i - 1].time_s < t)) __builtin_trap();
+      if (!s.keyframes[i].doc.params.alpha.allFinite()) __builtin_trap();
+    }
   });
   return 0;
 }
