@@ -30,6 +30,8 @@ double secondsSince(Clock::time_point t0) {
 
 /// animate's default --tolerance-mm: vertices a frame moves by less are left out of its target.
 constexpr double kSparseTolerance_m = 1e-4;
+/// Frames toned at once (see runClip).
+constexpr int kToningChunk = 24;
 
 struct Job {
   ClipStatus::Source source = ClipStatus::Source::None;
@@ -144,22 +146,35 @@ struct ClipPlayer::Impl {
     const Joints joints{model.jointNames, model.jointParents, model.jointRegressor * restShape};
     auto c = std::make_shared<Clip>(retargetClip(*job.motion, joints, job.path, job.options));
     if (cancelled(job.generation)) return;
-    // Toned where the rig's skinning folds, as animate does unless --raw-retarget.
     const Topology topo(model.faces, model.numVertices(), job.path);
-    makeFoldFree(c->poses, topo, restShape, rigForIdentity(*r, restShape, joints.rest));
-    if (cancelled(job.generation)) return;
+    const SkinningRig identityRig = rigForIdentity(*r, restShape, joints.rest);
     const FramePoser poser = makeFramePoser(model, job.alpha, *r);
     const int n = static_cast<int>(c->poses.size());
     const Eigen::RowVector3d root = joints.rest.row(0);
     if (!start(job.generation, n, c, restShape, root.transpose(), secondsSince(t0))) return;
+    // Toned where the rig's skinning folds, as animate does unless --raw-retarget, a chunk of
+    // frames at a time so that the first frames show early and a cancel is noticed between
+    // chunks. Each chunk is toned with `window` frames more on either side: a frame's tone
+    // depends only on the frames within the window, so the kept frames are toned exactly as a
+    // call on the whole clip tones them.
+    const std::vector<SkeletonPose> raw = c->poses;
+    const int window = FoldFreeOptions{}.window;
     const auto t1 = Clock::now();
-    for (int k = 0; k < n; ++k) {
-      if (cancelled(job.generation)) return;
-      Points mesh = poser(c->poses[static_cast<std::size_t>(k)]);
-      // The root joint where it is at rest: the root's motion is the glTF node's (animate).
-      const Points J = model.jointRegressor * mesh;
-      mesh.rowwise() += root - J.row(0);
-      publish(job.generation, k, std::move(mesh), t1);
+    for (int a = 0; a < n; a += kToningChunk) {
+      const int b = std::min(n, a + kToningChunk);
+      const int lo = std::max(0, a - window), hi = std::min(n, b + window);
+      std::vector<SkeletonPose> part(raw.begin() + lo, raw.begin() + hi);
+      makeFoldFree(part, topo, restShape, identityRig);
+      for (int k = a; k < b; ++k)
+        c->poses[static_cast<std::size_t>(k)] = part[static_cast<std::size_t>(k - lo)];
+      for (int k = a; k < b; ++k) {
+        if (cancelled(job.generation)) return;
+        Points mesh = poser(c->poses[static_cast<std::size_t>(k)]);
+        // The root joint where it is at rest: the root's motion is the glTF node's (animate).
+        const Points J = model.jointRegressor * mesh;
+        mesh.rowwise() += root - J.row(0);
+        publish(job.generation, k, std::move(mesh), t1);
+      }
     }
   }
 

@@ -26,11 +26,13 @@ void guarded(EditorState& s, F&& f) {
 
 void timelinePanel(EditorState& s) {
   TimelineState& t = s.timeline;
-  if (t.openPanel) {
+  const bool open = t.openPanel;
+  if (open) {
     ImGui::SetNextItemOpen(true);
     t.openPanel = false;
   }
   if (!ImGui::CollapsingHeader("Animation")) return;
+  if (open) ImGui::SetScrollHereY(0.0f);  // a clip was loaded: bring its panel into view
   ImGui::PushID("animation");
   ImGui::InputText("clip (.bvh)", &t.clipPath);
   ImGui::SetNextItemWidth(90.0f);

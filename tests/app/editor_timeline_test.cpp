@@ -233,18 +233,21 @@ TEST(ClipPlayer, ComputesDocumentFramesAsTheWorkerDoesAndExportsThem) {
     EXPECT_EQ(player.nearestComputed(k), k);
   }
   EXPECT_EQ(player.frame(3), nullptr);
-  // The animation: one target and one key per frame, each target within the sparse tolerance.
+  // The animation: one target and one key per frame.
   Points rest;
   const GlbOptions glb = player.animation("anim.glb", rest);
   ASSERT_EQ(glb.morphTargets.size(), 3u);
   ASSERT_TRUE(glb.animation.has_value());
   EXPECT_EQ(glb.animation->times_s.size(), 3u);
   EXPECT_EQ(rest.rows(), m.numVertices());
-  // A new source replaces the frames at once; the destructor stops mid-job without waiting
-  // for the rest.
+  // A new source starts again (a new generation); the destructor stops it mid-job without
+  // waiting for the rest.
+  const std::uint64_t generation = player.status().generation;
   player.loadDocuments(std::vector<EditorDoc>(200, d), 10.0);
-  EXPECT_EQ(player.status().total, 0);
-  expectError([&] { player.animation("anim.glb", rest); }, {"anim.glb", "frames computed"});
+  EXPECT_GT(player.status().generation, generation);
+  // Nothing to export from a player without a source.
+  const ClipPlayer idle(m);
+  expectError([&] { idle.animation("anim.glb", rest); }, {"anim.glb", "no clip or keyframes"});
 }
 
 TEST(ClipPlayer, RejectsBadClipsAtOnce) {
