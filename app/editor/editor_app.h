@@ -13,6 +13,7 @@
 #include "app/editor/editor_doc.h"
 #include "app/editor/mesh_worker.h"
 #include "app/editor/session_file.h"
+#include "app/editor/timeline.h"
 #include "core/io/mesh_image.h"
 #include "core/model/component_names.h"
 #include "core/model/face_labels.h"
@@ -177,6 +178,9 @@ struct EditorState {
   /// Scroll the panel to the Joints (1) or Pose library (2) section on the next frame (a joint
   /// selected, a preset applied by a script), as openInspector does for the inspector.
   int showPosing = 0;
+  /// The timeline (issue 20): a clip's or the keyframes' frames, keyframes, their exports. Last,
+  /// so that it is destroyed first (its player's thread uses the model).
+  TimelineState timeline;
 };
 
 /// Loads the model at `path` into `s` (worker started, camera framed, history reset) or sets
