@@ -3,6 +3,7 @@
 // objects live in render::Renderer; ImGui panels are functions taking the state and returning
 // whether the document changed.
 #include <chrono>
+#include <exception>
 #include <functional>
 #include <future>
 #include <memory>
@@ -260,6 +261,16 @@ void acceptRestore(EditorState& s, bool restore);
 
 /// Recomputes the colour map when the inspected / hovered component changed.
 void updateColours(EditorState& s);
+
+/// Runs `f` for a panel's button, turning an Error (or any exception) into the error dialog.
+template <class F>
+void guarded(EditorState& s, F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    s.errorDialog = e.what();
+  }
+}
 
 /// The ImGui panels; return whether the document changed (for the caller's submit).
 void drawPanels(EditorState& s);

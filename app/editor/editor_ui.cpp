@@ -20,16 +20,6 @@ namespace {
 
 constexpr double kAlphaRange = 3.0, kBetaRange = 2.0;
 
-// Runs `f`, turning an Error into the dialog.
-template <class F>
-void guarded(EditorState& s, F&& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    s.errorDialog = e.what();
-  }
-}
-
 bool parameterSlider(EditorState& s, const char* label, double& value, double range,
                      double neutral) {
   const double lo = -range, hi = range;

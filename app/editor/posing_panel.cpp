@@ -10,19 +10,6 @@
 
 namespace panoman::editor {
 
-namespace {
-
-template <class F>
-void guarded(EditorState& s, F&& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    s.errorDialog = e.what();
-  }
-}
-
-}  // namespace
-
 void jointsPanel(EditorState& s) {
   if (s.skeleton.names.empty()) return;
   const bool bringIntoView = s.showPosing == 1;

@@ -11,19 +11,6 @@
 
 namespace panoman::editor {
 
-namespace {
-
-template <class F>
-void guarded(EditorState& s, F&& f) {
-  try {
-    f();
-  } catch (const std::exception& e) {
-    s.errorDialog = e.what();
-  }
-}
-
-}  // namespace
-
 void timelinePanel(EditorState& s) {
   TimelineState& t = s.timeline;
   const bool open = t.openPanel;

@@ -20,6 +20,7 @@
 #include "core/model/model.h"
 #include "tests/support/display.h"
 #include "tests/support/files.h"
+#include "tests/support/gltf_validator.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"
 
@@ -167,14 +168,7 @@ TEST(EditorCli, ScriptedSessionShowsTheBodyAndExportsThePose) {
                          shellQuoted(glb.string()) + " " + shellQuoted(morphs.string()),
                      dir);
   EXPECT_EQ(v.exitCode, 0) << v.out << v.err;
-  std::istringstream lines(v.out);
-  int reports = 0;
-  for (std::string line; std::getline(lines, line); ++reports) {
-    const nlohmann::json rep = nlohmann::json::parse(line);
-    EXPECT_EQ(rep["errors"], 0) << line;
-    EXPECT_EQ(rep["warnings"], 0) << line;
-  }
-  EXPECT_EQ(reports, 2);
+  testgltf::expectCleanReports(v.out, 2);
 
   // The stats: the scripted drags were measured.
   const nlohmann::json st = nlohmann::json::parse(testfiles::readFile(stats));

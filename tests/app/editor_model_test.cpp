@@ -27,10 +27,7 @@ using testfiles::expectError;
 
 namespace {
 
-const PanoManModel& smallModel() {
-  static const PanoManModel m = testmodel::syntheticModel(testmesh::icosphere(2), {}, 11);
-  return m;
-}
+const PanoManModel& smallModel() { return testmodel::icosphereModel(); }
 
 fs::path scratch() { return testfiles::freshScratch("editor_model"); }
 

@@ -14,6 +14,7 @@
 #include "core/model/model.h"
 #include "tests/support/display.h"
 #include "tests/support/files.h"
+#include "tests/support/gltf_validator.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"
 
@@ -81,14 +82,7 @@ TEST(EditorTimelineCli, ClipFramesScrubPlayKeyframeAndExport) {
                          shellQuoted(rigGlb.string()),
                      dir);
   EXPECT_EQ(v.exitCode, 0) << v.out << v.err;
-  std::istringstream lines(v.out);
-  int reports = 0;
-  for (std::string line; std::getline(lines, line); ++reports) {
-    const nlohmann::json rep = nlohmann::json::parse(line);
-    EXPECT_EQ(rep["errors"], 0) << line;
-    EXPECT_EQ(rep["warnings"], 0) << line;
-  }
-  EXPECT_EQ(reports, 3);
+  testgltf::expectCleanReports(v.out, 3);
 
   // The clip: one target and one key per frame, at the clip's rate.
   const nlohmann::json clip = glbJson(clipGlb);

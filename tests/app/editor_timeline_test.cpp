@@ -25,10 +25,7 @@ using testfiles::expectError;
 
 namespace {
 
-const PanoManModel& smallModel() {
-  static const PanoManModel m = testmodel::syntheticModel(testmesh::icosphere(2), {}, 11);
-  return m;
-}
+const PanoManModel& smallModel() { return testmodel::icosphereModel(); }
 
 /// Two documents that differ in alpha, a beta, a shared handle and a handle of their own.
 std::pair<EditorDoc, EditorDoc> twoDocs(const PanoManModel& m) {

@@ -10,6 +10,7 @@
 
 #include "core/geometry/topology.h"
 #include "core/model/model.h"
+#include "tests/support/test_meshes.h"
 
 namespace panoman::testmodel {
 
@@ -100,6 +101,13 @@ inline PanoManModel syntheticModel(const TriMesh& mesh, const SynthSizes& s, uns
   }
   m.trainingData = "synthetic test model (seed " + std::to_string(seed) + ")";
   m.date = "2026-12-12T08:30:00Z";
+  return m;
+}
+
+/// A small model on a twice-subdivided icosphere (642 vertices), made once: for the editor's
+/// tests, which need a model but not the template.
+inline const PanoManModel& icosphereModel() {
+  static const PanoManModel m = syntheticModel(testmesh::icosphere(2), {}, 11);
   return m;
 }
 
