@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/base/error.h"
+#include "core/base/message_text.h"
 #include "core/io/atomic_file.h"
 #include "core/io/bvh.h"
 #include "core/io/file_bytes.h"
@@ -253,7 +254,7 @@ PosePreset parsePosePreset(std::string_view text, const std::string& source) {
   for (const auto& [key, value] : doc.items())
     if (key != "format" && key != "version" && key != "name" && key != "category" &&
         key != "joints" && key != "thumbnail")
-      throw presetError(source, "unknown key '" + key + "'");
+      throw presetError(source, "unknown key '" + messageText(key) + "'");
   if (!doc.contains("format") || doc["format"] != "panoman-pose-preset")
     throw presetError(source, "\"format\" is not \"panoman-pose-preset\"");
   if (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"] != 1)
@@ -281,7 +282,7 @@ PosePreset parsePosePreset(std::string_view text, const std::string& source) {
   for (const auto& [name, value] : doc["joints"].items()) {
     if (std::find(std::begin(kTemplateJointNames), std::end(kTemplateJointNames), name) ==
         std::end(kTemplateJointNames))
-      throw presetError(source, "joints: unknown joint '" + name + "'");
+      throw presetError(source, "joints: unknown joint '" + messageText(name) + "'");
     if (!value.is_array() || value.size() != 3)
       throw presetError(source, "joints: " + name + ": expected [x, y, z] in degrees");
     Vec3 d;

@@ -172,8 +172,14 @@ TEST(PoseLibrary, RejectsMalformedPresetFiles) {
             "thumbnail"},
            {R"({"format": "panoman-pose-preset", "version": 1, "name": "a", "joints": {},
                "thumbnail": "x.jpg"})",
-            "thumbnail"}})
-  {
+            "thumbnail"},
+           // A name with a line break in it (a JSON escape) stays on the message's one line.
+           {R"({"format": "panoman-pose-preset", "version": 1, "name": "a", "joints": {},
+               "v\rsion": 1})",
+            "unknown key 'v?sion'"},
+           {R"({"format": "panoman-pose-preset", "version": 1, "name": "a",
+               "joints": {"elbow\n_l": [1, 2, 3]}})",
+            "unknown joint 'elbow?_l'"}}) {
     const std::string& body = text;  // clang 14 cannot capture a structured binding
     testfiles::expectError([&] { parsePosePreset(body, "p.json"); }, {"p.json", part});
   }
