@@ -48,9 +48,10 @@ struct JointPoser::Impl {
   // motions, so the next pass removes the linearisation's error.
   std::vector<std::vector<int>> chain;  ///< per joint: its ancestors and itself, root first
   /// eps (m^2 / rad^2): a correcting rotation of 0.1 rad costs what 3 cm of joint error does.
-  /// On the built-in model's held-out poses (docs/measurements.md) smaller values meet the
-  /// joints slightly better and move the vertices away from the rig's pose: the joints no
-  /// regressor can reach (a bent elbow's, below) pull the limbs about.
+  /// Chosen when the targets were still the skeleton's joints (docs/measurements.md): smaller
+  /// values met those joints slightly better and moved the vertices away from the rig's pose,
+  /// as joints no bent mesh reaches pulled the limbs about; with the rig's regressed joints as
+  /// targets it keeps the corrections to g's drift.
   static constexpr double kBonesRidge = 0.1;
 
   void bonesStage(const JointPoseOptions& o, JointPoseResult& out) {
