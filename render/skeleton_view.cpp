@@ -31,6 +31,8 @@ void SkeletonView::draw(const SkeletonOverlay& o, const OrbitCamera& camera, int
     ++bones;
   }
   for (const glm::vec3& v : o.joints) p.insert(p.end(), {v.x, v.y, v.z});
+  for (const auto& ring : o.rings)
+    for (const glm::vec3& v : ring) p.insert(p.end(), {v.x, v.y, v.z});
   glViewport(x_px, 0, width_px, height_px);
   const double aspect = static_cast<double>(width_px) / std::max(1, height_px);
   const glm::mat4 viewProj(camera.projection(aspect) * camera.view());
@@ -61,6 +63,30 @@ void SkeletonView::draw(const SkeletonOverlay& o, const OrbitCamera& camera, int
     pointProgram_.set("uColour", glm::vec3(1.0f, 0.55f, 0.1f));
     pointProgram_.set("uSize", 14.0f);
     glDrawArrays(GL_POINTS, 2 * bones + o.selected, 1);
+  }
+  glDisable(GL_DEPTH_TEST);  // the IK handles always show
+  for (int j : o.handles) {
+    if (j < 0 || static_cast<std::size_t>(j) >= n) continue;
+    const bool active = j == o.activeHandle;
+    pointProgram_.set("uColour",
+                      active ? glm::vec3(1.0f, 0.85f, 0.2f) : glm::vec3(0.25f, 0.55f, 1.0f));
+    pointProgram_.set("uSize", active ? 16.0f : 12.0f);
+    glDrawArrays(GL_POINTS, 2 * bones + j, 1);
+  }
+  // The gizmo's rings, after the joints in the buffer.
+  GLint first = 2 * bones + static_cast<GLint>(n);
+  const glm::vec4 ringColour[3] = {
+      {0.95f, 0.3f, 0.3f, 1.0f}, {0.3f, 0.9f, 0.35f, 1.0f}, {0.35f, 0.5f, 1.0f, 1.0f}};
+  lineProgram_.use();
+  lineProgram_.set("uViewProj", viewProj);
+  lineProgram_.set("uOffset", glm::vec3(0.0f));
+  for (int k = 0; k < 3; ++k) {
+    const auto count = static_cast<GLsizei>(o.rings[static_cast<std::size_t>(k)].size());
+    if (count == 0) continue;
+    lineProgram_.set("uColour",
+                     k == o.activeRing ? glm::vec4(1.0f, 0.85f, 0.2f, 1.0f) : ringColour[k]);
+    glDrawArrays(GL_LINE_LOOP, first, count);
+    first += count;
   }
   glEnable(GL_DEPTH_TEST);
   glBindVertexArray(0);

@@ -1,5 +1,6 @@
 #include "app/editor/clip_player.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -191,6 +192,10 @@ struct ClipPlayer::Impl {
                Eigen::Vector3d::Zero(), secondsSince(t0)))
       return;
     MeshWorker worker(model);
+    // Keyframes posed by joints are posed as the editor poses them: by the template rig.
+    if (std::any_of(job.docs.begin(), job.docs.end(),
+                    [](const EditorDoc& d) { return !d.jointsDeg.empty(); }))
+      worker.setRig(templateRig());
     const auto t1 = Clock::now();
     for (int k = 0; k < n; ++k) {
       MeshRequest request;

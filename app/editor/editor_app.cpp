@@ -343,6 +343,7 @@ void resetParams(EditorState& s, const std::string& which) {
   if (which == "all") {
     s.doc.handles.clear();
     s.doc.jointsDeg.clear();
+    s.doc.rootOffset_m.setZero();
   }
   s.activeHandle = -1;
   changed(s);

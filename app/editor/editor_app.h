@@ -23,6 +23,7 @@
 #include "core/rig/eyes.h"
 #include "core/rig/joint_angles.h"
 #include "core/rig/template_rig.h"
+#include "core/solve/ik_handle.h"
 #include "core/solve/pose_library.h"
 #include "core/solve/pose_mirror.h"
 #include "render/camera.h"
@@ -162,6 +163,24 @@ struct EditorState {
   bool symmetric = false;                       ///< an edit of a left / right joint applies to both
   int selectedJoint = -1;
   bool draggingJoint = false;  ///< a joint slider is held
+  /// IK handles (core/solve/ik_handle.h), drawn on the hands, feet, head and pelvis: drag one and
+  /// its chain follows; with keepFeet the feet stay planted. ikJoints is the skeleton of the
+  /// current identity (its rest joints on B_S(alpha)), the one the worker poses.
+  std::vector<IkHandle> ikHandles;
+  bool ikOn = true;  ///< the handles shown and draggable
+  int activeIk = -1;
+  bool draggingIk = false;
+  glm::dvec3 ikAnchor{0.0};  ///< the dragged handle's joint when the drag began
+  glm::dvec3 ikGrab{0.0};    ///< the joint minus the mouse's point in the drag plane, at grab
+  IkHandlePose ikStart;      ///< the pose when the drag began (each step solves from it)
+  Joints ikJoints;
+  std::vector<JointAxes> ikAxes;  ///< ikJoints' frames and limits
+  /// The rotation gizmo of the selected joint (posing.h jointGizmo): the ring dragged (0 x, 1 y,
+  /// 2 z; -1 none), the mouse's last angle about the joint on screen and the drag's sign.
+  int gizmoRing = -1;
+  bool draggingGizmo = false;
+  double gizmoLastAngle = 0, gizmoSign = 1;
+  Eigen::VectorXd ikJointsAlpha;  ///< the alpha ikJoints was made for
   struct PosingAssets {
     std::shared_ptr<const TemplateRig> rig;
     PoseLibrary library;

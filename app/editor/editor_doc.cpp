@@ -24,7 +24,7 @@ bool operator==(const EditorDoc& a, const EditorDoc& b) {
   for (std::size_t i = 0; i < a.handles.size(); ++i)
     if (a.handles[i].vertex != b.handles[i].vertex || a.handles[i].target != b.handles[i].target)
       return false;
-  return a.jointsDeg == b.jointsDeg;
+  return a.jointsDeg == b.jointsDeg && a.rootOffset_m == b.rootOffset_m;
 }
 
 EditorDoc neutralDoc(const PanoManModel& model) {

@@ -29,6 +29,9 @@ struct EditorDoc {
   /// the beta sliders'); otherwise the mesh is posed by them (core/solve/joint_pose.h) and the
   /// body's beta comes from the rotations.
   std::map<std::string, Eigen::Vector3d> jointsDeg;
+  /// The root's translation (m) of a pose by joints, as the pelvis's IK handle moves it
+  /// (core/solve/ik_handle.h); ignored while jointsDeg is empty.
+  Eigen::Vector3d rootOffset_m = Eigen::Vector3d::Zero();
 };
 
 bool sameParams(const ModelParams& a, const ModelParams& b);

@@ -170,6 +170,7 @@ class ScriptRunner {
   double* slider_ = nullptr;
   double sliderFrom_ = 0, sliderTo_ = 0;
   Eigen::Vector3d handleFrom_, handleTo_;
+  Eigen::Vector3d ikFrom_, ikTo_;  // an IK handle's joint dragged over frames
   Clock::time_point dragStart_, lastFrame_;
   // A timeline action (app/editor/timeline.h) that runs over frames.
   TimelineScript timeline_;
@@ -289,6 +290,16 @@ class ScriptRunner {
       } else {
         setJointAngles(s, joint, to, false);
       }
+    } else if (v == "ik") {
+      requirePosing(s);
+      beginIkDrag(s, ikHandleIndex(s, j["ik"].get<std::string>()));
+      ikFrom_ = ikHandlePosition(s, s.activeIk);
+      if (j.contains("to"))
+        ikTo_ = {j["to"][0].get<double>(), j["to"][1].get<double>(), j["to"][2].get<double>()};
+      else
+        ikTo_ = ikFrom_ + Eigen::Vector3d(j["by"][0].get<double>(), j["by"][1].get<double>(),
+                                          j["by"][2].get<double>());
+      startDrag("ik", j.value("frames", 30));
     } else if (v == "select_joint") {
       requirePosing(s);
       s.selectedJoint =
@@ -338,7 +349,8 @@ class ScriptRunner {
         ++m.meshUpdates;
         if (m.kind == "slider" && s.times.eval_ms > 0) m.evalMs.push_back(s.times.eval_ms);
         if (m.kind == "handle") m.solveMs.push_back(s.times.solve_ms);
-        if (m.kind == "rotate" && s.times.eval_ms > 0) m.evalMs.push_back(s.times.eval_ms);
+        if ((m.kind == "rotate" || m.kind == "ik") && s.times.eval_ms > 0)
+          m.evalMs.push_back(s.times.eval_ms);
       }
     }
     lastFrame_ = now;
@@ -353,6 +365,10 @@ class ScriptRunner {
         endJointEdit(s);
         timing_ = "rotate";
         timedStart_ = Clock::now();
+      } else if (m.kind == "ik") {
+        endIkDrag(s);
+        timing_ = "ik";
+        timedStart_ = Clock::now();
       } else {
         endHandleDrag(s);
       }
@@ -366,6 +382,8 @@ class ScriptRunner {
     } else if (m.kind == "rotate") {
       s.draggingJoint = true;
       setJointAngles(s, rotateJoint_, rotateFrom_ + t * (rotateTo_ - rotateFrom_), true);
+    } else if (m.kind == "ik") {
+      dragIkTo(s, ikFrom_ + t * (ikTo_ - ikFrom_));
     } else {
       dragHandleTo(s, handleFrom_ + t * (handleTo_ - handleFrom_));
     }
@@ -398,6 +416,12 @@ nlohmann::json statsJson(const std::vector<DragMeasure>& ms,
       j["rotate_fps"] = d["fps"];
       j["rotate_mesh_updates_per_s"] = d["mesh_updates_per_s"];
       if (m.settle_s >= 0) j["rotate_refined_s"] = m.settle_s;
+    }
+    if (m.kind == "ik") {
+      // The last IK handle drag (issue 19: >= 20 fps while it moves).
+      j["ik_fps"] = d["fps"];
+      j["ik_mesh_updates_per_s"] = d["mesh_updates_per_s"];
+      if (m.settle_s >= 0) j["ik_refined_s"] = m.settle_s;
     }
   }
   if (!presetSeconds.empty()) {
@@ -559,6 +583,19 @@ int main(int argc, char** argv) {
         o.parents = s.skeleton.parents;
         o.selected = s.selectedJoint;
         o.xray = s.skeletonXray;
+        if (s.rig && s.selectedJoint >= 0) {
+          const JointGizmo g = jointGizmo(s, s.selectedJoint);
+          for (int k = 0; k < 3; ++k)
+            for (const Eigen::Vector3d& q : g.rings[static_cast<std::size_t>(k)])
+              o.rings[static_cast<std::size_t>(k)].emplace_back(q.x(), q.y(), q.z());
+          o.activeRing = s.draggingGizmo ? s.gizmoRing : -1;
+        }
+        if (s.ikOn && s.rig)
+          for (std::size_t k = 0; k < s.ikHandles.size(); ++k) {
+            o.handles.push_back(s.ikHandles[k].joint);
+            if (static_cast<int>(k) == s.activeIk && s.draggingIk)
+              o.activeHandle = s.ikHandles[k].joint;
+          }
         skeletonView->draw(o, s.camera, s.viewport_x, s.viewport_w, s.viewport_h);
       }
       ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
@@ -568,8 +605,8 @@ int main(int argc, char** argv) {
     int framesThisSecond = 0;
     auto fpsStart = Clock::now();
     while (exitCode == 0 && !glfwWindowShouldClose(window)) {
-      const bool animating =
-          (s.worker && !s.worker->idle()) || s.draggingHandle || runner || timelineBusy(s);
+      const bool animating = (s.worker && !s.worker->idle()) || s.draggingHandle || s.draggingIk ||
+                             s.draggingGizmo || runner || timelineBusy(s);
       if (animating)
         glfwPollEvents();
       else

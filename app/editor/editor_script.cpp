@@ -61,16 +61,15 @@ struct Checker {
 };
 
 const std::set<std::string> kVerbs = {
-    "set",           "slider",       "pin",    "pin_at",        "drag",         "unpin",
-    "clear_handles", "undo",         "redo",   "reset",         "random_shape", "view",
-    "frame",         "orbit",        "zoom",   "wireframe",     "grid",         "inspect",
-    "save",          "load",         "export", "export_morphs", "screenshot",   "wait",
-    "rotate_joint",  "select_joint", "preset", "mirror",        "symmetric",    "skeleton",
-    "save_pose",
+    "set", "slider", "pin", "pin_at", "drag", "unpin", "clear_handles", "undo", "redo", "reset",
+    "random_shape", "view", "frame", "orbit", "zoom", "wireframe", "grid", "inspect", "save",
+    "load", "export", "export_morphs", "screenshot", "wait", "rotate_joint", "select_joint",
+    "preset", "mirror", "symmetric", "skeleton", "ik", "save_pose",
     // The timeline (app/editor/timeline.h).
     "load_clip", "wait_clip", "play", "keyframe", "export_animation", "export_rig"};
-const std::set<std::string> kArguments = {"value",  "to",     "frames", "components", "poses",
-                                          "angles", "amount", "xray",   "fps",        "source"};
+const std::set<std::string> kArguments = {"value", "to",     "frames", "components",
+                                          "poses", "angles", "amount", "xray",
+                                          "fps",   "source", "by"};
 
 constexpr long long kMaxVertex = 100000000, kMaxFrames = 100000;
 
@@ -122,6 +121,11 @@ void checkAction(const ScriptAction& a, const Checker& c) {
     c.string(j, "rotate_joint");
     c.numbers(j, "angles", 3);
     if (j.contains("drag")) c.boolean(j, "drag");
+    if (j.contains("frames")) c.integer(j, "frames", 1, kMaxFrames);
+  } else if (v == "ik") {
+    c.oneOf(j, "ik", {"hand_l", "hand_r", "foot_l", "foot_r", "head", "pelvis"});
+    if (j.contains("to") == j.contains("by")) c.fail("'ik' needs exactly one of 'to' and 'by'");
+    c.numbers(j, j.contains("to") ? "to" : "by", 3);
     if (j.contains("frames")) c.integer(j, "frames", 1, kMaxFrames);
   } else if (v == "select_joint") {
     if (!j["select_joint"].is_null()) c.string(j, "select_joint");

@@ -25,13 +25,16 @@
 //   {"rotate_joint": JOINT, "angles": [x, y, z], "drag": bool, "frames": n}
 //                       set a joint's angles (degrees, its frame); with "drag": true over n
 //                       frames (default 30) as a slider drag, the refined pose on release
+//   {"ik": HANDLE, "to": [x, y, z] | "by": [dx, dy, dz], "frames": n}
+//                       drag an IK handle (hand_l, hand_r, foot_l, foot_r, head, pelvis) to a
+//                       point or by an offset (m) over n frames (default 30), refined on release
 //   {"select_joint": JOINT | null}
 //   {"preset": NAME, "amount": a}                             apply / blend a library pose
 //   {"mirror": "pose" | "left_to_right" | "right_to_left"}
 //   {"symmetric": bool}
 //   {"skeleton": bool, "xray": bool}                          skeleton shown; X-ray optional
 //   {"save_pose": NAME}                       the current pose into the user pose library
-// After every action but "slider", "drag" and a dragged "rotate_joint" frames the script waits
+// After every action but "slider", "drag", "ik" and a dragged "rotate_joint" the script waits
 // until the mesh is up to date; during those it runs frame by frame, as a mouse drag does.
 #include <nlohmann/json.hpp>
 #include <string>

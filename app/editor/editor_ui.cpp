@@ -5,11 +5,12 @@
 #include <imgui_stdlib.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "app/editor/editor_app.h"
+#include "app/editor/posing.h"
 #include "app/editor/posing_panel.h"
 #include "core/base/error.h"
 #include "render/picking.h"
@@ -399,6 +400,22 @@ void handleViewportInput(EditorState& s) {
     if (!io.MouseDown[0]) endHandleDrag(s);
     return;
   }
+  if (s.draggingGizmo) {
+    guarded(s, [&] {
+      dragGizmoTo(s, static_cast<double>(io.MousePos.x) - s.viewport_x, io.MousePos.y);
+    });
+    if (!io.MouseDown[0]) endGizmoDrag(s);
+    return;
+  }
+  if (s.draggingIk) {
+    const glm::dvec3 p =
+        render::dragPoint(s.camera, s.ikAnchor, static_cast<double>(io.MousePos.x) - s.viewport_x,
+                          io.MousePos.y, s.viewport_w, s.viewport_h) +
+        s.ikGrab;
+    guarded(s, [&] { dragIkTo(s, Eigen::Vector3d(p.x, p.y, p.z)); });
+    if (!io.MouseDown[0]) endIkDrag(s);
+    return;
+  }
   if (io.WantCaptureMouse) return;
   const double x = static_cast<double>(io.MousePos.x) - s.viewport_x, y = io.MousePos.y;
   if (io.MouseClicked[0]) {
@@ -409,7 +426,23 @@ void handleViewportInput(EditorState& s) {
       beginHandleDrag(s, k);
       return;
     }
+    const int ring = io.KeyCtrl ? -1 : pickGizmoRing(s, x, y);
+    if (ring >= 0) {
+      guarded(s, [&] { beginGizmoDrag(s, ring, x, y); });
+      return;
+    }
+    const int ik = io.KeyCtrl ? -1 : pickIkHandle(s, x, y);
+    if (ik >= 0) {
+      guarded(s, [&] {
+        beginIkDrag(s, ik);
+        s.ikGrab =
+            s.ikAnchor - render::dragPoint(s.camera, s.ikAnchor, x, y, s.viewport_w, s.viewport_h);
+      });
+      return;
+    }
     if (!io.KeyCtrl && clickSkeleton(s, x, y)) return;
+    // Alt + click on the body: the bone under the cursor (a plain drag there orbits).
+    if (io.KeyAlt && !io.KeyCtrl && clickSkeleton(s, x, y, true)) return;
     if (io.KeyCtrl) {
       const int v = pickVertex(s, x, y);
       if (v >= 0) guarded(s, [&] { pinVertex(s, v); });

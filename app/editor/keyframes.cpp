@@ -44,6 +44,22 @@ EditorDoc lerp(const EditorDoc& a, const EditorDoc& b, double w) {
       }
     d.handles.push_back(out);
   }
+  // Joints: two poses by joints interpolate each joint's angles (absent: at rest) and the root's
+  // offset; a pose by joints and one by beta cannot be blended, so the nearer decides.
+  if (!a.jointsDeg.empty() && !b.jointsDeg.empty()) {
+    d.jointsDeg.clear();
+    const auto angles = [](const EditorDoc& doc, const std::string& name) {
+      const auto it = doc.jointsDeg.find(name);
+      return it == doc.jointsDeg.end() ? Eigen::Vector3d::Zero().eval() : it->second;
+    };
+    for (const EditorDoc* doc : {&a, &b})
+      for (const auto& entry : doc->jointsDeg)
+        d.jointsDeg[entry.first] = (1 - w) * angles(a, entry.first) + w * angles(b, entry.first);
+    d.rootOffset_m = (1 - w) * a.rootOffset_m + w * b.rootOffset_m;
+  } else {
+    d.jointsDeg = nearer.jointsDeg;
+    d.rootOffset_m = nearer.rootOffset_m;
+  }
   return d;
 }
 

@@ -1,12 +1,15 @@
 #pragma once
 // Keyframes of the editor's timeline (issue 20, item 2), GL-free: documents (alpha, beta,
-// handles) at times, and the documents in between.
+// handles, joints) at times, and the documents in between.
 //
 // Between two keyframes the document is interpolated linearly in time: alpha and every beta
 // linearly (the model's parameters are a linear space; g(alpha, beta) of Eq. 3-5 then makes the
 // in-between mesh, so it is PanoMan's own body at every time, not a blend of two meshes); a
 // handle on the same vertex in both keyframes has its target interpolated linearly; a handle in
-// only one of them is kept while that keyframe is the nearer of the two. Before the first
+// only one of them is kept while that keyframe is the nearer of the two. Two poses by joints
+// interpolate each joint's three angles linearly in its own frame (as an animator's Euler curves
+// do; a joint named in one keyframe only is at rest in the other) and the root's offset; between
+// a pose by joints and one by beta the nearer keyframe's pose is kept. Before the first
 // keyframe and after the last the document is that keyframe's.
 #include <vector>
 

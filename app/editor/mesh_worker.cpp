@@ -133,6 +133,7 @@ struct MeshWorker::Impl {
     MeshResult r;
     r.id = req.id;
     const bool same = posedDoc && posedDoc->jointsDeg == req.doc.jointsDeg &&
+                      posedDoc->rootOffset_m == req.doc.rootOffset_m &&
                       posedDoc->params.alpha == req.doc.params.alpha &&
                       (posedRefined || !req.refine);
     if (!same) {
@@ -148,7 +149,8 @@ struct MeshWorker::Impl {
       const auto t0 = std::chrono::steady_clock::now();
       posedDoc.reset();
       poser->setAlpha(req.doc.params.alpha);
-      const SkeletonPose pose = poseFromAngles(poser->joints(), poser->axes(), req.doc.jointsDeg);
+      SkeletonPose pose = poseFromAngles(poser->joints(), poser->axes(), req.doc.jointsDeg);
+      pose.rootTranslation = req.doc.rootOffset_m;
       JointPoseResult res;
       if (!req.refine && hasThetaMlp(model)) {
         // The draft as JointPoser makes it (theta -> beta MLP, g, placed on the joints), but g

@@ -1,8 +1,10 @@
 #include "app/editor/posing.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 
 #include "core/base/error.h"
 #include "core/io/makehuman.h"
@@ -41,6 +43,10 @@ void startPosing(EditorState& s) {
   s.jointMirror.clear();
   s.skeletonJoints = Points();
   s.selectedJoint = -1;
+  s.ikHandles.clear();
+  s.activeIk = -1;
+  s.draggingIk = false;
+  s.ikJointsAlpha = Eigen::VectorXd();
   s.rig.reset();
   s.betaMirror.reset();
   s.poseLibrary = PoseLibrary();
@@ -56,6 +62,7 @@ void startPosing(EditorState& s) {
   s.skeleton.rest = m.jointRegressor * m.shapeMean;
   s.jointLimits = jointAxes(s.skeleton);
   s.jointMirror = jointMirrorMap(s.skeleton.names);
+  s.ikHandles = ikHandles(s.skeleton);
   s.skeletonJoints = s.skeleton.rest;
   const std::vector<std::string> names = m.jointNames;
   const std::string folder = s.poseFolder;
@@ -164,6 +171,7 @@ void resetJoint(EditorState& s, int j) {
 void resetAllJoints(EditorState& s) {
   if (s.doc.jointsDeg.empty()) return;
   s.doc.jointsDeg.clear();
+  s.doc.rootOffset_m.setZero();
   changed(s);
   commit(s);
 }
@@ -174,6 +182,215 @@ int pickJoint(const EditorState& s, double x_px, double y_px) {
   for (Eigen::Index j = 0; j < s.skeletonJoints.rows(); ++j)
     p.push_back({s.skeletonJoints(j, 0), s.skeletonJoints(j, 1), s.skeletonJoints(j, 2)});
   return render::pickPoint(p, s.camera, x_px, y_px, s.viewport_w, s.viewport_h, 9.0);
+}
+
+int ikHandleIndex(const EditorState& s, const std::string& name) {
+  for (std::size_t k = 0; k < s.ikHandles.size(); ++k)
+    if (s.ikHandles[k].name == name) return static_cast<int>(k);
+  throw Error("IK handle '" + name + "': no such handle (hand_l, hand_r, foot_l, foot_r, " +
+              "head, pelvis)");
+}
+
+Eigen::Vector3d ikHandlePosition(const EditorState& s, int k) {
+  if (k < 0 || k >= static_cast<int>(s.ikHandles.size()))
+    throw Error("IK handle " + std::to_string(k) + " is out of range");
+  const int j = s.ikHandles[static_cast<std::size_t>(k)].joint;
+  if (j >= s.skeletonJoints.rows()) throw Error("the skeleton is not drawn yet");
+  return s.skeletonJoints.row(j).transpose();
+}
+
+int pickIkHandle(const EditorState& s, double x_px, double y_px) {
+  if (!hasSkeleton(s) || !s.skeletonOn || !s.ikOn || !s.rig) return -1;
+  std::vector<glm::dvec3> p;
+  for (std::size_t k = 0; k < s.ikHandles.size(); ++k) {
+    const Eigen::Vector3d q = ikHandlePosition(s, static_cast<int>(k));
+    p.push_back({q.x(), q.y(), q.z()});
+  }
+  return render::pickPoint(p, s.camera, x_px, y_px, s.viewport_w, s.viewport_h, 12.0);
+}
+
+JointGizmo jointGizmo(const EditorState& s, int j, int segments) {
+  checkJoint(s, j);
+  const auto ju = static_cast<std::size_t>(j);
+  JointGizmo g;
+  g.centre = s.skeletonJoints.rows() > j ? s.skeletonJoints.row(j).transpose().eval()
+                                         : s.skeleton.rest.row(j).transpose().eval();
+  // The parent's world rotation at the current pose (the rest's when not posed by joints).
+  Eigen::Matrix3d parent = Eigen::Matrix3d::Identity();
+  const int p = s.skeleton.parents[ju];
+  if (p >= 0 && !s.doc.jointsDeg.empty()) {
+    std::vector<Eigen::Matrix3d> R;
+    std::vector<Eigen::Vector3d> t;
+    skeletonTransforms(s.skeleton, poseFromAngles(s.skeleton, s.jointLimits, s.doc.jointsDeg), R,
+                       t);
+    parent = R[static_cast<std::size_t>(p)];
+  }
+  const Eigen::Vector3d d = jointAngles(s, j) * (std::numbers::pi / 180.0);
+  const Eigen::Matrix3d& A = s.jointLimits[ju].axes;
+  const Eigen::Matrix3d Rx = Eigen::AngleAxisd(d.x(), Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(d.z(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  g.axes[0] = parent * A * Eigen::Vector3d::UnitX();
+  g.axes[2] = parent * A * Rx * Eigen::Vector3d::UnitZ();
+  g.axes[1] = parent * A * Rx * Rz * Eigen::Vector3d::UnitY();
+  // The radius: a third of the bone to the first child, within 2-10 cm.
+  double radius = 0.06;
+  for (std::size_t c = 0; c < s.skeleton.parents.size(); ++c)
+    if (s.skeleton.parents[c] == j) {
+      radius = std::clamp(
+          0.35 *
+              (s.skeleton.rest.row(static_cast<Eigen::Index>(c)) - s.skeleton.rest.row(j)).norm(),
+          0.02, 0.10);
+      break;
+    }
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d& a = g.axes[static_cast<std::size_t>(k)];
+    const Eigen::Vector3d u = a.unitOrthogonal(), v = a.cross(u);
+    for (int i = 0; i < segments; ++i) {
+      const double phi = 2 * std::numbers::pi * i / segments;
+      g.rings[static_cast<std::size_t>(k)].push_back(
+          g.centre + radius * (std::cos(phi) * u + std::sin(phi) * v));
+    }
+  }
+  return g;
+}
+
+namespace {
+
+glm::dvec3 toScreen(const EditorState& s, const Eigen::Vector3d& p) {
+  return render::projectToScreen(s.camera, {p.x(), p.y(), p.z()}, s.viewport_w, s.viewport_h);
+}
+
+// The angle (rad) of pixel (x, y) about the screen point c, counter-clockwise as seen (y up).
+double screenAngle(const glm::dvec3& c, double x_px, double y_px) {
+  return std::atan2(-(y_px - c.y), x_px - c.x);
+}
+
+}  // namespace
+
+int pickGizmoRing(const EditorState& s, double x_px, double y_px) {
+  if (!canPoseJoints(s) || !s.skeletonOn || s.selectedJoint < 0) return -1;
+  const JointGizmo g = jointGizmo(s, s.selectedJoint);
+  int best = -1;
+  double bestDist = 8.0;
+  for (int k = 0; k < 3; ++k) {
+    const auto& ring = g.rings[static_cast<std::size_t>(k)];
+    for (std::size_t i = 0; i < ring.size(); ++i) {
+      const glm::dvec3 a = toScreen(s, ring[i]), b = toScreen(s, ring[(i + 1) % ring.size()]);
+      if (a.z <= 0 || b.z <= 0) continue;
+      // Distance from the pixel to the segment a-b on screen.
+      const double ex = b.x - a.x, ey = b.y - a.y, len2 = ex * ex + ey * ey;
+      const double t =
+          len2 > 0 ? std::clamp(((x_px - a.x) * ex + (y_px - a.y) * ey) / len2, 0.0, 1.0) : 0.0;
+      const double dx = a.x + t * ex - x_px, dy = a.y + t * ey - y_px;
+      const double dist = std::sqrt(dx * dx + dy * dy);
+      if (dist < bestDist) {
+        bestDist = dist;
+        best = k;
+      }
+    }
+  }
+  return best;
+}
+
+void beginGizmoDrag(EditorState& s, int ring, double x_px, double y_px) {
+  requireRig(s);
+  checkJoint(s, s.selectedJoint);
+  if (ring < 0 || ring > 2) throw Error("a gizmo ring is 0 (x), 1 (y) or 2 (z)");
+  const JointGizmo g = jointGizmo(s, s.selectedJoint);
+  const glm::dvec3 c = toScreen(s, g.centre);
+  const glm::dvec3 f = s.camera.forward();
+  // A positive turn about an axis facing the eye is counter-clockwise on screen.
+  const Eigen::Vector3d& a = g.axes[static_cast<std::size_t>(ring)];
+  s.gizmoSign = a.dot(Eigen::Vector3d(f.x, f.y, f.z)) < 0 ? 1.0 : -1.0;
+  s.gizmoRing = ring;
+  s.gizmoLastAngle = screenAngle(c, x_px, y_px);
+  s.draggingGizmo = true;
+  s.draggingJoint = true;
+}
+
+void dragGizmoTo(EditorState& s, double x_px, double y_px) {
+  if (!s.draggingGizmo || s.selectedJoint < 0) return;
+  const glm::dvec3 c = toScreen(s, jointGizmo(s, s.selectedJoint, 3).centre);
+  const double phi = screenAngle(c, x_px, y_px);
+  double delta = phi - s.gizmoLastAngle;
+  delta = std::remainder(delta, 2 * std::numbers::pi);  // across the +-pi seam
+  s.gizmoLastAngle = phi;
+  Eigen::Vector3d d = jointAngles(s, s.selectedJoint);
+  d[s.gizmoRing] += s.gizmoSign * delta * 180.0 / std::numbers::pi;
+  setJointAngles(s, s.selectedJoint, d, true);
+}
+
+void endGizmoDrag(EditorState& s) {
+  if (!s.draggingGizmo) return;
+  s.draggingGizmo = false;
+  s.gizmoRing = -1;
+  endJointEdit(s);
+}
+
+int pickBone(const EditorState& s, double x_px, double y_px) {
+  if (!hasSkeleton(s) || !s.rig) return -1;
+  const int v = pickVertex(s, x_px, y_px);
+  const auto& W = s.rig->skin.weights;
+  if (v < 0 || v >= W.rows()) return -1;
+  int best = -1;
+  double most = 0;
+  for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it)
+    if (it.value() > most) {
+      most = it.value();
+      best = static_cast<int>(it.col());
+    }
+  return best;
+}
+
+void beginIkDrag(EditorState& s, int k) {
+  requireRig(s);
+  const Eigen::Vector3d at = ikHandlePosition(s, k);
+  // The skeleton of the current identity, as the worker's joint poser has it.
+  if (s.ikJointsAlpha.size() != s.doc.params.alpha.size() ||
+      s.ikJointsAlpha != s.doc.params.alpha) {
+    s.ikJoints = s.skeleton;
+    s.ikJoints.rest = s.model->jointRegressor * modelRestShape(*s.model, s.doc.params.alpha);
+    s.ikAxes = jointAxes(s.ikJoints);
+    s.ikJointsAlpha = s.doc.params.alpha;
+  }
+  s.activeIk = k;
+  s.draggingIk = true;
+  s.ikAnchor = {at.x(), at.y(), at.z()};
+  s.ikStart = {s.doc.jointsDeg,
+               s.doc.jointsDeg.empty() ? Eigen::Vector3d::Zero().eval() : s.doc.rootOffset_m};
+}
+
+void dragIkTo(EditorState& s, const Eigen::Vector3d& target) {
+  if (!s.draggingIk || s.activeIk < 0 || s.activeIk >= static_cast<int>(s.ikHandles.size())) return;
+  if (!target.allFinite()) return;
+  const IkHandle& h = s.ikHandles[static_cast<std::size_t>(s.activeIk)];
+  IkHandleOptions o;
+  if (s.keepFeet)
+    for (const char* ankle : {"ankle_l", "ankle_r"}) {
+      const auto it = std::find(s.skeleton.names.begin(), s.skeleton.names.end(), ankle);
+      if (it != s.skeleton.names.end())
+        o.pinnedAnkles.push_back(static_cast<int>(it - s.skeleton.names.begin()));
+    }
+  const IkHandleResult r = solveIkHandle(s.ikJoints, s.ikAxes, s.ikStart, h, target, o);
+  s.doc.jointsDeg = r.pose.degrees;
+  // A pose by joints even when only the root moved (an empty map would be a pose by beta).
+  if (s.doc.jointsDeg.empty()) s.doc.jointsDeg[s.skeleton.names[0]] = Eigen::Vector3d::Zero();
+  s.doc.rootOffset_m = r.pose.rootTranslation;
+  if (s.symmetric)
+    for (int j : h.chain) {
+      const auto ju = static_cast<std::size_t>(j);
+      const int p = s.jointMirror[ju];
+      const auto it = s.doc.jointsDeg.find(s.skeleton.names[ju]);
+      if (p != j && it != s.doc.jointsDeg.end())
+        s.doc.jointsDeg[s.skeleton.names[static_cast<std::size_t>(p)]] = it->second;
+    }
+  changed(s);
+}
+
+void endIkDrag(EditorState& s) {
+  if (!s.draggingIk) return;
+  s.draggingIk = false;
+  commit(s);
 }
 
 void applyPosePreset(EditorState& s, const std::string& name, double amount) {
@@ -238,6 +455,7 @@ void mirrorPose(EditorState& s, const std::string& mode) {
     s.doc.params = s.betaMirror->mirror(s.doc.params);
   } else if (mode == "pose") {
     s.doc.jointsDeg = mirroredAngles(s.doc.jointsDeg, names);
+    s.doc.rootOffset_m.x() = -s.doc.rootOffset_m.x();
   } else {
     // Copy one side onto the other: the target side's joints take their partners' angles (the
     // same numbers are the mirror image); the source side and the midline keep theirs.

@@ -14,6 +14,7 @@
 // twice gives the angles back exactly. A pose by beta alone is mirrored through the components
 // (BetaMirror, core/solve/pose_mirror.h).
 #include <Eigen/Core>
+#include <array>
 #include <map>
 #include <string>
 #include <vector>
@@ -51,6 +52,47 @@ void resetJoint(EditorState& s, int j);
 void resetAllJoints(EditorState& s);
 /// The joint drawn within 9 pixels of viewport pixel (x, y), nearest the eye; -1 for none.
 int pickJoint(const EditorState& s, double x_px, double y_px);
+
+/// The IK handle `name` (core/solve/ik_handle.h: hand_l, hand_r, foot_l, foot_r, head, pelvis):
+/// its index into s.ikHandles; throws Error naming it when there is none.
+int ikHandleIndex(const EditorState& s, const std::string& name);
+/// Where IK handle k is drawn (its joint on the drawn skeleton, m).
+Eigen::Vector3d ikHandlePosition(const EditorState& s, int k);
+/// The IK handle drawn within 12 pixels of viewport pixel (x, y), nearest the eye; -1 for none.
+int pickIkHandle(const EditorState& s, double x_px, double y_px);
+/// A drag of IK handle k: begin (the pose it starts from is kept), move its joint to `target`
+/// (m; the chain's angles and, for the pelvis, the root's offset follow; with s.keepFeet both
+/// feet stay where they were when the drag began, unless the dragged handle is a foot; with
+/// s.symmetric a hand or foot's partner chain takes the mirrored angles; the worker drafts),
+/// end (one undo step, the refined pose). Throws Error without a rig or for a bad index.
+void beginIkDrag(EditorState& s, int k);
+void dragIkTo(EditorState& s, const Eigen::Vector3d& target);
+void endIkDrag(EditorState& s);
+
+/// The rotation gizmo of joint j: three rings about the axes its angles turn about at the
+/// current pose (joint_angles.h: R = A Rx(x) Rz(z) Ry(y) A^T, so x turns about the parent's
+/// A x, z about that turned by x, y about the bone turned by x and z), centred on the drawn joint,
+/// each `segments` points (m). Ring k dragged changes angle k by the angle swept about the axis.
+struct JointGizmo {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  std::array<Eigen::Vector3d, 3> axes;                ///< unit, world
+  std::array<std::vector<Eigen::Vector3d>, 3> rings;  ///< x, y, z
+};
+/// Throws Error for a joint out of range.
+JointGizmo jointGizmo(const EditorState& s, int j, int segments = 48);
+/// The ring of the selected joint's gizmo within 8 pixels of viewport pixel (x, y), -1: none.
+int pickGizmoRing(const EditorState& s, double x_px, double y_px);
+/// A drag of ring `ring` of the selected joint's gizmo from pixel (x, y): each move turns that
+/// angle by the angle the mouse sweeps about the joint on screen (signed by whether the axis
+/// faces the eye), within the limits; the draft follows, the release refines (one undo step).
+void beginGizmoDrag(EditorState& s, int ring, double x_px, double y_px);
+void dragGizmoTo(EditorState& s, double x_px, double y_px);
+void endGizmoDrag(EditorState& s);
+
+/// The bone under viewport pixel (x, y): the joint that carries most of the skin weight of the
+/// body's vertex there (the rig's artist weights), -1 when the pixel misses the body or the rig
+/// has not loaded. Eyes and jaw are the head's (the skin weights give them none).
+int pickBone(const EditorState& s, double x_px, double y_px);
 
 /// Turns the joints the preset `name` names towards it by `amount` in [0, 1] (1: its angles
 /// exactly; core/solve/pose_library.h applyPreset); one undo step. Throws Error for an unknown

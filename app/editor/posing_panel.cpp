@@ -24,6 +24,13 @@ void jointsPanel(EditorState& s) {
   ImGui::Checkbox("X-ray (X)", &s.skeletonXray);
   ImGui::SameLine();
   ImGui::Checkbox("Symmetric", &s.symmetric);
+  ImGui::Checkbox("IK handles", &s.ikOn);
+  ImGui::SameLine();
+  ImGui::Checkbox("Feet planted", &s.keepFeet);
+  if (s.ikOn && ImGui::IsItemHovered())
+    ImGui::SetTooltip(
+        "Drag a blue handle (hands, feet, head, pelvis) and its chain follows;\n"
+        "planted feet stay where they are while the pelvis or a chain above moves.");
   if (!canPoseJoints(s)) {
     ImGui::TextDisabled("loading the skeleton and the pose library...");
     return;
@@ -124,8 +131,9 @@ void poseLibraryPanel(EditorState& s) {
   ImGui::TextDisabled("%s", s.poseFolder.c_str());
 }
 
-bool clickSkeleton(EditorState& s, double x_px, double y_px) {
-  const int j = pickJoint(s, x_px, y_px);
+bool clickSkeleton(EditorState& s, double x_px, double y_px, bool onBody) {
+  int j = pickJoint(s, x_px, y_px);
+  if (j < 0 && onBody) j = pickBone(s, x_px, y_px);
   if (j < 0) return false;
   s.selectedJoint = j;
   s.showPosing = 1;

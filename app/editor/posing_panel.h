@@ -9,8 +9,9 @@ namespace panoman::editor {
 
 void jointsPanel(EditorState& s);
 void poseLibraryPanel(EditorState& s);
-/// A click at viewport pixel (x, y): selects the joint drawn there. Returns whether it did (the
-/// click is then not an orbit or a pin).
-bool clickSkeleton(EditorState& s, double x_px, double y_px);
+/// A click at viewport pixel (x, y): selects the joint drawn there, or with `onBody` (Alt + click)
+/// the bone under the cursor when no joint is (pickBone). Returns whether it did (the click is
+/// then not an orbit or a pin).
+bool clickSkeleton(EditorState& s, double x_px, double y_px, bool onBody = false);
 
 }  // namespace panoman::editor

@@ -97,6 +97,8 @@ nlohmann::json sessionJson(const std::string& path, const SessionFile& s,
     // Posed by joints: the angles are what a load uses (the beta above is the sliders').
     nlohmann::json& jj = j["joints"];
     for (const auto& [name, d] : s.doc.jointsDeg) jj[name] = pointJson(d.x(), d.y(), d.z());
+    const Eigen::Vector3d& t = s.doc.rootOffset_m;
+    if (!t.isZero(0)) j["root_offset_m"] = pointJson(t.x(), t.y(), t.z());
   }
   if (s.camera) {
     const render::OrbitCamera& c = *s.camera;
@@ -229,6 +231,12 @@ SessionFile parseSessionJson(const nlohmann::json& j, const std::string& path,
       if (d.cwiseAbs().maxCoeff() > 360.0) r.fail(where, "has an angle beyond 360 degrees");
       s.doc.jointsDeg[name] = Eigen::Vector3d(d[0], d[1], d[2]);
     }
+  }
+  if (j.contains("root_offset_m")) {  // the pelvis handle's move of a pose by joints
+    if (s.doc.jointsDeg.empty()) r.fail("'root_offset_m'", "needs 'joints' (a pose by joints)");
+    const Eigen::VectorXd t = r.vector(j["root_offset_m"], "'root_offset_m'", 3);
+    if (t.cwiseAbs().maxCoeff() > 100.0) r.fail("'root_offset_m'", "is beyond 100 m");
+    s.doc.rootOffset_m = Eigen::Vector3d(t[0], t[1], t[2]);
   }
   if (j.contains("camera")) {
     const nlohmann::json& c = j["camera"];

@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 
+#include "core/base/error.h"
+
 namespace panoman {
 namespace {
 
@@ -54,6 +56,134 @@ std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const 
     if (c >= 0 && c >= minRestCos * a.norm() * b.norm()) out.push_back(e);
   }
   return out;
+}
+
+namespace {
+
+// Compressed rows: for each of n items, the list of its entries.
+struct Rows {
+  std::vector<int> start, items;
+  int begin(int i) const { return start[static_cast<std::size_t>(i)]; }
+  int end(int i) const { return start[static_cast<std::size_t>(i) + 1]; }
+  int at(int k) const { return items[static_cast<std::size_t>(k)]; }
+};
+
+// From (row, item) pairs.
+Rows makeRows(int n, const std::vector<std::pair<int, int>>& pairs) {
+  Rows r;
+  r.start.assign(static_cast<std::size_t>(n) + 1, 0);
+  for (const auto& p : pairs) ++r.start[static_cast<std::size_t>(p.first) + 1];
+  for (int i = 0; i < n; ++i)
+    r.start[static_cast<std::size_t>(i) + 1] += r.start[static_cast<std::size_t>(i)];
+  r.items.resize(pairs.size());
+  std::vector<int> fill(r.start.begin(), r.start.end() - 1);
+  for (const auto& p : pairs)
+    r.items[static_cast<std::size_t>(fill[static_cast<std::size_t>(p.first)]++)] = p.second;
+  return r;
+}
+
+}  // namespace
+
+FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
+                           const FoldRelaxOptions& o) {
+  const int nv = topo.numVertices();
+  if (V.rows() != nv || rest.rows() != nv)
+    throw Error("fold relaxation: the mesh, its rest and the topology differ in vertex count");
+  FoldRelaxReport r;
+  const std::vector<int> first = foldedEdgeList(topo, rest, V);
+  r.before = r.after = static_cast<int>(first.size());
+  if (first.empty()) return r;
+  const auto& E = topo.edges();
+  const auto& EF = topo.edgeFaces();
+  const Triangles& F = topo.faces();
+  std::vector<std::pair<int, int>> pairs;
+  for (Eigen::Index e = 0; e < E.rows(); ++e) {
+    pairs.push_back({E(e, 0), E(e, 1)});
+    pairs.push_back({E(e, 1), E(e, 0)});
+  }
+  const Rows nbr = makeRows(nv, pairs);
+  pairs.clear();
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int c = 0; c < 3; ++c) pairs.push_back({F(f, c), static_cast<int>(f)});
+  const Rows faces = makeRows(nv, pairs);
+  // Which edges can fold at all: those that do not face apart at rest (foldedEdgeList's rule).
+  const auto canFold = [&](int e) {
+    const int f0 = EF(e, 0), f1 = EF(e, 1);
+    return f0 >= 0 && f1 >= 0 && faceNormal(rest, F, f0).dot(faceNormal(rest, F, f1)) >= 0;
+  };
+  const auto isFolded = [&](int e) {
+    return faceNormal(V, F, EF(e, 0)).dot(faceNormal(V, F, EF(e, 1))) < 0;
+  };
+
+  const Points original = V;
+  std::vector<char> folded(static_cast<std::size_t>(E.rows()), 0), seen(folded.size(), 0);
+  for (int e : first) folded[static_cast<std::size_t>(e)] = 1;
+  std::vector<int> foldedList = first;
+  std::vector<char> inRegion(static_cast<std::size_t>(nv), 0),
+      ever(static_cast<std::size_t>(nv), 0);
+  std::vector<int> region, touched;
+  for (r.rounds = 0; r.rounds < o.maxRounds && !foldedList.empty(); ++r.rounds) {
+    // The folded edges' triangles, and rings of neighbours around them.
+    for (int v : region) inRegion[static_cast<std::size_t>(v)] = 0;
+    region.clear();
+    const auto add = [&](int v) {
+      if (!inRegion[static_cast<std::size_t>(v)]) {
+        inRegion[static_cast<std::size_t>(v)] = 1;
+        region.push_back(v);
+      }
+    };
+    for (int e : foldedList)
+      for (int side = 0; side < 2; ++side)
+        for (int c = 0; c < 3; ++c) add(F(EF(e, side), c));
+    const int rings = o.rings + r.rounds / 10;
+    for (int ring = 0; ring < rings; ++ring) {
+      const std::size_t n = region.size();
+      for (std::size_t i = 0; i < n; ++i)
+        for (int k = nbr.begin(region[i]); k < nbr.end(region[i]); ++k) add(nbr.at(k));
+    }
+    // One umbrella step over the region, every vertex from the same positions.
+    Points next(static_cast<Eigen::Index>(region.size()), 3);
+    for (std::size_t i = 0; i < region.size(); ++i) {
+      const int v = region[i], b = nbr.begin(v), e = nbr.end(v);
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+      for (int k = b; k < e; ++k) mean += V.row(nbr.at(k));
+      next.row(static_cast<Eigen::Index>(i)) =
+          e > b ? (V.row(v) + o.step * (mean / (e - b) - V.row(v))).eval() : V.row(v);
+    }
+    for (std::size_t i = 0; i < region.size(); ++i) {
+      V.row(region[i]) = next.row(static_cast<Eigen::Index>(i));
+      ever[static_cast<std::size_t>(region[i])] = 1;
+    }
+    // Only edges of triangles with a moved vertex can have changed.
+    touched.clear();
+    for (int v : region)
+      for (int k = faces.begin(v); k < faces.end(v); ++k)
+        for (int c = 0; c < 3; ++c) {
+          const int e = topo.faceEdges()(faces.at(k), c);
+          if (!seen[static_cast<std::size_t>(e)]) {
+            seen[static_cast<std::size_t>(e)] = 1;
+            touched.push_back(e);
+          }
+        }
+    for (int e : touched) {
+      seen[static_cast<std::size_t>(e)] = 0;
+      folded[static_cast<std::size_t>(e)] = canFold(e) && isFolded(e);
+    }
+    foldedList.erase(std::remove_if(foldedList.begin(), foldedList.end(),
+                                    [&](int e) { return !folded[static_cast<std::size_t>(e)]; }),
+                     foldedList.end());
+    for (int e : touched)
+      if (folded[static_cast<std::size_t>(e)] &&
+          std::find(foldedList.begin(), foldedList.end(), e) == foldedList.end())
+        foldedList.push_back(e);
+  }
+  r.after = static_cast<int>(foldedEdgeList(topo, rest, V).size());
+  for (int v = 0; v < nv; ++v)
+    if (ever[static_cast<std::size_t>(v)]) {
+      ++r.moved;
+      r.maxMove_m = std::max(r.maxMove_m, (V.row(v) - original.row(v)).norm());
+    }
+  return r;
 }
 
 FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& topo,

@@ -31,6 +31,33 @@ namespace panoman {
 std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const Points& pose,
                                 double minRestCos = -1);
 
+/// Smoothing the skin where a posed mesh still folds (the last step of posing by joints,
+/// core/solve/joint_pose.h). Each round finds the folded edges (foldedEdgeList, every edge that
+/// did not face apart at rest), takes the vertices of their two triangles and `rings` rings of
+/// neighbours around them, and moves each of those a share `step` towards the mean of its
+/// neighbours (the umbrella operator, Jacobi: all from the same positions). A fold is a pleat or
+/// a crease turned past 90 degrees; the umbrella step opens it over the few edges around it, as
+/// skin rounds a crease, and leaves the rest of the mesh untouched. Rounds stop when nothing
+/// folds or after maxRounds; the region grows by a ring every 10 rounds a fold persists.
+struct FoldRelaxOptions {
+  int maxRounds = 60;
+  int rings = 1;
+  double step = 0.5;
+};
+
+struct FoldRelaxReport {
+  int before = 0;  ///< folded edges before
+  int after = 0;   ///< and after
+  int rounds = 0;
+  int moved = 0;         ///< vertices moved at least once
+  double maxMove_m = 0;  ///< the largest distance a vertex moved
+};
+
+/// Relaxes the folds of `V` (#V by 3, in place) against `rest` as FoldRelaxOptions says.
+/// Throws Error if V and rest differ in size from the topology.
+FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
+                           const FoldRelaxOptions& options = {});
+
 struct FoldFreeOptions {
   double step = 0.15;    ///< share of the remaining swing each failed check takes away
   int maxAttempts = 30;  ///< per frame; after it the frame keeps what it has reached

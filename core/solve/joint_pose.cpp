@@ -261,6 +261,8 @@ JointPoseResult JointPoser::pose(const SkeletonPose& pose, const JointPoseOption
     if (options.jointStage == JointStage::Bones) m.bonesStage(options, out);
     if (options.jointStage == JointStage::Shell) m.shellStage(options, out);
   }
+  if (out.refined && options.relaxFolds)
+    out.folds = relaxFolds(m.evaluator.topology(), m.rest, out.V);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

@@ -36,13 +36,16 @@
 //          lengths and angles. Exact, but each step factors a matrix that the joints' dense
 //          regressor rows fill: seconds per pose (docs/measurements.md), for comparison.
 // With a joint stage the mesh is no longer g(alpha, beta) exactly, but g's mesh moved onto the
-// joints.
+// joints. Last, where a refined mesh still folds (a crease pressed past 90 degrees: no fold is
+// what the presets and the animation promise), the skin there is smoothed until it does not
+// (relaxFolds, core/rig/fold_free.h): a few vertices moved by millimetres.
 #include <Eigen/Core>
 #include <memory>
 #include <vector>
 
 #include "core/base/solver_choice.h"
 #include "core/model/model.h"
+#include "core/rig/fold_free.h"
 #include "core/rig/joint_angles.h"
 #include "core/rig/skinning.h"
 #include "core/rig/template_rig.h"
@@ -63,6 +66,10 @@ struct JointPoseOptions {
   int jointIterations = 3;
   /// lambda of the Shell stage's constraints (1 / m^2, as FitOptions::lambda).
   double jointWeight = 1e5;
+  /// A refined pose's last step: where the mesh still folds (an edge whose two triangles face
+  /// apart where they did not at rest: a crease such as the groin or the armpit pressed past 90
+  /// degrees), the skin is smoothed until it does not (core/rig/fold_free.h relaxFolds).
+  bool relaxFolds = true;
 };
 
 struct JointPoseResult {
@@ -73,6 +80,7 @@ struct JointPoseResult {
                        ///< a draft
   bool refined = false;
   int jointIterations = 0;  ///< passes (Bones) or accepted Gauss-Newton steps (Shell)
+  FoldRelaxReport folds;    ///< what the fold relaxation found and did (refined poses)
   double seconds = 0;
 };
 

@@ -253,6 +253,52 @@ TEST(EditorCli, AnAutosaveOutlivesAKilledSessionAndACleanExitRemovesIt) {
   EXPECT_FALSE(fs::exists(autosave));
 }
 
+// Issue 19: IK handles in a scripted session on the --quick model: a hand pulled (the arm
+// follows), then the pelvis lowered with the feet planted (the knees bend, the root moves).
+TEST(EditorCli, DragsIkHandlesWithTheFeetPlanted) {
+  const std::string& model = quickModel();
+  const fs::path dir = testfiles::freshScratch("editor_cli_ik");
+  const PanoManModel m = loadModel(model);
+  const fs::path pose = dir / "ik.json", stats = dir / "stats.json";
+  nlohmann::json script = {{"window", {640, 480}},
+                           {"actions",
+                            {{{"ik", "hand_l"}, {"by", {0.1, 0.3, 0.15}}, {"frames", 6}},
+                             {{"ik", "pelvis"}, {"by", {0.0, -0.1, 0.0}}, {"frames", 6}},
+                             {{"save", pose.string()}}}}};
+  const fs::path scriptPath = dir / "script.json";
+  testfiles::writeFile(scriptPath, script.dump());
+  const auto r =
+      run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(scriptPath.string()) +
+                        " --stats " + shellQuoted(stats.string())),
+          dir);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const editor::SessionFile s = editor::loadSession(pose.string(), m);
+  // The arm's chain turned; the pelvis went down by the drag, and the planted feet made the
+  // knees bend (a knee's x is its flexion, positive bending it).
+  ASSERT_TRUE(s.doc.jointsDeg.count("shoulder_l"));
+  ASSERT_TRUE(s.doc.jointsDeg.count("knee_l"));
+  ASSERT_TRUE(s.doc.jointsDeg.count("knee_r"));
+  EXPECT_GT(s.doc.jointsDeg.at("knee_l").x(), 5.0);
+  EXPECT_GT(s.doc.jointsDeg.at("knee_r").x(), 5.0);
+  EXPECT_NEAR(s.doc.rootOffset_m.y(), -0.1, 0.01);
+  const nlohmann::json st = nlohmann::json::parse(testfiles::readFile(stats));
+  ASSERT_EQ(st["ik"].size(), 2u);
+  EXPECT_EQ(st["ik"][0]["frames"].get<int>(), 6);
+  EXPECT_GT(st["ik_fps"].get<double>(), 0.0);
+  EXPECT_GT(st["ik_refined_s"].get<double>(), 0.0);
+
+  // A handle the skeleton does not have, or both a point and an offset: one line, exit 2.
+  const fs::path bad = dir / "bad.json";
+  testfiles::writeFile(bad, R"({"actions": [{"ik": "tail", "by": [0, 0, 0]}]})");
+  expectOneLineError(
+      run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(bad.string())), dir),
+      {"action 0", "ik", "hand_l"});
+  testfiles::writeFile(bad, R"({"actions": [{"ik": "head", "by": [0, 0, 0], "to": [0, 1, 0]}]})");
+  expectOneLineError(
+      run(editorCommand(shellQuoted(model) + " --script " + shellQuoted(bad.string())), dir),
+      {"action 0", "'to'", "'by'"});
+}
+
 // Issue 19: a scripted posing session on the --quick model: a joint dragged, a library pose,
 // a joint set, the pose mirrored, saved as a session and as a user pose; the stats hold the
 // rotation's and the preset's timings.

@@ -566,6 +566,27 @@ TEST(EditorDoc, JointAnglesAreStateUndoStepsAndRoundTrip) {
   const std::string farPath = (dir / "far.json").string();
   saveSession(farPath, far, m);
   expectError([&] { loadSession(farPath, m); }, {"far.json", "'joints.pelvis'", "360"});
+
+  // The pelvis handle's root offset: part of the document, saved with the joints only.
+  SessionFile moved = s;
+  moved.doc.rootOffset_m = Eigen::Vector3d(0.25, -0.125, 0.5);
+  EXPECT_FALSE(moved.doc == s.doc);
+  const std::string movedPath = (dir / "moved.json").string();
+  saveSession(movedPath, moved, m);
+  EXPECT_TRUE(loadSession(movedPath, m).doc == moved.doc);
+  EXPECT_EQ(testfiles::readFile(posed).find("root_offset_m"), std::string::npos)
+      << "no offset, none written";
+  const std::string movedText = testfiles::readFile(movedPath);
+  const auto jointsAt = movedText.find("\"joints\"");
+  ASSERT_NE(jointsAt, std::string::npos);
+  std::string noJoints = movedText;
+  noJoints.replace(jointsAt, 8, "\"jointz\"");
+  testfiles::writeFile(dir / "offset-alone.json", noJoints);
+  expectError([&] { loadSession((dir / "offset-alone.json").string(), m); }, {"offset-alone.json"});
+  SessionFile farther = moved;
+  farther.doc.rootOffset_m.x() = 1e3;
+  saveSession(farPath, farther, m);
+  expectError([&] { loadSession(farPath, m); }, {"far.json", "'root_offset_m'", "100 m"});
 }
 
 TEST(Posing, MirroredAnglesSwapSidesAndMirrorTwiceIsTheIdentity) {
@@ -595,9 +616,11 @@ TEST(EditorScript, ParsesThePosingActionsAndRejectsBadOnes) {
     {"select_joint": "head"}, {"select_joint": null}, {"preset": "T-pose"},
     {"preset": "fist_l", "amount": 0.5}, {"mirror": "pose"}, {"mirror": "left_to_right"},
     {"mirror": "right_to_left"}, {"symmetric": true}, {"skeleton": true, "xray": false},
-    {"save_pose": "mine"}]})";
+    {"save_pose": "mine"}, {"ik": "hand_l", "by": [0.1, 0.2, 0]},
+    {"ik": "pelvis", "to": [0, 0.9, 0], "frames": 5}]})";
   const EditorScript s = parseEditorScript(ok, "ok.json");
-  ASSERT_EQ(s.actions.size(), 12u);
+  ASSERT_EQ(s.actions.size(), 14u);
+  EXPECT_EQ(s.actions[13].verb, "ik");
   EXPECT_EQ(s.actions[1].verb, "rotate_joint") << "'drag' is rotate_joint's argument here";
   auto bad = [](const std::string& text, const std::vector<std::string>& parts) {
     expectError([&] { parseEditorScript(text, "s.json"); }, parts);
@@ -611,6 +634,10 @@ TEST(EditorScript, ParsesThePosingActionsAndRejectsBadOnes) {
   bad(R"({"actions": [{"mirror": "up"}]})", {"action 0", "'mirror'", "left_to_right"});
   bad(R"({"actions": [{"symmetric": "yes"}]})", {"action 0", "'symmetric'"});
   bad(R"({"actions": [{"skeleton": true, "xray": 1}]})", {"action 0", "'xray'"});
+  bad(R"({"actions": [{"ik": "elbow_l", "by": [0, 0, 0]}]})", {"action 0", "'ik'", "hand_l"});
+  bad(R"({"actions": [{"ik": "head"}]})", {"action 0", "'to'", "'by'"});
+  bad(R"({"actions": [{"ik": "head", "by": [0, 0]}]})", {"action 0", "'by'"});
+  bad(R"({"actions": [{"ik": "head", "to": [0, 1, 0], "frames": 0}]})", {"action 0", "'frames'"});
 }
 
 // Issue 19, item 6: a component's name stands beside its id, which stays as it is.

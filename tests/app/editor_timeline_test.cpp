@@ -43,6 +43,38 @@ std::pair<EditorDoc, EditorDoc> twoDocs(const PanoManModel& m) {
 
 }  // namespace
 
+TEST(Keyframes, JointsInterpolateAndAPoseByBetaIsNotBlendedWithOne) {
+  const PanoManModel& m = smallModel();
+  EditorDoc a = neutralDoc(m), b = neutralDoc(m), beta = neutralDoc(m);
+  a.jointsDeg["elbow_l"] = {10, 0, 0};
+  a.jointsDeg["knee_r"] = {40, 5, 0};
+  a.rootOffset_m = {0, -0.1, 0};
+  b.jointsDeg["elbow_l"] = {90, 20, -4};  // knee_r absent: at rest in b
+  b.jointsDeg["hip_l"] = {-30, 0, 10};    // absent in a: at rest there
+  b.rootOffset_m = {0.2, 0, 0};
+  beta.params.beta[kKindRa][kGroupBody][0] = 1.0;
+  std::vector<Keyframe> keys;
+  insertKeyframe(keys, {0.0, a});
+  insertKeyframe(keys, {2.0, b});
+  insertKeyframe(keys, {4.0, beta});
+  for (double w : {0.25, 0.5, 0.75}) {
+    const EditorDoc d = interpolateKeyframes(keys, 2.0 * w);
+    const auto angle = [&](const EditorDoc& doc, const char* n) {
+      const auto it = doc.jointsDeg.find(n);
+      return it == doc.jointsDeg.end() ? Eigen::Vector3d::Zero().eval() : it->second;
+    };
+    for (const char* n : {"elbow_l", "knee_r", "hip_l"}) {
+      ASSERT_TRUE(d.jointsDeg.count(n)) << n;
+      EXPECT_LE((d.jointsDeg.at(n) - ((1 - w) * angle(a, n) + w * angle(b, n))).norm(), 1e-12) << n;
+    }
+    EXPECT_LE((d.rootOffset_m - ((1 - w) * a.rootOffset_m + w * b.rootOffset_m)).norm(), 1e-12);
+  }
+  // Between a pose by joints and one by beta the nearer keyframe's pose decides.
+  EXPECT_EQ(interpolateKeyframes(keys, 2.5).jointsDeg, b.jointsDeg);
+  EXPECT_EQ(interpolateKeyframes(keys, 2.5).rootOffset_m, b.rootOffset_m);
+  EXPECT_TRUE(interpolateKeyframes(keys, 3.5).jointsDeg.empty());
+}
+
 TEST(Keyframes, InterpolateLinearlyBetweenKeysAndHoldOutside) {
   const PanoManModel& m = smallModel();
   const auto docs2 = twoDocs(m);

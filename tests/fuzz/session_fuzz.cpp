@@ -16,6 +16,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (int k = 0; k < kModelKinds; ++k)
       for (int g = 0; g < kModelGroups; ++g)
         if (s.doc.params.beta[k][g].size() != model.numComponents(k, g)) __builtin_trap();
+    // The root offset of a pose by joints (the pelvis handle): finite, only with joints.
+    if (!s.doc.rootOffset_m.allFinite()) __builtin_trap();
+    if (s.doc.jointsDeg.empty() && !s.doc.rootOffset_m.isZero(0)) __builtin_trap();
     // The keyframes (issue 20): finite, non-negative, strictly increasing times.
     for (std::size_t i = 0; i < s.keyframes.size(); ++i) {
       const double t = s.keyframes[i].time_s;

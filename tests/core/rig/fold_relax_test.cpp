@@ -1,0 +1,56 @@
+// The fold relaxation (core/rig/fold_free.h relaxFolds): a pleat (a vertex pushed into a limb,
+// its triangles folded over their neighbours) is opened by smoothing only around it.
+#include <gtest/gtest.h>
+
+#include "core/base/error.h"
+#include "core/geometry/topology.h"
+#include "core/rig/fold_free.h"
+#include "tests/support/test_meshes.h"
+
+using namespace panoman;
+
+TEST(FoldRelax, OpensAPleatAndLeavesTheRestAlone) {
+  const TriMesh limb = testmesh::limb(3);
+  const Topology topo(limb.F, static_cast<int>(limb.V.rows()), "limb");
+  for (const double push : {0.5, 0.8}) {  // about 2 and 3 edge lengths (0.27)
+    // One vertex pushed into the limb: the triangles around it fold over their neighbours.
+    Points bent = limb.V;
+    const int v = 7;
+    bent.row(v) -= push * limb.V.row(v).normalized();
+    ASSERT_GT(foldedEdgeList(topo, limb.V, bent).size(), 0u) << "the test needs a folded mesh";
+    Points V = bent;
+    const FoldRelaxReport r = relaxFolds(topo, limb.V, V);
+    EXPECT_EQ(r.before, static_cast<int>(foldedEdgeList(topo, limb.V, bent).size()));
+    EXPECT_EQ(r.after, 0);
+    EXPECT_TRUE(foldedEdgeList(topo, limb.V, V).empty());
+    EXPECT_GT(r.rounds, 0);
+    double farthest = 0;
+    int moved = 0;
+    for (Eigen::Index i = 0; i < V.rows(); ++i) {
+      const double d = (V.row(i) - bent.row(i)).norm();
+      farthest = std::max(farthest, d);
+      moved += d > 0;
+      // Far from the pleat nothing moves.
+      if ((limb.V.row(i) - limb.V.row(v)).norm() > 1.5) {
+        EXPECT_EQ(d, 0.0) << i;
+      }
+    }
+    EXPECT_LE(moved, r.moved);
+    EXPECT_NEAR(farthest, r.maxMove_m, 1e-12);
+    EXPECT_LT(r.maxMove_m, push) << "the pleat opened, not the limb reshaped";
+  }
+}
+
+TEST(FoldRelax, AMeshWithoutFoldsIsUntouchedAndSizesAreChecked) {
+  const TriMesh limb = testmesh::limb(2);
+  const Topology topo(limb.F, static_cast<int>(limb.V.rows()), "limb");
+  Points V = testmesh::bendAndTwist(limb.V, 0.6, 0.3);  // a gentle bend: no fold
+  const Points before = V;
+  const FoldRelaxReport r = relaxFolds(topo, limb.V, V);
+  EXPECT_EQ(r.before, 0);
+  EXPECT_EQ(r.after, 0);
+  EXPECT_EQ(r.rounds, 0);
+  EXPECT_EQ(V, before);
+  Points fewer = V.topRows(V.rows() - 1);
+  EXPECT_THROW(relaxFolds(topo, limb.V, fewer), Error);
+}
