@@ -383,11 +383,10 @@ void runAnimate(const AnimateArgs& args) {
   }
 
   AnimationStats stats;
-  GlbOptions glb = animationGlb(rest, frames, clip, joints.rest.row(pelvis).transpose(),
-                                args.toleranceMm / 1000, &stats);
   const std::optional<BodyDressing> d = loadBodyDressing(
       defaultAssetsDir(), model.faces, model.shapeMean, model.jointRegressor, model.jointNames);
-  if (d) glb.uv = d->uv;
+  const GlbOptions glb = animationGlb(rest, frames, clip, joints.rest.row(pelvis).transpose(),
+                                      args.toleranceMm / 1000, d ? &*d : nullptr, &stats);
   writeGlb(args.out, rest, model.faces, glb);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

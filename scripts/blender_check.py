@@ -18,7 +18,12 @@
 #     vertices skinned to the left hand alone must follow its bone (within 1 cm);
 #   - anim: the scene's frame range covers the animation's key times at the file's frame rate
 #     (the frames that mesh.extras.fps names), and the body changes between the first and a later
-#     frame as the file's weights say.
+#     frame as the file's weights say; when the file has the eyes (nodes eye_l and eye_r, a body
+#     on the template), Blender finds both eye meshes (the file's vertex count, a UV layer, the
+#     eye texture) as children of the body, each with an action keyed over the body's frame range,
+#     and each eyeball keeps its place in its socket as the clip plays: its distance from the
+#     centroid of the body vertices within 3 cm of it at the first frame changes by under 2 mm by
+#     the middle frame.
 # --as-imported leaves a rig in the pose its file holds (export-rig --pose) instead of posing it.
 # --render writes a picture of the left arm as the checks left it (posed, for a rig), and with
 # --beside another export's body imported as it is (e.g. PanoMan's own mesh at the same pose)
@@ -233,11 +238,54 @@ def check_anim(report, gltf, body, extras):
                  f"span {first}..{last} at {fps:g} fps")
     scene.frame_set(start)
     a = evaluated_positions(body)
+    eyes = eye_objects(report, gltf, body, (start, end))
+    eyes_a = {name: evaluated_positions(o).mean(axis=0) for name, o in eyes.items()}
     scene.frame_set(start + (end - start) // 2)
     b = evaluated_positions(body)
     moved = numpy.linalg.norm(a - b, axis=1).max()
     report.check("animation plays", moved > 1e-3, f"the body moves {100 * moved:.2f} cm at most "
                  f"from the first frame to the middle one")
+    for name, obj in eyes.items():
+        near = numpy.linalg.norm(a - eyes_a[name], axis=1) < 0.03
+        if not near.any():
+            report.check(f"{name} in its socket", False, "no body vertex within 3 cm of the eye")
+            continue
+        before = numpy.linalg.norm(eyes_a[name] - a[near].mean(axis=0))
+        after = numpy.linalg.norm(evaluated_positions(obj).mean(axis=0) - b[near].mean(axis=0))
+        report.check(f"{name} in its socket", abs(after - before) < 2e-3,
+                     f"{1000 * before:.2f} mm from the flesh around it at the first frame, "
+                     f"{1000 * after:.2f} mm at the middle one; the eye moves "
+                     f"{100 * numpy.linalg.norm(evaluated_positions(obj).mean(axis=0) - eyes_a[name]):.2f} cm")
+
+
+def eye_objects(report, gltf, body, frame_range):
+    """The eye meshes of an animation (nodes eye_l and eye_r), checked as Blender imported them:
+    {name: object}, empty for a file without them."""
+    nodes = {n["name"]: n for n in gltf.get("nodes", []) if n.get("name") in ("eye_l", "eye_r")
+             and "mesh" in n}
+    found = {}
+    for name, node in sorted(nodes.items()):
+        obj = bpy.data.objects.get(name)
+        prim = gltf["meshes"][node["mesh"]]["primitives"][0]
+        count = gltf["accessors"][prim["attributes"]["POSITION"]]["count"]
+        if obj is None or obj.type != "MESH":
+            report.check(f"{name} mesh", False, "no such mesh object")
+            continue
+        textured = any(n.type == "TEX_IMAGE" and n.image is not None
+                       for m in obj.data.materials if m and m.use_nodes for n in m.node_tree.nodes)
+        report.check(f"{name} mesh", len(obj.data.vertices) == count and len(obj.data.uv_layers) >= 1
+                     and textured and obj.parent == body,
+                     f"{len(obj.data.vertices)} vertices (the file {count}), "
+                     f"{len(obj.data.uv_layers)} UV layers, {'a' if textured else 'no'} texture, "
+                     f"parent {obj.parent.name if obj.parent else None}")
+        action = obj.animation_data.action if obj.animation_data else None
+        paths = sorted({c.data_path for c in action.fcurves}) if action else []
+        span = tuple(round(x) for x in action.frame_range) if action else None
+        report.check(f"{name} animation", paths == ["location", "rotation_quaternion", "scale"]
+                     and span == tuple(frame_range),
+                     f"keys {paths} over frames {span}, the body's {tuple(frame_range)}")
+        found[name] = obj
+    return found
 
 
 def arm_vertices(body):

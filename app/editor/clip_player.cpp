@@ -336,7 +336,8 @@ bool ClipPlayer::waitDone(double timeout_s) const {
                                  [this] { return !impl_->status.busy; });
 }
 
-GlbOptions ClipPlayer::animation(const std::string& path, Points& rest) const {
+GlbOptions ClipPlayer::animation(const std::string& path, Points& rest,
+                                 const BodyDressing* dressing) const {
   std::vector<Points> frames;
   std::shared_ptr<const Clip> clip;
   Eigen::Vector3d pivot;
@@ -353,7 +354,7 @@ GlbOptions ClipPlayer::animation(const std::string& path, Points& rest) const {
     rest = impl_->rest;
     pivot = impl_->pivot;
   }
-  return animationGlb(rest, frames, *clip, pivot, kSparseTolerance_m);
+  return animationGlb(rest, frames, *clip, pivot, kSparseTolerance_m, dressing);
 }
 
 std::shared_ptr<const TemplateRig> ClipPlayer::rig() const { return impl_->templateRig(); }

@@ -24,6 +24,7 @@
 #include "app/editor/editor_doc.h"
 #include "core/io/gltf_io.h"
 #include "core/model/model.h"
+#include "core/rig/eyes.h"
 #include "core/rig/template_rig.h"
 
 namespace panoman::editor {
@@ -78,9 +79,11 @@ class ClipPlayer {
   bool waitDone(double timeout_s) const;
 
   /// The glTF of the frames (core/solve/animation.h's animationGlb, as animate writes it, at
-  /// animate's default 0.1 mm sparse tolerance) with `uv` when given. Throws Error naming `path`
-  /// unless every frame is computed.
-  GlbOptions animation(const std::string& path, Points& rest) const;
+  /// animate's default 0.1 mm sparse tolerance), with the UVs and the animated eyes of
+  /// `dressing` when given (the model's, loadBodyDressing). Throws Error naming `path` unless
+  /// every frame is computed.
+  GlbOptions animation(const std::string& path, Points& rest,
+                       const BodyDressing* dressing = nullptr) const;
 
   /// The template rig (built once, on first use; shared with the frames' posing). Throws Error
   /// when the model is not on the template's mesh and skeleton.

@@ -167,8 +167,9 @@ void applyKeyframe(EditorState& s, int index) {
 void exportAnimation(const EditorState& s, const std::string& path) {
   if (!s.model || !s.timeline.player) throw Error(path + ": no clip or keyframes to export");
   Points rest;
-  GlbOptions glb = s.timeline.player->animation(path, rest);
-  if (s.dressing) glb.uv = s.dressing->uv;  // as animate: UVs, no eyes (they would not follow)
+  // As animate writes it: the UVs and the eyes, keyed with the body (animationGlb).
+  const GlbOptions glb =
+      s.timeline.player->animation(path, rest, s.dressing ? &*s.dressing : nullptr);
   writeGlb(path, rest, s.model->faces, glb);
 }
 

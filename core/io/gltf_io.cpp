@@ -284,10 +284,10 @@ struct MeshSpec {
 };
 
 /// One mesh of one primitive and its node: V, F (checked) split at the seams of `uv` when given,
-/// with normals of the unsplit mesh, the morph targets as displacements, the material, the skin
-/// attributes. Returns the node's index.
+/// with normals of the unsplit mesh, the morph targets as displacements, material `material` (an
+/// index of model.materials), the skin attributes. Returns the node's index.
 int addMesh(tinygltf::Model& model, const std::string& name, const Points& V, const Triangles& F,
-            const UvCorners& uv, const GlbMaterial& materialSpec, const MeshSpec& spec) {
+            const UvCorners& uv, int material, const MeshSpec& spec) {
   UvSplit split;
   if (uv.empty()) {
     split.source.resize(static_cast<std::size_t>(V.rows()));
@@ -309,7 +309,7 @@ int addMesh(tinygltf::Model& model, const std::string& name, const Points& V, co
     addSkinAttributes(model, primitive, influences);
   }
   primitive.indices = addIndexAccessor(model, split.F);
-  primitive.material = addMaterial(model, materialSpec);
+  primitive.material = material;
 
   tinygltf::Mesh mesh;
   mesh.name = name;
@@ -400,8 +400,19 @@ void checkSkin(const std::string& path, const GlbSkin& skin, Eigen::Index numVer
   }
 }
 
+/// Whether q is a unit quaternion (to 1e-6).
+bool isUnit(const Eigen::Quaterniond& q) {
+  return q.coeffs().allFinite() && std::abs(q.norm() - 1) <= 1e-6;
+}
+
+/// Whether s is a scale glTF can hold: finite, > 0, a normal float32.
+bool isScale(double s) {
+  return std::isfinite(s) && s >= std::numeric_limits<float>::min() &&
+         s <= std::numeric_limits<float>::max();
+}
+
 void checkAnimation(const std::string& path, const GlbAnimation& a, std::size_t numTargets,
-                    const GlbSkin* skin) {
+                    const GlbSkin* skin, const std::vector<GlbPart>& parts) {
   auto bad = [&](const std::string& problem) {
     throw Error(path + ": not written: the animation " + problem);
   };
@@ -431,21 +442,40 @@ void checkAnimation(const std::string& path, const GlbAnimation& a, std::size_t 
       if (!keys.empty() && keys.size() != nk)
         bad("has a joint with another number of keys than times");
       for (const auto& q : keys)
-        if (!q.coeffs().allFinite() || std::abs(q.norm() - 1) > 1e-6)
-          bad("has a rotation that is not a unit quaternion");
+        if (!isUnit(q)) bad("has a rotation that is not a unit quaternion");
     }
   }
   if (!a.bodyRotation.empty()) {
     if (skin != nullptr) bad("rotates the body node of a skinned mesh; rotate joint 0");
     if (a.bodyRotation.size() != nk) bad("has body rotations for another number of keys");
     for (const auto& q : a.bodyRotation)
-      if (!q.coeffs().allFinite() || std::abs(q.norm() - 1) > 1e-6)
-        bad("has a rotation that is not a unit quaternion");
+      if (!isUnit(q)) bad("has a rotation that is not a unit quaternion");
   }
   if (a.rootTranslation.rows() > 0) {
     if (static_cast<std::size_t>(a.rootTranslation.rows()) != nk)
       bad("has root translations for another number of keys");
     checkFloat32(path, a.rootTranslation, "animation root translation");
+  }
+  if (!a.partKeys.empty() && a.partKeys.size() != parts.size())
+    bad("has keys for " + std::to_string(a.partKeys.size()) + " parts, the file has " +
+        std::to_string(parts.size()));
+  for (std::size_t p = 0; p < a.partKeys.size(); ++p) {
+    const GlbNodeKeys& keys = a.partKeys[p];
+    const std::string what = "part '" + parts[p].name + "'";
+    const bool animated =
+        keys.translation.rows() > 0 || !keys.rotation.empty() || !keys.scale.empty();
+    if (animated && !parts[p].skinJoint.empty() && skin != nullptr)
+      bad("moves " + what + ", which is skinned");
+    if ((keys.translation.rows() > 0 && static_cast<std::size_t>(keys.translation.rows()) != nk) ||
+        (!keys.rotation.empty() && keys.rotation.size() != nk) ||
+        (!keys.scale.empty() && keys.scale.size() != nk))
+      bad("has keys of " + what + " for another number of keys than times");
+    if (keys.translation.rows() > 0)
+      checkFloat32(path, keys.translation, "animation translation of " + what + ", key");
+    for (const auto& q : keys.rotation)
+      if (!isUnit(q)) bad("has a rotation of " + what + " that is not a unit quaternion");
+    for (double x : keys.scale)
+      if (!isScale(x)) bad("has a scale of " + what + " that is not positive or beyond float32");
   }
 }
 
@@ -470,7 +500,7 @@ int addFloatAccessor(tinygltf::Model& model, const std::vector<float>& values, i
 }
 
 void addAnimation(tinygltf::Model& model, const GlbAnimation& a, int bodyNode,
-                  const std::vector<int>& jointNodes) {
+                  const std::vector<int>& jointNodes, const std::vector<int>& partNodes) {
   tinygltf::Animation animation;
   animation.name = a.name;
   const std::size_t nk = a.times_s.size();
@@ -519,6 +549,22 @@ void addAnimation(tinygltf::Model& model, const GlbAnimation& a, int bodyNode,
     for (Eigen::Index k = 0; k < a.rootTranslation.rows(); ++k)
       for (int c = 0; c < 3; ++c) p.push_back(static_cast<float>(a.rootTranslation(k, c)));
     channel(jointNodes.empty() ? bodyNode : jointNodes[0], "translation", p, TINYGLTF_TYPE_VEC3);
+  }
+  for (std::size_t part = 0; part < a.partKeys.size(); ++part) {
+    const GlbNodeKeys& keys = a.partKeys[part];
+    const int node = partNodes[part];
+    if (keys.translation.rows() > 0) {
+      std::vector<float> p;
+      for (Eigen::Index k = 0; k < keys.translation.rows(); ++k)
+        for (int c = 0; c < 3; ++c) p.push_back(static_cast<float>(keys.translation(k, c)));
+      channel(node, "translation", p, TINYGLTF_TYPE_VEC3);
+    }
+    if (!keys.rotation.empty()) rotations(node, keys.rotation);
+    if (!keys.scale.empty()) {
+      std::vector<float> p;
+      for (double x : keys.scale) p.insert(p.end(), 3, static_cast<float>(x));
+      channel(node, "scale", p, TINYGLTF_TYPE_VEC3);
+    }
   }
   model.animations.push_back(std::move(animation));
 }
@@ -679,6 +725,11 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
     checkUv(path, what, part.F, part.uv);
     if (!part.material.texturePng.empty() && part.uv.empty())
       throw Error(path + ": not written: " + what + " has a texture but no UVs");
+    if (!part.translation.allFinite() || !isUnit(part.rotation) || !isScale(part.scale))
+      throw Error(path + ": not written: " + what +
+                  " has a translation that is not finite, a rotation that is not a unit "
+                  "quaternion or a scale that is not positive");
+    checkFloat32(path, Points(part.translation.transpose()), what + " translation");
   }
   if (!options.material.texturePng.empty() && options.uv.empty())
     throw Error(path + ": not written: the mesh has a texture but no UVs");
@@ -697,10 +748,14 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
           throw Error(path + ": not written: part '" + part.name + "' binds a vertex to joint " +
                       std::to_string(j) + ", the skin has " +
                       std::to_string(skin->jointNames.size()));
+      if (part.childOfBody || part.translation != Eigen::Vector3d::Zero() || part.scale != 1 ||
+          part.rotation.coeffs() != Eigen::Quaterniond::Identity().coeffs())
+        throw Error(path + ": not written: part '" + part.name +
+                    "' is skinned, so it is a scene root without a transform");
     }
   }
   if (options.animation)
-    checkAnimation(path, *options.animation, options.morphTargets.size(), skin);
+    checkAnimation(path, *options.animation, options.morphTargets.size(), skin, options.parts);
   if (!options.bodyExtrasJson.empty()) {
     const nlohmann::json extras = nlohmann::json::parse(options.bodyExtrasJson, nullptr, false);
     if (!extras.is_object())
@@ -720,17 +775,38 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
   body.writeMap = true;
   body.influences = skin != nullptr ? &influences : nullptr;
   body.extrasJson = &options.bodyExtrasJson;
-  const int bodyNode = addMesh(model, "body", V, F, options.uv, options.material, body);
-  std::vector<int> skinned{bodyNode};
+  // Equal materials are written once (the eyes of an animation: two nodes, one texture).
+  std::vector<const GlbMaterial*> materials;  // model.materials[i] is *materials[i]
+  auto material = [&](const GlbMaterial& m) {
+    for (std::size_t i = 0; i < materials.size(); ++i)
+      if (*materials[i] == m) return static_cast<int>(i);
+    materials.push_back(&m);
+    return addMaterial(model, m);
+  };
+  const int bodyNode = addMesh(model, "body", V, F, options.uv, material(options.material), body);
+  scene.nodes.push_back(bodyNode);
+  std::vector<int> skinned{bodyNode}, partNodes;
   for (const GlbPart& part : options.parts) {
     std::vector<std::vector<std::pair<int, double>>> rigid;
     for (int j : part.skinJoint) rigid.push_back({{j, 1.0}});
     MeshSpec spec;
     spec.influences = skin != nullptr && !part.skinJoint.empty() ? &rigid : nullptr;
-    const int node = addMesh(model, part.name, part.V, part.F, part.uv, part.material, spec);
+    const int node =
+        addMesh(model, part.name, part.V, part.F, part.uv, material(part.material), spec);
     if (spec.influences != nullptr) skinned.push_back(node);
+    tinygltf::Node& n = model.nodes[static_cast<std::size_t>(node)];
+    if (part.translation != Eigen::Vector3d::Zero())
+      n.translation = {part.translation.x(), part.translation.y(), part.translation.z()};
+    const Eigen::Quaterniond q = part.rotation.normalized();
+    if (q.coeffs() != Eigen::Quaterniond::Identity().coeffs())
+      n.rotation = {q.x(), q.y(), q.z(), q.w()};
+    if (part.scale != 1) n.scale = {part.scale, part.scale, part.scale};
+    if (part.childOfBody)
+      model.nodes[static_cast<std::size_t>(bodyNode)].children.push_back(node);
+    else
+      scene.nodes.push_back(node);
+    partNodes.push_back(node);
   }
-  for (std::size_t n = 0; n < model.nodes.size(); ++n) scene.nodes.push_back(static_cast<int>(n));
   std::vector<int> jointNodes;
   if (skin != nullptr) {
     // Joint nodes: translated by the rest offset from the parent, not rotated, so that node
@@ -781,7 +857,7 @@ void writeGlb(const std::string& path, const Points& V, const Triangles& F,
     model.skins.push_back(std::move(s));
     for (int node : skinned) model.nodes[static_cast<std::size_t>(node)].skin = 0;
   }
-  if (options.animation) addAnimation(model, *options.animation, bodyNode, jointNodes);
+  if (options.animation) addAnimation(model, *options.animation, bodyNode, jointNodes, partNodes);
   model.scenes.push_back(std::move(scene));
   model.defaultScene = 0;
 

@@ -30,6 +30,8 @@ struct GlbMaterial {
   std::string texturePng;
   double roughness = 0.55;  ///< [0, 1]
   double metallic = 0.0;    ///< [0, 1]
+  /// Equal materials of a file are written once (the eyes' two nodes share their texture).
+  bool operator==(const GlbMaterial&) const = default;
 };
 
 /// A further mesh of the file (e.g. the eyeballs), with its own node and material.
@@ -42,6 +44,23 @@ struct GlbPart {
   /// With GlbOptions::skin: empty (the part is not skinned), or #P joint indices, vertex i bound
   /// rigidly (weight 1) to joint skinJoint[i] (the eyes to eye_l / eye_r).
   std::vector<int> skinJoint;
+  /// The node's transform (TRS, a uniform scale): V is in the node's frame, x_parent =
+  /// translation + scale * rotation * x. Identity for a part whose V is where it shows. A skinned
+  /// part keeps the identity (glTF ignores a skinned node's transform).
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();  ///< unit
+  double scale = 1;                                              ///< > 0
+  /// A child of the body node, so that the body node's transform and its animation channels move
+  /// the part too (the eyes of an animation with root motion); otherwise a scene root. Not for a
+  /// skinned part.
+  bool childOfBody = false;
+};
+
+/// The keys of a part's node: each channel #K (the animation's key times) or empty for none.
+struct GlbNodeKeys {
+  Points translation;                        ///< #K by 3 (m), or 0 rows
+  std::vector<Eigen::Quaterniond> rotation;  ///< #K unit quaternions, or empty
+  std::vector<double> scale;                 ///< #K uniform scales > 0, or empty
 };
 
 /// A skeleton the body is bound to (a glTF skin, linear blend skinning). Each joint is a node
@@ -73,6 +92,9 @@ struct GlbAnimation {
   Points rootTranslation;
   /// Without a skin: #K rotations of the body node, or empty.
   std::vector<Eigen::Quaterniond> bodyRotation;
+  /// Empty, or one per GlbOptions::parts (in their order): the keys of that part's node, on the
+  /// same times (a part that is not animated: all channels empty). Not for a skinned part.
+  std::vector<GlbNodeKeys> partKeys;
 };
 
 /// What writeGlb stores besides positions, normals and triangles.
@@ -121,7 +143,9 @@ struct GlbOptions {
 ///   material  options.material (pbrMetallicRoughness)
 ///   targets   one per morph target, a POSITION float32 VEC3 displacement with min / max;
 ///             mesh.weights all 0 and mesh.extras.targetNames the names
-/// then one node and mesh per part, in one buffer (the GLB's BIN chunk), one bufferView per
+/// then one node and mesh per part (with its translation / rotation / scale where they are not the
+/// identity; a child of the body node with childOfBody, else a scene root; equal materials
+/// written once), in one buffer (the GLB's BIN chunk), one bufferView per
 /// accessor, tightly packed (no byteStride), with target ARRAY_BUFFER or ELEMENT_ARRAY_BUFFER (none
 /// for sparse, animation and inverse-bind data). asset.version is "2.0", asset.generator "PanoMan
 /// Studio". With options.skin the body's primitive also has JOINTS_0 / WEIGHTS_0 (UNSIGNED_SHORT
@@ -131,8 +155,9 @@ struct GlbOptions {
 /// MAT4 and its skeleton the root joint. The skinned body node is a scene root without transform.
 /// With options.animation, one animation whose samplers share one input accessor (float32, with
 /// min / max), LINEAR, with a "weights" channel of the body node and a rotation channel per
-/// animated joint, a translation channel of joint 0 (or of the body node without a skin) and a
-/// rotation channel of the body node.
+/// animated joint, a translation channel of joint 0 (or of the body node without a skin), a
+/// rotation channel of the body node and translation / rotation / scale channels (scale VEC3, the
+/// uniform scale thrice) of the parts' nodes that partKeys animates.
 /// Throws panoman::Error naming the file if the mesh, a morph target, the skin or the animation
 /// breaks the conditions above (checked before anything is written) or the file cannot be written.
 void writeGlb(const std::string& path, const Points& V, const Triangles& F,

@@ -36,6 +36,15 @@ std::array<Eigen::Vector3d, 2> eyeJoints(const BodyDressing& d, const Points& bo
   return {J.row(0).transpose(), J.row(1).transpose()};
 }
 
+GlbMaterial eyeMaterial(const BodyDressing& d) {
+  GlbMaterial m;
+  m.name = "eyes";
+  m.baseColour = {1.0, 1.0, 1.0, 1.0};
+  m.roughness = 0.2;
+  m.texturePng = d.eyeTexturePng;
+  return m;
+}
+
 }  // namespace
 
 EyeRig makeEyeRig(const MhFittedMesh& eyes, const Points& restBody, const Eigen::Vector3d& eyeL,
@@ -71,29 +80,38 @@ EyeRig makeEyeRig(const MhFittedMesh& eyes, const Points& restBody, const Eigen:
   return rig;
 }
 
-Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
-                 const Eigen::Vector3d& eyeR) {
+EyePlacement eyePlacement(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
+                          const Eigen::Vector3d& eyeR) {
+  EyePlacement at;
   Points head(rig.headRest.rows(), 3);
   for (std::size_t k = 0; k < rig.headVertices.size(); ++k)
     head.row(static_cast<Eigen::Index>(k)) = body.row(rig.headVertices[k]);
-  const Eigen::Matrix3d R =
-      rig.headRest.rows() >= 3 ? bestRotation(rig.headRest, head) : Eigen::Matrix3d::Identity();
+  if (rig.headRest.rows() >= 3) at.rotation = bestRotation(rig.headRest, head);
   // The eyes scale with the flesh around them (the rms distance of those vertices from their
   // centroid), so a child's or a larger head keeps its eyeballs in their sockets.
-  double scale = 1.0;
   if (rig.headRest.rows() >= 3) {
     const double r0 = (rig.headRest.rowwise() - rig.headRest.colwise().mean()).squaredNorm();
     const double r1 = (head.rowwise() - head.colwise().mean()).squaredNorm();
-    if (r0 > 0 && r1 > 0) scale = std::sqrt(r1 / r0);
+    if (r0 > 0 && r1 > 0) at.scale = std::sqrt(r1 / r0);
   }
-  const std::array<Eigen::Vector3d, 2> joint{eyeL, eyeR};
+  at.centre = {eyeL, eyeR};
+  return at;
+}
+
+Points placeEyes(const EyeRig& rig, const EyePlacement& at) {
   Points out(rig.rest.V.rows(), 3);
   for (Eigen::Index i = 0; i < out.rows(); ++i) {
     const auto s = static_cast<std::size_t>(rig.side[static_cast<std::size_t>(i)]);
     out.row(i) =
-        (scale * R * (rig.rest.V.row(i).transpose() - rig.restJoint[s]) + joint[s]).transpose();
+        (at.scale * at.rotation * (rig.rest.V.row(i).transpose() - rig.restJoint[s]) + at.centre[s])
+            .transpose();
   }
   return out;
+}
+
+Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
+                 const Eigen::Vector3d& eyeR) {
+  return placeEyes(rig, eyePlacement(rig, body, eyeL, eyeR));
 }
 
 std::optional<BodyDressing> loadBodyDressing(const std::string& assetsDir, const Triangles& F,
@@ -126,8 +144,12 @@ std::optional<BodyDressing> loadBodyDressing(const std::string& assetsDir, const
 }
 
 Points eyesOf(const BodyDressing& d, const Points& body) {
+  return placeEyes(d.eyes, eyePlacementOf(d, body));
+}
+
+EyePlacement eyePlacementOf(const BodyDressing& d, const Points& body) {
   const auto joints = eyeJoints(d, body);
-  return placeEyes(d.eyes, body, joints[0], joints[1]);
+  return eyePlacement(d.eyes, body, joints[0], joints[1]);
 }
 
 GlbPart eyePart(const BodyDressing& d, const Points& body) {
@@ -136,11 +158,53 @@ GlbPart eyePart(const BodyDressing& d, const Points& body) {
   part.V = eyesOf(d, body);
   part.F = d.eyes.rest.F;
   part.uv = d.eyes.rest.uv;
-  part.material.name = "eyes";
-  part.material.baseColour = {1.0, 1.0, 1.0, 1.0};
-  part.material.roughness = 0.2;
-  part.material.texturePng = d.eyeTexturePng;
+  part.material = eyeMaterial(d);
   return part;
+}
+
+std::array<GlbPart, 2> eyeNodes(const BodyDressing& d, const EyePlacement& at) {
+  const EyeRig& rig = d.eyes;
+  const Eigen::Quaterniond rotation = Eigen::Quaterniond(at.rotation).normalized();
+  std::array<GlbPart, 2> out;
+  for (int s = 0; s < 2; ++s) {
+    GlbPart& part = out[static_cast<std::size_t>(s)];
+    part.name = s == 0 ? "eye_l" : "eye_r";
+    part.material = eyeMaterial(d);
+    // This eyeball's vertices, renumbered, about its rest joint.
+    std::vector<int> index(rig.side.size(), -1);
+    std::vector<int> kept;
+    for (std::size_t i = 0; i < rig.side.size(); ++i)
+      if (rig.side[i] == s) {
+        index[i] = static_cast<int>(kept.size());
+        kept.push_back(static_cast<int>(i));
+      }
+    part.V.resize(static_cast<Eigen::Index>(kept.size()), 3);
+    for (std::size_t k = 0; k < kept.size(); ++k)
+      part.V.row(static_cast<Eigen::Index>(k)) =
+          rig.rest.V.row(kept[k]) - rig.restJoint[static_cast<std::size_t>(s)].transpose();
+    std::vector<Eigen::Index> tris;
+    for (Eigen::Index f = 0; f < rig.rest.F.rows(); ++f) {
+      int on = 0;
+      for (int c = 0; c < 3; ++c) on += rig.side[static_cast<std::size_t>(rig.rest.F(f, c))] == s;
+      if (on != 0 && on != 3)
+        throw Error("the eye mesh's triangle " + std::to_string(f) + " joins the two eyeballs");
+      if (on == 3) tris.push_back(f);
+    }
+    part.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
+    if (!rig.rest.uv.empty()) part.uv.corner.resize(part.F.rows(), 3);
+    for (std::size_t t = 0; t < tris.size(); ++t)
+      for (int c = 0; c < 3; ++c) {
+        const auto row = static_cast<Eigen::Index>(t);
+        part.F(row, c) = index[static_cast<std::size_t>(rig.rest.F(tris[t], c))];
+        if (!rig.rest.uv.empty()) part.uv.corner(row, c) = rig.rest.uv.corner(tris[t], c);
+      }
+    if (!rig.rest.uv.empty()) part.uv.uv = rig.rest.uv.uv;
+    part.translation = at.centre[static_cast<std::size_t>(s)];
+    part.rotation = rotation;
+    part.scale = at.scale;
+    part.childOfBody = true;
+  }
+  return out;
 }
 
 void writeBody(const std::string& path, const TriMesh& body, const BodyDressing* dressing,

@@ -7,7 +7,9 @@
 // eyeball is fitted once, at rest: the .mhclo fit on base.obj, moved so that its centre is the
 // rest eye joint. A posed (or fitted, or reshaped) body then carries it rigidly: rotated by the
 // head's rotation, the best rigid fit (Kabsch) of the body vertices within kEyeHeadRadius_m of
-// the eyes from rest to pose, and translated with its eye joint.
+// the eyes from rest to pose, and translated with its eye joint (and scaled with the flesh
+// around them). A static export writes the placed vertices (eyePart); an animation writes each
+// eyeball once in its own node's frame (eyeNodes) and keys that similarity per frame (issue 20).
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -43,10 +45,26 @@ struct EyeRig {
 EyeRig makeEyeRig(const MhFittedMesh& eyes, const Points& restBody, const Eigen::Vector3d& eyeL,
                   const Eigen::Vector3d& eyeR);
 
-/// The eyes of a body with the rest body's vertex order: #E by 3 positions, each eyeball moved
-/// by a similarity: the head's rotation, its joint's translation, and the scale of the flesh
-/// around the eyes (1 for a pose of the rest body; a smaller head, smaller eyes).
+/// Where a body puts its eyes: vertex x of eyeball s (rig.side) goes to
+/// scale * rotation * (x - rig.restJoint[s]) + centre[s], one similarity per eye sharing its
+/// rotation and scale.
+struct EyePlacement {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< the head's, rest to pose
+  double scale = 1;  ///< of the flesh around the eyes (1 for a pose of the rest body)
+  std::array<Eigen::Vector3d, 2> centre{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+};
+
+/// The placement of the eyes of a body with the rest body's vertex order: the head's rotation
+/// (the best rigid fit of rig.headVertices, rest to `body`), the scale of that flesh (the ratio of
+/// its rms distances from its centroid: a smaller head, smaller eyes) and the eye joints.
 ///   body  #V by 3;  eyeL, eyeR  its eye joints (m)
+EyePlacement eyePlacement(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
+                          const Eigen::Vector3d& eyeR);
+
+/// The eyes at `at`: #E by 3 positions, rig.rest moved as EyePlacement says.
+Points placeEyes(const EyeRig& rig, const EyePlacement& at);
+
+/// placeEyes(rig, eyePlacement(rig, body, eyeL, eyeR)).
 Points placeEyes(const EyeRig& rig, const Points& body, const Eigen::Vector3d& eyeL,
                  const Eigen::Vector3d& eyeR);
 
@@ -73,6 +91,18 @@ std::optional<BodyDressing> loadBodyDressing(const std::string& assetsDir, const
 /// The eyes of `body` (#V by 3, the dressing's vertex order): #E by 3, triangles
 /// dressing.eyes.rest.F.
 Points eyesOf(const BodyDressing& dressing, const Points& body);
+
+/// The placement of the eyes of `body` (#V by 3, the dressing's vertex order), at the eye joints
+/// of dressing.eyeRegressor.
+EyePlacement eyePlacementOf(const BodyDressing& dressing, const Points& body);
+
+/// The eyes as two parts "eye_l" and "eye_r" (eyePart's material and UVs), each eyeball in the
+/// frame of its own node: its vertices are rig.rest's minus its rest eye joint, its node's
+/// transform is `at`'s similarity for that eye (translation centre[s], rotation, scale), and it is
+/// a child of the body node. A client that applies the node transforms sees placeEyes(at); an
+/// animation moves the eyes by keying the two nodes (core/solve/animation.h).
+/// Throws Error if a triangle of the eye mesh joins the two eyeballs.
+std::array<GlbPart, 2> eyeNodes(const BodyDressing& dressing, const EyePlacement& at);
 
 /// The eyes of `body` as a glTF part named "eyes".
 GlbPart eyePart(const BodyDressing& dressing, const Points& body);

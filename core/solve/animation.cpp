@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -90,7 +91,8 @@ Clip retargetClip(const BvhMotion& motion, const Joints& joints, const std::stri
 }
 
 GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, const Clip& clip,
-                        const Eigen::Vector3d& pivot, double tolerance_m, AnimationStats* stats) {
+                        const Eigen::Vector3d& pivot, double tolerance_m,
+                        const BodyDressing* dressing, AnimationStats* stats) {
   const std::size_t nk = frames.size();
   if (nk == 0 || nk != clip.poses.size())
     throw Error("animation: " + std::to_string(nk) + " meshes for " +
@@ -99,6 +101,7 @@ GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, c
   // Target k: the change from what the file holds for frame k - 1 to frame k, without the
   // vertices that move by at most the tolerance (they carry over to the next change).
   Points held = rest;
+  std::vector<EyePlacement> eyes;  // per frame, of the body as the file holds it
   double moved = 0, worst = 0;
   char name[32];
   for (std::size_t k = 0; k < nk; ++k) {
@@ -113,6 +116,7 @@ GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, c
         ++kept;
     }
     held += change;
+    if (dressing != nullptr) eyes.push_back(eyePlacementOf(*dressing, held));
     worst = std::max(worst, (frames[k] - held).rowwise().norm().maxCoeff());
     moved += static_cast<double>(kept) / static_cast<double>(rest.rows());
     std::snprintf(name, sizeof name, "frame.%04zu", k);
@@ -142,6 +146,22 @@ GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, c
       a.rootTranslation.row(static_cast<Eigen::Index>(k)) =
           (pivot + clip.rootTravel.row(static_cast<Eigen::Index>(k)).transpose() - R * pivot)
               .transpose();
+    }
+  }
+  if (dressing != nullptr) {
+    // The eyes: two nodes under the body, placed at rest, keyed per frame (see the top).
+    o.uv = dressing->uv;
+    std::array<GlbPart, 2> nodes = eyeNodes(*dressing, eyePlacementOf(*dressing, rest));
+    for (std::size_t s = 0; s < nodes.size(); ++s) {
+      o.parts.push_back(std::move(nodes[s]));
+      GlbNodeKeys keys;
+      keys.translation.resize(static_cast<Eigen::Index>(nk), 3);
+      for (std::size_t k = 0; k < nk; ++k) {
+        keys.translation.row(static_cast<Eigen::Index>(k)) = eyes[k].centre[s].transpose();
+        keys.rotation.emplace_back(Eigen::Quaterniond(eyes[k].rotation).normalized());
+        keys.scale.push_back(eyes[k].scale);
+      }
+      a.partKeys.push_back(std::move(keys));
     }
   }
   o.animation = std::move(a);

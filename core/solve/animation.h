@@ -11,6 +11,16 @@
 // sparse accessor holds only those that move); what is left out is carried into the next
 // frame's change, so no vertex is ever further than `tolerance` from its frame. The root's
 // motion (what the retargeted pose drops) is the body node's rotation and translation channels.
+//
+// The eyes (a body on the template, with its BodyDressing) are two nodes "eye_l" and "eye_r",
+// children of the body node, so the root channels carry them too; each is keyed at the body's
+// key times with the similarity placeEyes gives that frame's body as the file holds it
+// (core/rig/eyes.h: the head's rotation, the eye joint as translation, the flesh's scale). Per
+// eye that is 10 floats a key (40 bytes), where morph targets on the eye mesh would cost its
+// ~530 vertices x 12 bytes per frame and still move the eyeballs only linearly between keys
+// (an eye turning with the head would shrink through the middle); TRS keys interpolate as the
+// rigid motion they are. Both writers of an animation (`panoman animate` and the editor's
+// export_animation, clip and keyframes) go through animationGlb, eyes included.
 
 #include <Eigen/Core>
 #include <functional>
@@ -21,6 +31,7 @@
 #include "core/geometry/topology.h"
 #include "core/io/bvh.h"
 #include "core/io/gltf_io.h"
+#include "core/rig/eyes.h"
 #include "core/rig/skinning.h"
 
 namespace panoman {
@@ -66,9 +77,12 @@ struct AnimationStats {
 /// clip.rootRotation / rootTravel about `pivot`, the root joint at rest) as targets and keys as
 /// described at the top. mesh.extras also holds {"fps", "sourceFrames"}.
 ///   tolerance_m  > 0: the sparse storage's threshold; 0: every vertex of every frame stored
+///   dressing     the template's UVs and eyes (loadBodyDressing, `rest`'s vertex order), or null
+///                for a plain body: with it, the body's UVs and the two eye nodes with their
+///                keys (eyeNodes, placed at `rest` before the animation plays)
 GlbOptions animationGlb(const Points& rest, const std::vector<Points>& frames, const Clip& clip,
                         const Eigen::Vector3d& pivot, double tolerance_m,
-                        AnimationStats* stats = nullptr);
+                        const BodyDressing* dressing, AnimationStats* stats = nullptr);
 
 /// Edges whose two triangles face apart (normals with a negative dot product) in `pose` but not
 /// at `rest`: a fold.

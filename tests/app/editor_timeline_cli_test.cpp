@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -14,6 +13,7 @@
 #include "core/model/model.h"
 #include "tests/support/display.h"
 #include "tests/support/files.h"
+#include "tests/support/glb_file.h"
 #include "tests/support/gltf_validator.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"
@@ -39,13 +39,29 @@ testproc::Result runEditor(const std::string& model, const nlohmann::json& scrip
              dir);
 }
 
-/// The JSON chunk of a .glb.
-nlohmann::json glbJson(const fs::path& file) {
-  const std::string bytes = testfiles::readFile(file);
-  std::uint32_t length = 0;
-  if (bytes.size() < 20) return {};
-  std::memcpy(&length, bytes.data() + 12, 4);
-  return nlohmann::json::parse(bytes.substr(20, length));
+using testglb::glbJson;
+
+/// The animation's eyes: nodes eye_l and eye_r under the body, each keyed by translation,
+/// rotation and scale on the body's key times (the export goes through animationGlb).
+void expectKeyedEyes(const nlohmann::json& g) {
+  ASSERT_EQ(g["animations"].size(), 1u);
+  const auto& anim = g["animations"][0];
+  for (const char* eye : {"eye_l", "eye_r"}) {
+    SCOPED_TRACE(eye);
+    int node = -1;
+    for (std::size_t i = 0; i < g["nodes"].size(); ++i)
+      if (g["nodes"][i].value("name", "") == eye) node = static_cast<int>(i);
+    ASSERT_GE(node, 0);
+    const auto& children = g["nodes"][0]["children"];
+    EXPECT_NE(std::find(children.begin(), children.end(), node), children.end());
+    int channels = 0;
+    for (const auto& c : anim["channels"]) {
+      if (c["target"]["node"] != node) continue;
+      ++channels;
+      EXPECT_EQ(anim["samplers"][c["sampler"].get<int>()]["input"], anim["samplers"][0]["input"]);
+    }
+    EXPECT_EQ(channels, 3);
+  }
 }
 
 const char* kClip = "/usr/share/assimp/models/BVH/01_01.bvh";
@@ -91,9 +107,11 @@ TEST(EditorTimelineCli, ClipFramesScrubPlayKeyframeAndExport) {
   ASSERT_EQ(clip["animations"].size(), 1u);
   const auto& input = clip["accessors"][clip["animations"][0]["samplers"][0]["input"].get<int>()];
   EXPECT_EQ(input["count"], 6);
+  expectKeyedEyes(clip);
   // The keyframes: 0 s to 0.1 s at the default 30 fps, both ends.
   const nlohmann::json keys = glbJson(keysGlb);
   EXPECT_EQ(keys["meshes"][0]["primitives"][0]["targets"].size(), 4u);
+  expectKeyedEyes(keys);
   // The avatar: a skin on the model's skeleton.
   const nlohmann::json rig = glbJson(rigGlb);
   const PanoManModel m = loadModel(model);

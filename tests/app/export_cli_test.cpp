@@ -4,9 +4,9 @@
 // armature, UVs and shape keys and poses the arm; bad input is rejected with one line.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -15,6 +15,7 @@
 #include "core/io/gltf_io.h"
 #include "core/model/model.h"
 #include "tests/support/files.h"
+#include "tests/support/glb_file.h"
 #include "tests/support/process.h"
 #include "tests/support/quick_model.h"
 
@@ -37,14 +38,7 @@ void expectBadInput(const testproc::Result& r, const std::vector<std::string>& p
   for (const auto& p : parts) EXPECT_NE(r.err.find(p), std::string::npos) << p << " in " << r.err;
 }
 
-/// The JSON chunk of a .glb.
-nlohmann::json glbJson(const fs::path& file) {
-  const std::string bytes = testfiles::readFile(file);
-  std::uint32_t length = 0;
-  if (bytes.size() < 20) return {};
-  std::memcpy(&length, bytes.data() + 12, 4);
-  return nlohmann::json::parse(bytes.substr(20, length));
-}
+using testglb::glbJson;
 
 /// The validator's report of one file (errors, warnings and the messages).
 nlohmann::json validate(const fs::path& file, const fs::path& dir) {
@@ -189,6 +183,62 @@ TEST(ExportCli, AnimationOfAFewFramesIsValidReportsItsFiguresAndPlaysInBlender) 
   const auto& input = j["accessors"][j["animations"][0]["samplers"][0]["input"].get<int>()];
   EXPECT_EQ(input["count"], 10);
   EXPECT_NEAR(input["max"][0].get<double>(), 9.0 / 30, 1e-6);
+
+  // The eyes: two textured nodes under the body (so that its root channels move them too),
+  // keyed on the body's key times; at every key each eye's centre, from the file's data (its
+  // node's keyed transform of the centre of its POSITION bounds), sits at that eye's joint,
+  // regressed by the model from the body the file holds at that key (its weighted targets).
+  {
+    const testglb::GlbFile f = testglb::readGlbFile(out);
+    const int bodyNode = testglb::nodeNamed(f, "body");
+    ASSERT_GE(bodyNode, 0);
+    const auto& anim = f.gltf["animations"][0];
+    for (const auto& sampler : anim["samplers"])
+      EXPECT_EQ(sampler["input"], anim["samplers"][0]["input"]) << "one set of key times";
+    const PanoManModel m = loadModel(model);
+    const auto& prim =
+        f.gltf["meshes"][f.gltf["nodes"][bodyNode]["mesh"].get<int>()]["primitives"][0];
+    const Eigen::MatrixXd P =
+        testglb::floatAccessor(f, prim["attributes"]["POSITION"].get<std::size_t>());
+    std::vector<Eigen::MatrixXd> D;
+    for (const auto& t : prim["targets"])
+      D.push_back(testglb::floatAccessor(f, t["POSITION"].get<std::size_t>()));
+    for (const char* eye : {"eye_l", "eye_r"}) {
+      SCOPED_TRACE(eye);
+      const int node = testglb::nodeNamed(f, eye);
+      ASSERT_GE(node, 0);
+      EXPECT_NE(std::find(f.gltf["nodes"][bodyNode]["children"].begin(),
+                          f.gltf["nodes"][bodyNode]["children"].end(), node),
+                f.gltf["nodes"][bodyNode]["children"].end())
+          << "a child of the body node";
+      int channels = 0;
+      for (const auto& c : anim["channels"]) channels += c["target"]["node"] == node ? 1 : 0;
+      EXPECT_EQ(channels, 3) << "translation, rotation, scale";
+      const auto& eyePrim =
+          f.gltf["meshes"][f.gltf["nodes"][node]["mesh"].get<int>()]["primitives"][0];
+      EXPECT_TRUE(eyePrim["attributes"].contains("TEXCOORD_0"));
+      const auto& pos = f.gltf["accessors"][eyePrim["attributes"]["POSITION"].get<int>()];
+      const Eigen::Vector3d local =
+          0.5 * (Eigen::Vector3d(pos["min"][0].get<double>(), pos["min"][1].get<double>(),
+                                 pos["min"][2].get<double>()) +
+                 Eigen::Vector3d(pos["max"][0].get<double>(), pos["max"][1].get<double>(),
+                                 pos["max"][2].get<double>()));
+      const auto jEye = static_cast<Eigen::Index>(
+          std::find(m.jointNames.begin(), m.jointNames.end(), eye) - m.jointNames.begin());
+      ASSERT_LT(jEye, m.numJoints());
+      for (Eigen::Index k = 0; k < 10; ++k) {
+        const Eigen::MatrixXd w = testglb::channelKey(f, bodyNode, "weights", k);
+        ASSERT_EQ(w.cols(), static_cast<Eigen::Index>(D.size()));
+        Eigen::MatrixXd held = P;
+        for (std::size_t t = 0; t < D.size(); ++t)
+          held += w(0, static_cast<Eigen::Index>(t)) * D[t];
+        const Points V = held.topRows(m.numVertices());  // vertex i < #V is template vertex i
+        const Eigen::Vector3d joint = (m.jointRegressor * V).row(jEye).transpose();
+        const Eigen::Vector3d centre = testglb::nodeTransformAt(f, node, k) * local;
+        EXPECT_LT((centre - joint).norm(), 1e-5) << "key " << k;
+      }
+    }
+  }
 
   const auto figures = nlohmann::json::parse(testfiles::readFile(report));
   EXPECT_EQ(figures.at("frames"), 10);

@@ -690,3 +690,87 @@ TEST(GlbIo, TheBodyHasAMaterialAndPartsAreTheirOwnMeshes) {
   expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, untextured); }, {"bad.glb", "no UVs"});
   EXPECT_FALSE(fs::exists(bad));
 }
+
+TEST(GlbIo, PartTransformsAndKeysAreChecked) {
+  const TriMesh mesh = panoman::testmesh::icosphere(1);
+  TriMesh small = panoman::testmesh::icosphere(0);
+  small.V *= 0.1;
+  GlbOptions good;
+  panoman::GlbPart part;
+  part.name = "ball";
+  part.V = small.V;
+  part.F = small.F;
+  part.translation = Eigen::Vector3d(0, 1, 0);
+  part.childOfBody = true;
+  good.parts.push_back(part);
+  panoman::GlbAnimation a;
+  a.times_s = {0, 1};
+  panoman::GlbNodeKeys keys;
+  keys.translation = Points::Zero(2, 3);
+  keys.rotation.assign(2, Eigen::Quaterniond::Identity());
+  keys.scale = {1, 2};
+  a.partKeys = {keys};
+  good.animation = a;
+  const fs::path dir = scratch("part_keys");
+  writeGlb((dir / "good.glb").string(), mesh.V, mesh.F, good);
+  const json g = splitGlb(readFile(dir / "good.glb")).gltf;
+  EXPECT_EQ(g["nodes"][1]["translation"], json::array({0.0, 1.0, 0.0}));
+  EXPECT_FALSE(g["nodes"][1].contains("rotation")) << "the identity is glTF's default";
+  EXPECT_EQ(g["nodes"][0]["children"], json::array({1}));
+
+  struct Case {
+    std::string name;
+    std::function<void(GlbOptions&)> spoil;
+    std::vector<std::string> parts;
+  };
+  const std::vector<Case> cases = {
+      {"scale", [](GlbOptions& o) { o.parts[0].scale = 0; }, {"'ball'", "scale"}},
+      {"rotation",
+       [](GlbOptions& o) { o.parts[0].rotation = Eigen::Quaterniond(2, 0, 0, 0); },
+       {"'ball'", "unit quaternion"}},
+      {"translation",
+       [](GlbOptions& o) { o.parts[0].translation.x() = std::numeric_limits<double>::quiet_NaN(); },
+       {"'ball'", "translation"}},
+      {"key_parts",
+       [](GlbOptions& o) { o.animation->partKeys.push_back({}); },
+       {"keys for 2 parts", "has 1"}},
+      {"key_count",
+       [](GlbOptions& o) { o.animation->partKeys[0].scale.push_back(1); },
+       {"'ball'", "number of keys"}},
+      {"key_scale",
+       [](GlbOptions& o) { o.animation->partKeys[0].scale[1] = -1; },
+       {"'ball'", "scale"}},
+      {"key_rotation",
+       [](GlbOptions& o) { o.animation->partKeys[0].rotation[0] = Eigen::Quaterniond(0, 0, 0, 0); },
+       {"'ball'", "unit quaternion"}},
+      {"skinned_child",
+       [](GlbOptions& o) {
+         panoman::GlbSkin skin;
+         skin.jointNames = {"root"};
+         skin.parents = {-1};
+         skin.restJoints = Points::Zero(1, 3);
+         o.skin = skin;
+         o.animation.reset();
+         o.parts[0].skinJoint.assign(static_cast<std::size_t>(o.parts[0].V.rows()), 0);
+       },
+       {"'ball'", "skinned"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    GlbOptions options = good;
+    c.spoil(options);
+    if (options.skin) {
+      std::vector<Eigen::Triplet<double>> ones;
+      for (Eigen::Index v = 0; v < mesh.V.rows(); ++v)
+        ones.emplace_back(static_cast<int>(v), 0, 1.0);
+      options.skin->weights.resize(mesh.V.rows(), 1);
+      options.skin->weights.setFromTriplets(ones.begin(), ones.end());
+    }
+    const fs::path bad = dir / (c.name + ".glb");
+    std::vector<std::string> parts = c.parts;
+    parts.push_back(bad.string());
+    parts.push_back("not written");
+    expectError([&] { writeGlb(bad.string(), mesh.V, mesh.F, options); }, parts);
+    EXPECT_FALSE(fs::exists(bad));
+  }
+}

@@ -17,6 +17,7 @@
 #include "core/rig/eyes.h"
 #include "core/rig/skeleton.h"
 #include "tests/support/files.h"
+#include "tests/support/glb_file.h"
 #include "tests/support/process.h"
 #include "tests/support/test_meshes.h"
 
@@ -247,6 +248,66 @@ TEST(GltfValidator, SparseMorphTargetsAndABodyAnimationAreValid) {
   ASSERT_TRUE(fewAccessor.contains("sparse")) << fewAccessor;
   EXPECT_EQ(fewAccessor["sparse"]["count"], 10);
   EXPECT_FALSE(gltf["accessors"][targets[2]["POSITION"].get<std::size_t>()].contains("sparse"));
+}
+
+TEST(GltfValidator, PartsKeyedUnderAnAnimatedBodyAreValid) {
+  // The layout of an animation with eyes: a body with a morph target, rotated and moved by its
+  // node's channels, and two textured parts under it, each in its own frame and keyed with
+  // translation, rotation and scale at the body's times; the parts' equal materials are written
+  // once.
+  const fs::path dir = scratch();
+  const TriMesh mesh = panoman::testmesh::icosphere(2);
+  TriMesh ball = panoman::testmesh::icosphere(1);
+  ball.V *= 0.1;
+  GlbOptions options;
+  options.morphTargets.emplace_back("grow", Points(mesh.V * 1.1));
+  panoman::GlbAnimation a;
+  a.times_s = {0, 0.5, 1};
+  a.morphWeights.resize(3, 1);
+  a.morphWeights << 0, 0.5, 1;
+  a.bodyRotation = {Eigen::Quaterniond::Identity(),
+                    Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY())),
+                    Eigen::Quaterniond(Eigen::AngleAxisd(2.0, Eigen::Vector3d::UnitY()))};
+  a.rootTranslation = Points::Zero(3, 3);
+  a.rootTranslation.col(2) << 0, 0.2, 0.4;
+  panoman::GlbMaterial shared;
+  shared.name = "ball";
+  shared.texturePng = panoman::testfiles::readFile(std::string(PANOMAN_ASSETS_DIR) +
+                                                   "/makehuman/eyes/materials/brown_eye.png");
+  for (int side = 0; side < 2; ++side) {
+    panoman::GlbPart part;
+    part.name = side == 0 ? "left" : "right";
+    part.V = ball.V;
+    part.F = ball.F;
+    part.uv.uv = panoman::Uvs::Constant(1, 2, 0.5);
+    part.uv.corner = panoman::Triangles::Zero(ball.F.rows(), 3);
+    part.material = shared;
+    part.translation = Eigen::Vector3d(side == 0 ? 0.3 : -0.3, 0.5, 0.8);
+    part.childOfBody = true;
+    options.parts.push_back(part);
+    panoman::GlbNodeKeys keys;
+    keys.translation = Points::Zero(3, 3);
+    keys.translation.col(0).setConstant(part.translation.x());
+    keys.translation.col(1) << 0.5, 0.6, 0.7;
+    for (double t : a.times_s) {
+      keys.rotation.emplace_back(Eigen::AngleAxisd(t, Eigen::Vector3d::UnitX()));
+      keys.scale.push_back(1 + 0.1 * t);
+    }
+    a.partKeys.push_back(keys);
+  }
+  options.animation = a;
+  const fs::path path = dir / "parts.glb";
+  writeGlb(path.string(), mesh.V, mesh.F, options);
+  expectValid({path}, dir);
+  const json gltf = panoman::testglb::glbJson(path);
+  EXPECT_EQ(gltf["scenes"][0]["nodes"], json::array({0})) << "the parts are the body's children";
+  EXPECT_EQ(gltf["nodes"][0]["children"], json::array({1, 2}));
+  EXPECT_EQ(gltf["materials"].size(), 2u) << "the body's and the parts' one";
+  EXPECT_EQ(gltf["images"].size(), 1u);
+  EXPECT_EQ(gltf["animations"][0]["channels"].size(), 3u + 2 * 3)
+      << "weights, body rotation and translation; each part's translation, rotation, scale";
+  for (const json& sampler : gltf["animations"][0]["samplers"])
+    EXPECT_EQ(sampler["input"], gltf["animations"][0]["samplers"][0]["input"]) << "one key time";
 }
 
 // --- Broken files: the validator must find errors

@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -119,6 +120,58 @@ TEST(Eyes, ScaleWithTheHead) {
   const Points eyes = eyesOf(f.dressing, small);
   const Points want = (0.6 * (rest.rowwise() - c)).rowwise() + c;
   EXPECT_LT((eyes - want).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Eyes, EyeNodesAreTheEyesInTheirNodesFrames) {
+  // A head turned and the whole body shrunk and moved: each eye node's transform applied to its
+  // vertices gives that eyeball as placeEyes puts it; the two nodes share the eyes' vertices,
+  // triangles and corner UVs between them.
+  const Fixture& f = fixture();
+  const Eigen::Vector3d neck = joint(f.t.V, "neck");
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, 2, 0).normalized()).toRotationMatrix();
+  Points posed = f.t.V;
+  for (Eigen::Index v = 0; v < posed.rows(); ++v)
+    if (posed(v, 1) > neck.y())
+      posed.row(v) = (R * (posed.row(v).transpose() - neck) + neck).transpose();
+  posed = (0.8 * posed).rowwise() + Eigen::RowVector3d(0.2, -0.1, 0.4);
+  const EyePlacement at = eyePlacementOf(f.dressing, posed);
+  EXPECT_NEAR(at.scale, 0.8, 1e-9);
+  const Points eyes = eyesOf(f.dressing, posed);
+  const std::array<GlbPart, 2> nodes = eyeNodes(f.dressing, at);
+  const EyeRig& rig = f.dressing.eyes;
+  Eigen::Index vertices = 0, triangles = 0;
+  for (int s = 0; s < 2; ++s) {
+    const GlbPart& p = nodes[static_cast<std::size_t>(s)];
+    SCOPED_TRACE(p.name);
+    EXPECT_EQ(p.name, s == 0 ? "eye_l" : "eye_r");
+    EXPECT_TRUE(p.childOfBody);
+    EXPECT_FALSE(p.material.texturePng.empty());
+    ASSERT_EQ(p.uv.corner.rows(), p.F.rows());
+    EXPECT_LE((p.translation - joint(posed, s == 0 ? "eye_l" : "eye_r")).norm(), 1e-9)
+        << "the node sits at the eye joint";
+    // The node's vertices in the body's frame, against the eyes of that side in their order.
+    Eigen::Index k = 0;
+    for (Eigen::Index i = 0; i < eyes.rows(); ++i) {
+      if (rig.side[static_cast<std::size_t>(i)] != s) continue;
+      ASSERT_LT(k, p.V.rows());
+      const Eigen::Vector3d x = p.translation + p.scale * (p.rotation * p.V.row(k).transpose());
+      EXPECT_LE((x - eyes.row(i).transpose()).norm(), 1e-9) << "vertex " << i;
+      ++k;
+    }
+    EXPECT_EQ(k, p.V.rows());
+    vertices += p.V.rows();
+    triangles += p.F.rows();
+    EXPECT_GE(p.F.minCoeff(), 0);
+    EXPECT_LT(p.F.maxCoeff(), p.V.rows());
+  }
+  EXPECT_EQ(vertices, rig.rest.V.rows());
+  EXPECT_EQ(triangles, rig.rest.F.rows());
+  // Placed at the rest body, each node is its rest eye joint, unturned and unscaled.
+  const EyePlacement rest = eyePlacementOf(f.dressing, f.t.V);
+  EXPECT_NEAR(rest.scale, 1.0, 1e-12);
+  EXPECT_LE((rest.rotation - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  EXPECT_LE((rest.centre[0] - rig.restJoint[0]).norm(), 1e-12);
 }
 
 TEST(Eyes, NoDressingForAMeshThatIsNotTheTemplate) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,7 @@
 #include "core/geometry/topology.h"
 #include "core/io/bvh.h"
 #include "core/io/template_mesh.h"
+#include "core/rig/eyes.h"
 #include "core/rig/fold_free.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
@@ -135,7 +137,7 @@ TEST(Animation, CumulativeTargetsRebuildEveryFrameWithinTheTolerance) {
   for (double tolerance : {0.0, 1e-4}) {
     AnimationStats stats;
     const GlbOptions o =
-        animationGlb(mesh.V, frames, clip, Eigen::Vector3d::Zero(), tolerance, &stats);
+        animationGlb(mesh.V, frames, clip, Eigen::Vector3d::Zero(), tolerance, nullptr, &stats);
     ASSERT_EQ(o.morphTargets.size(), 12u);
     ASSERT_TRUE(o.animation.has_value());
     const GlbAnimation& a = *o.animation;
@@ -159,6 +161,91 @@ TEST(Animation, CumulativeTargetsRebuildEveryFrameWithinTheTolerance) {
     EXPECT_EQ(extras.at("fps"), 30);
     EXPECT_EQ(extras.at("sourceFrames").size(), 12u);
   }
+}
+
+TEST(Animation, TheEyesAreKeyedWithTheBodyAtItsTimesAndSitInTheFramesSockets) {
+  // The template's head turning while the body drifts, with root motion: with the dressing the
+  // file has the UVs and two eye nodes under the body, keyed at the body's times; at every key
+  // each eye node's transform puts its eyeball where placeEyes puts it on the body the file
+  // holds for that frame (its weighted targets), centred at that body's eye joint.
+  const TemplateRig& r = rig();
+  const auto dressing =
+      loadBodyDressing(PANOMAN_ASSETS_DIR, r.mesh.F, r.mesh.V,
+                       Eigen::SparseMatrix<double>(r.skeleton.regressor), r.skeleton.names);
+  ASSERT_TRUE(dressing.has_value());
+  const Points& rest = r.mesh.V;
+  const Eigen::Vector3d neck =
+      (r.skeleton.regressor * rest).row(r.skeleton.index("neck")).transpose();
+  const int nk = 6;
+  Clip clip;
+  clip.fps = 24;
+  std::vector<Points> frames;
+  for (int k = 0; k < nk; ++k) {
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(0.15 * k, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    Points V = rest;
+    for (Eigen::Index v = 0; v < V.rows(); ++v)
+      if (V(v, 1) > neck.y()) V.row(v) = (R * (V.row(v).transpose() - neck) + neck).transpose();
+    V.col(2).array() += 0.003 * k;
+    frames.push_back(V);
+    clip.poses.emplace_back();
+    clip.sourceFrame.push_back(2 * k);
+    clip.rootRotation.push_back(
+        Eigen::AngleAxisd(0.1 * k, Eigen::Vector3d::UnitY()).toRotationMatrix());
+  }
+  clip.rootTravel = Points::Zero(nk, 3);
+  clip.rootTravel.col(0) = Eigen::VectorXd::LinSpaced(nk, 0, 0.5);
+  const Eigen::Vector3d pivot = r.skin.joints.rest.row(0).transpose();
+  const GlbOptions o = animationGlb(rest, frames, clip, pivot, 1e-4, &*dressing);
+  EXPECT_EQ(o.uv.corner, dressing->uv.corner);
+  ASSERT_EQ(o.parts.size(), 2u);
+  ASSERT_TRUE(o.animation.has_value());
+  const GlbAnimation& a = *o.animation;
+  ASSERT_EQ(a.partKeys.size(), 2u);
+  EXPECT_EQ(a.bodyRotation.size(), static_cast<std::size_t>(nk)) << "the root moves the body node";
+  const Points restEyes = eyesOf(*dressing, rest);
+  for (std::size_t s = 0; s < 2; ++s) {
+    const GlbPart& p = o.parts[s];
+    const GlbNodeKeys& keys = a.partKeys[s];
+    SCOPED_TRACE(p.name);
+    EXPECT_TRUE(p.childOfBody) << "the body node's root channels move it too";
+    ASSERT_EQ(keys.translation.rows(), nk);
+    ASSERT_EQ(keys.rotation.size(), static_cast<std::size_t>(nk));
+    ASSERT_EQ(keys.scale.size(), static_cast<std::size_t>(nk));
+    // The node's vertices in the body's frame by (translation, rotation, scale), against the eyes
+    // of that side (rows of side s, in order).
+    const auto expectPlaced = [&](const Eigen::Vector3d& t, const Eigen::Quaterniond& q, double sc,
+                                  const Points& want, const std::string& what) {
+      double worst = 0;
+      Eigen::Index row = 0;
+      for (Eigen::Index i = 0; i < want.rows(); ++i) {
+        if (dressing->eyes.side[static_cast<std::size_t>(i)] != static_cast<int>(s)) continue;
+        const Eigen::Vector3d x = t + sc * (q * p.V.row(row++).transpose());
+        worst = std::max(worst, (x - want.row(i).transpose()).norm());
+      }
+      EXPECT_LE(worst, 1e-9) << what;
+    };
+    expectPlaced(p.translation, p.rotation, p.scale, restEyes, "at rest, before it plays");
+    for (int k = 0; k < nk; ++k) {
+      Points held = rest;
+      for (std::size_t t = 0; t < o.morphTargets.size(); ++t)
+        held += a.morphWeights(k, static_cast<Eigen::Index>(t)) * (o.morphTargets[t].second - rest);
+      const auto ek = static_cast<Eigen::Index>(k);
+      expectPlaced(keys.translation.row(ek).transpose(), keys.rotation[static_cast<std::size_t>(k)],
+                   keys.scale[static_cast<std::size_t>(k)], eyesOf(*dressing, held),
+                   "key " + std::to_string(k));
+      const Eigen::Vector3d eyeJoint =
+          (dressing->eyeRegressor * held).row(static_cast<Eigen::Index>(s)).transpose();
+      EXPECT_LE((keys.translation.row(ek).transpose() - eyeJoint).norm(), 1e-12) << k;
+    }
+    // The head turns by 0.15 rad a frame: so do the eyes.
+    EXPECT_NEAR(keys.rotation.back().angularDistance(keys.rotation.front()), 0.15 * (nk - 1), 1e-6);
+  }
+  // Without a dressing: the plain body of before.
+  const GlbOptions plain = animationGlb(rest, frames, clip, pivot, 1e-4, nullptr);
+  EXPECT_TRUE(plain.parts.empty());
+  EXPECT_TRUE(plain.uv.empty());
+  EXPECT_TRUE(plain.animation->partKeys.empty());
 }
 
 TEST(Animation, FoldedEdgesCountsOnlyEdgesThatFoldAwayFromRest) {
