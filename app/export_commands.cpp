@@ -240,6 +240,8 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
   cmd->add_flag("--no-root-motion", args.noRootMotion,
                 "Keep the root in place (drop the clip's root rotation and travel)");
   cmd->add_option("--threads", args.threads, "Frames posed at once (2)")->check(CLI::Range(1, 64));
+  cmd->add_flag("--no-fold-relax", args.noFoldRelax,
+                "Keep PanoMan's mesh where it folds (no smoothing of folded skin)");
   cmd->add_flag("--raw-retarget", args.rawRetarget,
                 "Keep the clip's poses as retargeted, also where they fold the skin");
   cmd->add_option("--report", args.report,
@@ -267,7 +269,9 @@ void runAnimate(const AnimateArgs& args) {
   Clip clip = retargetClip(motion, joints, args.clip, co);
   const int nk = static_cast<int>(clip.poses.size());
   const TemplateRig rig = buildTemplateRig(kTemplatePath, defaultAssetsDir());
-  const FramePoser poser = makeFramePoser(model, alpha, rig);
+  JointPoseOptions poseOptions;
+  poseOptions.relaxFolds = !args.noFoldRelax;
+  const FramePoser poser = makeFramePoser(model, alpha, rig, poseOptions);
   std::printf("%s: %d frames at %g fps from %s frames %g..%g\n", args.out.c_str(), nk, clip.fps,
               args.clip.c_str(), clip.sourceFrame.front(), clip.sourceFrame.back());
   std::fflush(stdout);
@@ -304,19 +308,23 @@ void runAnimate(const AnimateArgs& args) {
   // The frames, posed on `threads` workers, each with its own poser and a contiguous share of
   // the clip (neighbouring frames are alike, and each worker's evaluator starts from the last).
   std::vector<Points> posedFrames(static_cast<std::size_t>(nk));
+  std::vector<FoldRelaxReport> relaxed(static_cast<std::size_t>(nk));  // per frame
   {
     const int threads = std::max(1, std::min(args.threads, nk));
     std::vector<FramePoser> posers;
     posers.push_back(poser);
-    for (int t = 1; t < threads; ++t) posers.push_back(makeFramePoser(model, alpha, rig));
+    for (int t = 1; t < threads; ++t)
+      posers.push_back(makeFramePoser(model, alpha, rig, poseOptions));
     std::atomic<int> done{0};
     std::mutex print;
     std::exception_ptr failure;
     auto work = [&](int t) {
       try {
         for (int k = t * nk / threads; k < (t + 1) * nk / threads; ++k) {
+          const FramePoser& framePoser = posers[static_cast<std::size_t>(t)];
           posedFrames[static_cast<std::size_t>(k)] =
-              posers[static_cast<std::size_t>(t)](clip.poses[static_cast<std::size_t>(k)]);
+              framePoser(clip.poses[static_cast<std::size_t>(k)]);
+          if (framePoser.lastRelax) relaxed[static_cast<std::size_t>(k)] = *framePoser.lastRelax;
           const int n = ++done;
           if (n % std::max(1, nk / 10) == 0 || n == nk) {
             const std::lock_guard<std::mutex> lock(print);
@@ -382,6 +390,19 @@ void runAnimate(const AnimateArgs& args) {
     frames.push_back(std::move(mesh));
   }
 
+  // What the fold relaxation of the frames did (JointPoseOptions::relaxFolds).
+  int relaxedFrames = 0, relaxFoldsBefore = 0, relaxStillFolded = 0;
+  double relaxMaxMove = 0, relaxMovedVertices = 0;
+  for (const FoldRelaxReport& r : relaxed) {
+    if (r.before == 0) continue;
+    ++relaxedFrames;
+    relaxFoldsBefore += r.before;
+    relaxStillFolded += r.after > 0 ? 1 : 0;
+    relaxMaxMove = std::max(relaxMaxMove, r.maxMove_m);
+    relaxMovedVertices += r.moved;
+  }
+  if (relaxedFrames > 0) relaxMovedVertices /= relaxedFrames;
+
   AnimationStats stats;
   const std::optional<BodyDressing> d = loadBodyDressing(
       defaultAssetsDir(), model.faces, model.shapeMean, model.jointRegressor, model.jointNames);
@@ -400,6 +421,11 @@ void runAnimate(const AnimateArgs& args) {
       "folds: %d edges in %d of %d frames, %d of them on skin flat at rest (in %d "
       "frames); the rig's skinning of the clip as retargeted folds in %d frames\n",
       folds, foldedFrames, nk, flatFolds, flatFoldedFrames, rigFoldedFrames);
+  if (!args.noFoldRelax)
+    std::printf(
+        "fold relaxation: %d frames folded after g (%d edges), %d still folded after it; it "
+        "moved %.0f vertices a frame, at most %.2f mm\n",
+        relaxedFrames, relaxFoldsBefore, relaxStillFolded, relaxMovedVertices, 1000 * relaxMaxMove);
   if (!foldRegions.empty()) {
     std::vector<std::pair<int, std::string>> worst;
     for (const auto& [region, n] : foldRegions) worst.emplace_back(n, region);
@@ -430,6 +456,12 @@ void runAnimate(const AnimateArgs& args) {
                               {"flat_folded_frames", flatFoldedFrames},
                               {"folded_edges_by_region", foldRegions},
                               {"rig_skinning_folded_frames", rigFoldedFrames},
+                              {"fold_relax", !args.noFoldRelax},
+                              {"fold_relaxed_frames", relaxedFrames},
+                              {"folded_edges_before_relax", relaxFoldsBefore},
+                              {"fold_relax_still_folded_frames", relaxStillFolded},
+                              {"fold_relax_moved_vertices_per_frame", relaxMovedVertices},
+                              {"fold_relax_max_move_mm", 1000 * relaxMaxMove},
                               {"toned_frames", toning.toned},
                               {"toned_rig_still_folded_frames", toning.stillFolded},
                               {"toning_joint_shift_mean_mm", toning.jointShiftMeanMm},

@@ -38,6 +38,7 @@ struct AnimateArgs {
   double toleranceMm = 0.1;
   bool noRootMotion = false;
   bool rawRetarget = false;
+  bool noFoldRelax = false;  ///< keep PanoMan's mesh where it folds (no relaxFolds)
   int threads = 2;     ///< keep the clip's poses where they fold the skin
   std::string report;  ///< JSON with the figures; empty: none
 };

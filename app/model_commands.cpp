@@ -256,8 +256,10 @@ void listPresets(const PanoManModel& model, const PoseArgs& a) {
   JointPoser poser(model, rig);
   const Topology& topo = rig.topo;
   int clean = 0, cleanRig = 0, n = 0;
-  std::printf("%-8s %-32s %10s %10s %8s\n", "category", "preset", "rig folds", "model folds",
-              "apply s");
+  JointPoseOptions options;
+  options.relaxFolds = !a.noFoldRelax;
+  std::printf("%-8s %-32s %10s %10s %8s %8s %8s\n", "category", "preset", "rig folds",
+              "model folds", "apply s", "relaxed", "moved mm");
   std::vector<Image> tiles, rigTiles;
   RenderView view;
   view.width = 160;
@@ -266,7 +268,7 @@ void listPresets(const PanoManModel& model, const PoseArgs& a) {
   for (const PosePreset& p : lib.presets) {
     if (p.jointsDeg.empty()) continue;
     const SkeletonPose pose = applyPreset(poser.joints(), poser.axes(), p, {});
-    const JointPoseResult r = poser.pose(pose);
+    const JointPoseResult r = poser.pose(pose, options);
     if (!a.sheet.empty()) {
       tiles.push_back(renderMesh(r.V, model.faces, view));
       rigTiles.push_back(renderMesh(r.rigV, model.faces, view));
@@ -276,8 +278,12 @@ void listPresets(const PanoManModel& model, const PoseArgs& a) {
     ++n;
     clean += folds == 0;
     cleanRig += rigFolds == 0;
-    std::printf("%-8s %-32s %10zu %10zu %8.3f\n", p.category.c_str(), p.name.c_str(), rigFolds,
-                folds, r.seconds);
+    // relaxed: the folded edges the relaxation found and left (before -> after); moved: its
+    // largest vertex move (core/rig/fold_free.h).
+    const std::string relaxed =
+        std::to_string(r.folds.before) + "->" + std::to_string(r.folds.after);
+    std::printf("%-8s %-32s %10zu %10zu %8.3f %8s %8.2f\n", p.category.c_str(), p.name.c_str(),
+                rigFolds, folds, r.seconds, relaxed.c_str(), 1000 * r.folds.maxMove_m);
   }
   std::printf("%d of %d presets fold-free on the model, %d on the rig-posed body\n", clean, n,
               cleanRig);
@@ -409,6 +415,7 @@ void runPose(const PoseArgs& a) {
     }
     JointPoseOptions options;
     options.refine = !a.draft;
+    options.relaxFolds = !a.noFoldRelax;
     const JointPoseResult r = poser.pose(pose, options);
     V = r.V;
     p = r.params;

@@ -56,6 +56,7 @@ struct PoseArgs {
   std::string templatePath;         ///< the template (for the rig when posing by joints)
   std::vector<std::string> joints;  ///< "NAME=x,y,z" (degrees, core/rig/joint_angles.h)
   bool draft = false;               ///< with joints: the theta MLP's draft only, not refined
+  bool noFoldRelax = false;         ///< with joints: keep g's mesh where it folds (no relaxFolds)
   std::string preset;               ///< a pose library preset to apply first; empty: none
   double presetAmount = 1.0;        ///< blend towards the preset, in [0, 1]
   bool mirror = false;              ///< mirror the pose left <-> right

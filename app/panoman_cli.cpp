@@ -482,6 +482,8 @@ int main(int argc, char** argv) {
   pose->add_flag("--mirror", poseArgs.mirror, "Mirror the pose left <-> right");
   pose->add_option("--copy-side", poseArgs.copySide,
                    "L2R or R2L: copy one side's joint rotations, mirrored, onto the other");
+  pose->add_flag("--no-fold-relax", poseArgs.noFoldRelax,
+                 "With joints: keep PanoMan's mesh where it folds (no smoothing of folded skin)");
   pose->add_flag("--list-presets", poseArgs.listPresets, "Print the pose library and exit");
   pose->add_flag("--check", poseArgs.checkPresets,
                  "With --list-presets: pose every preset, count folded triangles");
@@ -531,6 +533,9 @@ int main(int argc, char** argv) {
   eval->add_option("--joint-weight", evalArgs.jointPose.jointWeight,
                    "lambda of joint posing's joint stage (1/m^2)")
       ->check(CLI::Range(1e-3, 1e9));
+  bool evalNoFoldRelax = false;
+  eval->add_flag("--no-fold-relax", evalNoFoldRelax,
+                 "Joint posing keeps PanoMan's mesh where it folds (no smoothing of folded skin)");
 
   auto* bench = app.add_subcommand("bench", "Benchmarks; prints one JSON object with --json");
   bool json = false;
@@ -602,6 +607,7 @@ int main(int argc, char** argv) {
     }
     if (*eval) {
       evalArgs.templatePath = templatePath;
+      evalArgs.jointPose.relaxFolds = !evalNoFoldRelax;
       if (!evalSolver.empty()) {
         evalArgs.solver = parseSolver(evalSolver, "eval --solver");
         evalFitOptions.ik.solver = evalArgs.solver;

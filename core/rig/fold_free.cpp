@@ -89,6 +89,7 @@ FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
   const int nv = topo.numVertices();
   if (V.rows() != nv || rest.rows() != nv)
     throw Error("fold relaxation: the mesh, its rest and the topology differ in vertex count");
+  if (!(o.maxMove_m > 0)) throw Error("fold relaxation: maxMove_m must be positive");
   FoldRelaxReport r;
   const std::vector<int> first = foldedEdgeList(topo, rest, V);
   r.before = r.after = static_cast<int>(first.size());
@@ -151,8 +152,12 @@ FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
           e > b ? (V.row(v) + o.step * (mean / (e - b) - V.row(v))).eval() : V.row(v);
     }
     for (std::size_t i = 0; i < region.size(); ++i) {
-      V.row(region[i]) = next.row(static_cast<Eigen::Index>(i));
-      ever[static_cast<std::size_t>(region[i])] = 1;
+      const int v = region[i];
+      Eigen::RowVector3d move = next.row(static_cast<Eigen::Index>(i)) - original.row(v);
+      const double length = move.norm();
+      if (length > o.maxMove_m) move *= o.maxMove_m / length;
+      V.row(v) = original.row(v) + move;
+      ever[static_cast<std::size_t>(v)] = 1;
     }
     // Only edges of triangles with a moved vertex can have changed.
     touched.clear();
@@ -177,7 +182,45 @@ FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
           std::find(foldedList.begin(), foldedList.end(), e) == foldedList.end())
         foldedList.push_back(e);
   }
-  r.after = static_cast<int>(foldedEdgeList(topo, rest, V).size());
+  std::vector<int> left = foldedEdgeList(topo, rest, V);
+  if (!left.empty() && o.revertUnopened) {
+    // Each connected patch of moved skin that still holds a fold goes back to where it was.
+    std::vector<int> patch(static_cast<std::size_t>(nv), -1), stack;
+    std::vector<std::vector<int>> patches;
+    for (int s = 0; s < nv; ++s) {
+      if (!ever[static_cast<std::size_t>(s)] || patch[static_cast<std::size_t>(s)] >= 0) continue;
+      const int id = static_cast<int>(patches.size());
+      patches.emplace_back();
+      stack = {s};
+      patch[static_cast<std::size_t>(s)] = id;
+      while (!stack.empty()) {
+        const int v = stack.back();
+        stack.pop_back();
+        patches.back().push_back(v);
+        for (int k = nbr.begin(v); k < nbr.end(v); ++k) {
+          const int w = nbr.at(k);
+          if (ever[static_cast<std::size_t>(w)] && patch[static_cast<std::size_t>(w)] < 0) {
+            patch[static_cast<std::size_t>(w)] = id;
+            stack.push_back(w);
+          }
+        }
+      }
+    }
+    std::vector<char> revert(patches.size(), 0);
+    for (int e : left)
+      for (int c = 0; c < 2; ++c) {
+        const int id = patch[static_cast<std::size_t>(E(e, c))];
+        if (id >= 0) revert[static_cast<std::size_t>(id)] = 1;
+      }
+    for (std::size_t id = 0; id < patches.size(); ++id)
+      if (revert[id])
+        for (int v : patches[id]) {
+          V.row(v) = original.row(v);
+          ever[static_cast<std::size_t>(v)] = 0;
+        }
+    left = foldedEdgeList(topo, rest, V);
+  }
+  r.after = static_cast<int>(left.size());
   for (int v = 0; v < nv; ++v)
     if (ever[static_cast<std::size_t>(v)]) {
       ++r.moved;

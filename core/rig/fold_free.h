@@ -39,10 +39,17 @@ std::vector<int> foldedEdgeList(const Topology& topo, const Points& rest, const 
 /// a crease turned past 90 degrees; the umbrella step opens it over the few edges around it, as
 /// skin rounds a crease, and leaves the rest of the mesh untouched. Rounds stop when nothing
 /// folds or after maxRounds; the region grows by a ring every 10 rounds a fold persists.
+/// A fold the rounds do not open is not a pleat but a limb bent shut (an elbow at 145 degrees,
+/// the forearm through the upper arm): smoothing there only shrinks the tube into a spike (5 cm
+/// at such an elbow, measured: docs/measurements.md). So with revertUnopened, each connected
+/// patch of moved skin that still holds a folded edge at the end goes back to where it was, and
+/// only the opened pleats stay smoothed. No vertex moves further than maxMove_m.
 struct FoldRelaxOptions {
   int maxRounds = 60;
   int rings = 1;
   double step = 0.5;
+  double maxMove_m = 0.05;  ///< > 0
+  bool revertUnopened = true;
 };
 
 struct FoldRelaxReport {
@@ -54,7 +61,7 @@ struct FoldRelaxReport {
 };
 
 /// Relaxes the folds of `V` (#V by 3, in place) against `rest` as FoldRelaxOptions says.
-/// Throws Error if V and rest differ in size from the topology.
+/// Throws Error if V and rest differ in size from the topology or maxMove_m is not positive.
 FoldRelaxReport relaxFolds(const Topology& topo, const Points& rest, Points& V,
                            const FoldRelaxOptions& options = {});
 

@@ -252,6 +252,34 @@ TEST(ExportCli, AnimationOfAFewFramesIsValidReportsItsFiguresAndPlaysInBlender) 
     byRegion += n.get<int>();
   }
   EXPECT_EQ(byRegion, figures.at("folded_edges").get<int>());
+  // The fold relaxation (on by default) reports frames of this clip only, and moves nothing in
+  // frames that did not fold.
+  EXPECT_TRUE(figures.at("fold_relax").get<bool>());
+  const int relaxedFrames = figures.at("fold_relaxed_frames").get<int>();
+  EXPECT_GE(relaxedFrames, 0);
+  EXPECT_LE(relaxedFrames, 10);
+  EXPECT_LE(figures.at("fold_relax_still_folded_frames").get<int>(), relaxedFrames);
+  EXPECT_GE(figures.at("folded_edges_before_relax").get<int>(), relaxedFrames);
+  if (relaxedFrames == 0) {
+    EXPECT_EQ(figures.at("fold_relax_max_move_mm").get<double>(), 0);
+  } else {
+    EXPECT_GT(figures.at("fold_relax_max_move_mm").get<double>(), 0);
+  }
+
+  // --no-fold-relax keeps PanoMan's meshes as g makes them: nothing relaxed.
+  {
+    const fs::path plain = dir / "plain.glb", plainReport = dir / "plain.json";
+    const auto p =
+        runCli("animate " + shellQuoted(model) + " --clip " + shellQuoted(clip) +
+                   " --frames 0:20 --fps 30 --no-fold-relax --out " + shellQuoted(plain.string()) +
+                   " --report " + shellQuoted(plainReport.string()),
+               dir);
+    ASSERT_EQ(p.exitCode, 0) << p.err;
+    const auto f = nlohmann::json::parse(testfiles::readFile(plainReport));
+    EXPECT_FALSE(f.at("fold_relax").get<bool>());
+    EXPECT_EQ(f.at("fold_relaxed_frames"), 0);
+    EXPECT_EQ(f.at("fold_relax_max_move_mm").get<double>(), 0);
+  }
 
   // MakeHuman's Z-up BVH (one frame) is read and retargeted too.
   const fs::path mh = dir / "benchmark.glb";

@@ -2,6 +2,8 @@
 // its triangles folded over their neighbours) is opened by smoothing only around it.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/base/error.h"
 #include "core/geometry/topology.h"
 #include "core/rig/fold_free.h"
@@ -19,7 +21,9 @@ TEST(FoldRelax, OpensAPleatAndLeavesTheRestAlone) {
     bent.row(v) -= push * limb.V.row(v).normalized();
     ASSERT_GT(foldedEdgeList(topo, limb.V, bent).size(), 0u) << "the test needs a folded mesh";
     Points V = bent;
-    const FoldRelaxReport r = relaxFolds(topo, limb.V, V);
+    FoldRelaxOptions o;
+    o.maxMove_m = 10;  // this limb's units: no cap
+    const FoldRelaxReport r = relaxFolds(topo, limb.V, V, o);
     EXPECT_EQ(r.before, static_cast<int>(foldedEdgeList(topo, limb.V, bent).size()));
     EXPECT_EQ(r.after, 0);
     EXPECT_TRUE(foldedEdgeList(topo, limb.V, V).empty());
@@ -38,6 +42,32 @@ TEST(FoldRelax, OpensAPleatAndLeavesTheRestAlone) {
     EXPECT_LE(moved, r.moved);
     EXPECT_NEAR(farthest, r.maxMove_m, 1e-12);
     EXPECT_LT(r.maxMove_m, push) << "the pleat opened, not the limb reshaped";
+
+    // With a cap below what the pleat needs, no vertex moves further than the cap.
+    for (const double cap : {0.05, 0.2}) {
+      Points capped = bent;
+      FoldRelaxOptions c;
+      c.maxMove_m = cap;
+      c.revertUnopened = false;
+      const FoldRelaxReport rc = relaxFolds(topo, limb.V, capped, c);
+      EXPECT_GT(rc.maxMove_m, 0);
+      EXPECT_LE(rc.maxMove_m, cap + 1e-12);
+      EXPECT_LE((capped - bent).rowwise().norm().maxCoeff(), cap + 1e-12);
+      EXPECT_EQ(rc.after, static_cast<int>(foldedEdgeList(topo, limb.V, capped).size()));
+      // Where the capped rounds leave a fold, reverting puts that patch back as it was.
+      if (cap == 0.05) {
+        EXPECT_GT(rc.after, 0) << "the test needs a fold that the cap leaves";
+      }
+      if (rc.after > 0) {
+        Points reverted = bent;
+        c.revertUnopened = true;
+        const FoldRelaxReport rr = relaxFolds(topo, limb.V, reverted, c);
+        EXPECT_EQ(reverted, bent);
+        EXPECT_EQ(rr.after, rr.before);
+        EXPECT_EQ(rr.moved, 0);
+        EXPECT_EQ(rr.maxMove_m, 0);
+      }
+    }
   }
 }
 
@@ -53,4 +83,10 @@ TEST(FoldRelax, AMeshWithoutFoldsIsUntouchedAndSizesAreChecked) {
   EXPECT_EQ(V, before);
   Points fewer = V.topRows(V.rows() - 1);
   EXPECT_THROW(relaxFolds(topo, limb.V, fewer), Error);
+  for (const double cap : {0.0, -1.0, std::nan("")}) {
+    FoldRelaxOptions o;
+    o.maxMove_m = cap;
+    Points W = V;
+    EXPECT_THROW(relaxFolds(topo, limb.V, W, o), Error) << cap;
+  }
 }
