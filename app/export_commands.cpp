@@ -242,6 +242,9 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
   cmd->add_option("--threads", args.threads, "Frames posed at once (2)")->check(CLI::Range(1, 64));
   cmd->add_flag("--no-fold-relax", args.noFoldRelax,
                 "Keep PanoMan's mesh where it folds (no smoothing of folded skin)");
+  cmd->add_flag("--tone-relaxed", args.toneRelaxed,
+                "Tone the clip only where the fold relaxation cannot open the folds (closer to "
+                "the clip; more skin relaxed)");
   cmd->add_flag("--raw-retarget", args.rawRetarget,
                 "Keep the clip's poses as retargeted, also where they fold the skin");
   cmd->add_option("--report", args.report,
@@ -251,6 +254,10 @@ CLI::App* addAnimateCommand(CLI::App& app, AnimateArgs& args) {
 
 void runAnimate(const AnimateArgs& args) {
   const auto start = std::chrono::steady_clock::now();
+  if (args.toneRelaxed && (args.noFoldRelax || args.rawRetarget))
+    throw Error(std::string("--tone-relaxed: tones the clip where the relaxed skinning folds, so "
+                            "it needs the toning and the fold relaxation (not with ") +
+                (args.noFoldRelax ? "--no-fold-relax" : "--raw-retarget") + ")");
   const std::string path = modelPathOrBuiltin(args.model);
   const PanoManModel model = loadModel(path);
   const Eigen::VectorXd alpha = shapeAlpha(model, args.shape, args.alpha);
@@ -286,7 +293,9 @@ void runAnimate(const AnimateArgs& args) {
     rigFoldedFrames += foldedEdges(topo, rest, skinMesh(identityRig, rest, pose)) > 0 ? 1 : 0;
   FoldFreeReport toning;
   if (!args.rawRetarget) {
-    toning = makeFoldFree(clip.poses, topo, rest, identityRig);
+    FoldFreeOptions toneOptions;
+    toneOptions.relaxFirst = args.toneRelaxed;
+    toning = makeFoldFree(clip.poses, topo, rest, identityRig, toneOptions);
     std::printf(
         "toned %d of %d frames where the rig's skinning folds (%d fold before, %d after); "
         "joints moved %.1f mm on average\n",
@@ -463,6 +472,7 @@ void runAnimate(const AnimateArgs& args) {
                               {"fold_relax_moved_vertices_per_frame", relaxMovedVertices},
                               {"fold_relax_max_move_mm", 1000 * relaxMaxMove},
                               {"toned_frames", toning.toned},
+                              {"tone_relaxed", args.toneRelaxed},
                               {"toned_rig_still_folded_frames", toning.stillFolded},
                               {"toning_joint_shift_mean_mm", toning.jointShiftMeanMm},
                               {"toning_min_swing_kept", toning.minSwingKept},

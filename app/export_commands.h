@@ -39,6 +39,8 @@ struct AnimateArgs {
   bool noRootMotion = false;
   bool rawRetarget = false;
   bool noFoldRelax = false;  ///< keep PanoMan's mesh where it folds (no relaxFolds)
+  bool toneRelaxed =
+      false;           ///< tone where the relaxed skinning folds (FoldFreeOptions::relaxFirst)
   int threads = 2;     ///< keep the clip's poses where they fold the skin
   std::string report;  ///< JSON with the figures; empty: none
 };

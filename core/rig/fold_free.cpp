@@ -235,14 +235,21 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
   const auto nj = static_cast<Eigen::Index>(skin.joints.names.size());
   FoldFreeReport r;
   r.frames = nk;
+  // The folded edges of a pose, as the options ask.
+  FoldRelaxOptions relax;
+  relax.maxRounds = o.relaxRounds;
+  const auto foldsOf = [&](const SkeletonPose& p) {
+    Points V = skinMesh(skin, rest, p);
+    if (o.relaxFirst) relaxFolds(topo, rest, V, relax);
+    return foldedEdgeList(topo, rest, V, o.minRestCos);
+  };
   // Per frame, the tone that unfolds it on its own.
   std::vector<JointTone> tones(static_cast<std::size_t>(nk), JointTone(nj));
   for (int k = 0; k < nk; ++k) {
     JointTone& tone = tones[static_cast<std::size_t>(k)];
     for (int attempt = 0; attempt < o.maxAttempts; ++attempt) {
       const SkeletonPose p = attenuatedJoints(poses[static_cast<std::size_t>(k)], tone, skin);
-      const std::vector<int> folded =
-          foldedEdgeList(topo, rest, skinMesh(skin, rest, p), o.minRestCos);
+      const std::vector<int> folded = foldsOf(p);
       if (folded.empty()) break;
       // The carriers alone first (the least change to the clip); their parents too when that
       // has not unfolded the frame in half the attempts.
@@ -281,8 +288,7 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
     SkeletonPose& pose = poses[static_cast<std::size_t>(k)];
     const bool toned = (t.swing.array() < 1).any() || (t.twist.array() < 1).any();
     if (!toned) {
-      if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose), o.minRestCos).empty())
-        ++r.stillFolded;
+      if (!foldsOf(pose).empty()) ++r.stillFolded;
       continue;
     }
     ++r.toned;
@@ -295,8 +301,7 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
         r.minSwingKept = std::min(r.minSwingKept, t.swing[j]);
       }
     pose = p;
-    if (!foldedEdgeList(topo, rest, skinMesh(skin, rest, pose), o.minRestCos).empty())
-      ++r.stillFolded;
+    if (!foldsOf(pose).empty()) ++r.stillFolded;
   }
   if (keptCount > 0) r.meanSwingKept = kept / keptCount;
   if (nk > 0) r.jointShiftMeanMm = 1000 * shift / nk;

@@ -72,6 +72,13 @@ struct FoldFreeOptions {
   /// Folds of edges that are creases at rest (normals' cosine below this) do not tone a frame:
   /// foldedEdgeList's minRestCos. 0.5: 60 degrees.
   double minRestCos = 0.5;
+  /// Whether a frame folds is asked of the rig's skinning after relaxFolds (relaxRounds rounds),
+  /// as posing by joints relaxes its meshes (JointPoseOptions::relaxFolds): a pleat that the
+  /// relaxation opens does not tone the clip, only a fold it cannot open (an arm pressed into the
+  /// chest), so the clip keeps more of its motion. false: of the skinning as it is.
+  bool relaxFirst = false;
+  /// Fewer rounds than posing's 60 leave a margin: the rig's body is not quite the model's mesh.
+  int relaxRounds = 20;
 };
 
 struct FoldFreeReport {

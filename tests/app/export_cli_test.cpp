@@ -279,6 +279,22 @@ TEST(ExportCli, AnimationOfAFewFramesIsValidReportsItsFiguresAndPlaysInBlender) 
     EXPECT_FALSE(f.at("fold_relax").get<bool>());
     EXPECT_EQ(f.at("fold_relaxed_frames"), 0);
     EXPECT_EQ(f.at("fold_relax_max_move_mm").get<double>(), 0);
+    EXPECT_FALSE(f.at("tone_relaxed").get<bool>());
+  }
+  // --tone-relaxed tones only what the relaxation cannot open; it needs the relaxation.
+  {
+    const fs::path toned = dir / "toned.glb", tonedReport = dir / "toned.json";
+    const std::string base = "animate " + shellQuoted(model) + " --clip " + shellQuoted(clip) +
+                             " --frames 0:20 --fps 30 --tone-relaxed --out " +
+                             shellQuoted(toned.string());
+    const auto t = runCli(base + " --report " + shellQuoted(tonedReport.string()), dir);
+    ASSERT_EQ(t.exitCode, 0) << t.err;
+    const auto f = nlohmann::json::parse(testfiles::readFile(tonedReport));
+    EXPECT_TRUE(f.at("tone_relaxed").get<bool>());
+    EXPECT_LE(f.at("toned_frames").get<int>(), f.at("frames").get<int>());
+    fs::remove(toned);
+    expectBadInput(runCli(base + " --no-fold-relax", dir), {"--tone-relaxed", "--no-fold-relax"});
+    EXPECT_FALSE(fs::exists(toned)) << "nothing is written on bad input";
   }
 
   // MakeHuman's Z-up BVH (one frame) is read and retargeted too.

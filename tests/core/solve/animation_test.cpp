@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
 
 #include "core/base/error.h"
 #include "core/geometry/topology.h"
@@ -317,4 +319,44 @@ TEST(FoldFree, TonesOnlyTheFramesThatFoldUntilTheSkinningDoesNot) {
   const int head = r.skeleton.index("head");
   EXPECT_EQ(poses[1].local[static_cast<std::size_t>(head)],
             deep.local[static_cast<std::size_t>(head)]);
+}
+
+TEST(FoldFree, WithRelaxFirstAFoldTheRelaxationOpensTonesNothing) {
+  const TemplateRig& r = rig();
+  const Topology& topo = r.topo;
+  SkeletonPose rest;
+  rest.local.assign(r.skin.joints.names.size(), Eigen::Matrix3d::Identity());
+  const auto frames = anatomicalFrames(r.skin.joints);
+  FoldFreeOptions o;
+  o.window = 0;
+  FoldRelaxOptions relax;
+  relax.maxRounds = o.relaxRounds;
+  const auto folds = [&](const SkeletonPose& p, bool relaxed) {
+    Points V = skinMesh(r.skin, r.mesh.V, p);
+    if (relaxed) relaxFolds(topo, r.mesh.V, V, relax);
+    return foldedEdgeList(topo, r.mesh.V, V, o.minRestCos).size();
+  };
+  // A knee or a shoulder bent just far enough that the skinning folds a little: a pleat the
+  // relaxation opens.
+  std::optional<SkeletonPose> pleat;
+  for (const char* name : {"knee_l", "shoulder_l", "hip_l"}) {
+    const auto j = static_cast<std::size_t>(r.skeleton.index(name));
+    const Eigen::Vector3d axis =
+        std::string(name) == "shoulder_l" ? frames[j].side : frames[j].flex;
+    for (double angle = 0.2; angle <= 2.6 && !pleat; angle += 0.1) {
+      SkeletonPose p = rest;
+      p.local[j] = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+      if (folds(p, false) > 0 && folds(p, true) == 0) pleat = p;
+    }
+  }
+  ASSERT_TRUE(pleat.has_value()) << "the test needs a fold that the relaxation opens";
+  std::vector<SkeletonPose> plain = {*pleat}, relaxed = {*pleat};
+  const FoldFreeReport a = makeFoldFree(plain, topo, r.mesh.V, r.skin, o);
+  o.relaxFirst = true;
+  const FoldFreeReport b = makeFoldFree(relaxed, topo, r.mesh.V, r.skin, o);
+  EXPECT_EQ(a.toned, 1) << "the skinning as it is folds, so it is toned";
+  EXPECT_EQ(b.toned, 0) << "the relaxed skinning does not fold";
+  EXPECT_EQ(b.stillFolded, 0);
+  for (std::size_t j = 0; j < pleat->local.size(); ++j)
+    EXPECT_EQ(relaxed[0].local[j], pleat->local[j]) << "kept exactly";
 }
