@@ -37,11 +37,10 @@ struct AnimateArgs {
   double fps = 0;      ///< 0: the clip's rate
   double toleranceMm = 0.1;
   bool noRootMotion = false;
-  bool rawRetarget = false;
+  bool rawRetarget = false;  ///< keep the clip's poses where they fold the skin (no toning)
   bool noFoldRelax = false;  ///< keep PanoMan's mesh where it folds (no relaxFolds)
-  bool toneRelaxed =
-      false;           ///< tone where the relaxed skinning folds (FoldFreeOptions::relaxFirst)
-  int threads = 2;     ///< keep the clip's poses where they fold the skin
+  bool toneRelaxed = false;  ///< tone where the relaxed skinning folds (relaxFirst)
+  int threads = 2;           ///< frames posed at once
   std::string report;  ///< JSON with the figures; empty: none
 };
 
