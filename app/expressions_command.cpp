@@ -68,13 +68,17 @@ void runExpressions(const ExpressionsArgs& args) {
 
   std::vector<Image> tiles;
   std::vector<Row> rows;
+  const FaceProjector projector(model, rig.topo);
+  std::optional<FaceProjector> validationProjector;
+  if (validation) validationProjector.emplace(*validation, rig.topo);
   auto show = [&](const PanoManModel& m, const std::string& label, std::size_t i) {
+    const FaceProjector& project = &m == &model ? projector : *validationProjector;
     const Points& T = targets.targets[i];
     const Eigen::VectorXd d = (T - rig.mesh.V).rowwise().norm();
     std::vector<char> still(static_cast<std::size_t>(d.size()));
     for (Eigen::Index v = 0; v < d.size(); ++v)
       still[static_cast<std::size_t>(v)] = d[v] <= kFaceMovedVertex_m;
-    const Points V = alignedOn(evaluateModel(m, projectFace(m, rig.topo, T)), T, still);
+    const Points V = alignedOn(evaluateModel(m, project.project(T)), T, still);
     const Eigen::VectorXd err = (V - T).rowwise().norm();
     Row r{targets.names[i], targets.sets[i], label, 0, 0};
     int moved = 0;

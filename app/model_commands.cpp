@@ -580,6 +580,7 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   evaluator.evaluate(p);  // builds the rest shape once, as the editor does on start
   cold.evaluate(p);
   std::vector<double> total, blend, mlp, g, iterations, coldTotal, coldG, coldIterations;
+  std::vector<double> gConnection, gFrames, gOrthonormal, gPoisson;
   const double start = p.beta[kKindRa][kGroupBody][0];
   for (int i = 0; i < runs; ++i) {
     p.beta[kKindRa][kGroupBody][0] = start + 0.3 * std::sin(0.2 * i);
@@ -590,6 +591,10 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
     mlp.push_back(t.mlp_ms);
     g.push_back(t.g_ms);
     iterations.push_back(t.g.frame_iterations);
+    gConnection.push_back(t.g.connection_ms);
+    gFrames.push_back(t.g.frames_ms);
+    gOrthonormal.push_back(t.g.orthonormal_ms);
+    gPoisson.push_back(t.g.poisson_ms);
     cold.evaluate(p);
     const ModelTimings& c = cold.lastTimings();
     coldTotal.push_back(c.total_ms);
@@ -626,6 +631,11 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   return {{"eval_ms", median(total)},
           {"mlp_head_ms", {{"compressed", compressedMs}, {"full", fullMs}}},
           {"eval_parts_ms", {{"blend", median(blend)}, {"mlp", median(mlp)}, {"g", median(g)}}},
+          {"eval_g_parts_ms",
+           {{"connection", median(gConnection)},
+            {"frames", median(gFrames)},
+            {"orthonormal", median(gOrthonormal)},
+            {"poisson", median(gPoisson)}}},
           {"eval_frame_iterations", median(iterations)},
           {"eval_cold_ms", median(coldTotal)},
           {"eval_cold_parts_ms", {{"g", median(coldG)}}},

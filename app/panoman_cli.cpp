@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -11,6 +12,8 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -233,7 +236,25 @@ nlohmann::json timingsJson(const std::vector<ReconstructTimings>& runs) {
           {"frame_iterations", runs.back().frame_iterations}};
 }
 
-void runBench(const std::string& templatePath, const std::string& modelPath, int runs, bool json) {
+/// The sections of `bench`, in the order they run.
+constexpr std::array<const char*, 5> kBenchSections = {"g", "eval", "sploc", "fit", "drag"};
+
+/// `--only` as a set of sections; empty means all. Throws Error naming the unknown one.
+std::set<std::string> benchSections(const std::string& only) {
+  std::set<std::string> chosen;
+  std::stringstream in(only);
+  for (std::string name; std::getline(in, name, ',');) {
+    if (name.empty()) continue;
+    if (std::find(kBenchSections.begin(), kBenchSections.end(), name) == kBenchSections.end())
+      throw Error("bench --only: unknown section '" + name + "' (g, eval, sploc, fit, drag)");
+    chosen.insert(name);
+  }
+  if (chosen.empty())
+    for (const char* name : kBenchSections) chosen.insert(name);
+  return chosen;
+}
+
+nlohmann::json benchG(const std::string& templatePath, int runs, bool json) {
   using Clock = std::chrono::steady_clock;
   const TriMesh mesh = loadTemplate(templatePath);
   const Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
@@ -270,7 +291,7 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
   }
   const double noisy_ms = measure(noisy, noisyParts, Vn);
 
-  nlohmann::json out = {
+  return {
       {"g_ms", g_ms},
       {"g_parts", timingsJson(parts)},
       {"g_setup_ms", setup_ms},
@@ -281,25 +302,40 @@ void runBench(const std::string& templatePath, const std::string& modelPath, int
       {"g_noisy_parts", timingsJson(noisyParts)},
       {"mesh",
        {{"vertices", topo.numVertices()}, {"faces", topo.numFaces()}, {"edges", topo.numEdges()}}},
-      {"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}},
   };
-  out.update(app::benchEval(modelPath, templatePath, runs));
-  out.update(app::benchSploc(templatePath));
-  out.update(app::benchFit(modelPath, templatePath, runs));
-  out.update(app::benchDrag(modelPath));
+}
+
+void runBench(const std::string& templatePath, const std::string& modelPath, int runs, bool json,
+              const std::string& only) {
+  const std::set<std::string> sections = benchSections(only);
+  nlohmann::json out = {{"machine", {{"hardware_threads", std::thread::hardware_concurrency()}}}};
+  if (sections.count("g")) out.update(benchG(templatePath, runs, json));
+  if (sections.count("eval")) out.update(app::benchEval(modelPath, templatePath, runs));
+  if (sections.count("sploc")) out.update(app::benchSploc(templatePath));
+  if (sections.count("fit")) out.update(app::benchFit(modelPath, templatePath, runs));
+  if (sections.count("drag")) out.update(app::benchDrag(modelPath));
   if (json) {
     std::cout << out.dump(2) << "\n";
-  } else {
+    return;
+  }
+  if (out.contains("g_ms")) {
     std::printf("g on the template (%d vertices): %.2f ms median of %d runs (setup %.1f ms)\n",
-                topo.numVertices(), g_ms, runs, setup_ms);
+                out["mesh"]["vertices"].get<int>(), out["g_ms"].get<double>(), runs,
+                out["g_setup_ms"].get<double>());
     std::printf("  parts: %s\n", out["g_parts"].dump().c_str());
     std::printf("  round trip max error: %.3g m\n", out["g_roundtrip_max_error_m"].get<double>());
-    std::printf("  noisy input: %.2f ms, %s\n", noisy_ms, out["g_noisy_parts"].dump().c_str());
+    std::printf("  noisy input: %.2f ms, %s\n", out["g_noisy_ms"].get<double>(),
+                out["g_noisy_parts"].dump().c_str());
+  }
+  if (out.contains("eval_ms")) {
     if (out["eval_ms"].is_null())
       std::printf("model evaluation: %s\n", out["eval_note"].get<std::string>().c_str());
     else
-      std::printf("model evaluation (alpha, beta -> vertices): %.2f ms median, parts %s\n",
-                  out["eval_ms"].get<double>(), out["eval_parts_ms"].dump().c_str());
+      std::printf("model evaluation (alpha, beta -> vertices): %.2f ms median, parts %s, g %s\n",
+                  out["eval_ms"].get<double>(), out["eval_parts_ms"].dump().c_str(),
+                  out["eval_g_parts_ms"].dump().c_str());
+  }
+  if (out.contains("drag_step_ms")) {
     if (out["drag_step_ms"].is_null())
       std::printf("drag session: %s\n", out["drag_note"].get<std::string>().c_str());
     else
@@ -545,6 +581,9 @@ int main(int argc, char** argv) {
   bench->add_option("--template", templatePath, "Template file (.zae or .dae)");
   std::string benchModel;
   bench->add_option("--model", benchModel, "Model for eval_ms; default the built-in model");
+  std::string benchOnly;
+  bench->add_option("--only", benchOnly,
+                    "Comma-separated sections to run: g, eval, sploc, fit, drag (default all)");
 
   app::FitArgs fitArgs;
   auto* fit = app::addFitCommand(app, fitArgs);
@@ -620,7 +659,7 @@ int main(int argc, char** argv) {
       else
         app::runEval(evalArgs);
     }
-    if (*bench) runBench(templatePath, benchModel, runs, json);
+    if (*bench) runBench(templatePath, benchModel, runs, json, benchOnly);
     if (*curve) app::runComponentCurve(curveArgs);
     if (*fit) app::runFit(fitArgs);
     if (*importMh) app::runImportMakeHuman(mhArgs);

@@ -605,6 +605,10 @@ Points Reconstructor::reconstruct(const Eigen::VectorXd& rl, const Eigen::Vector
   return impl_->run(rl, ra);
 }
 const ReconstructTimings& Reconstructor::lastTimings() const { return impl_->timings; }
+
+void Reconstructor::forRange(int n, const std::function<void(int lo, int hi, int part)>& body) {
+  impl_->forRange(n, body);
+}
 const Topology& Reconstructor::topology() const { return impl_->topo; }
 const Points& Reconstructor::rest() const { return impl_->rest; }
 

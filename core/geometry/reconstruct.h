@@ -17,6 +17,7 @@
 // or the rest shape is computed in the constructor.
 
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 
 #include "core/geometry/mesh.h"
@@ -77,6 +78,12 @@ class Reconstructor {
   /// length or a non-finite entry.
   Points reconstruct(const Eigen::VectorXd& rl, const Eigen::VectorXd& ra);
   Points reconstruct(const Rla& x) { return reconstruct(x.rl, x.ra); }
+
+  /// body(lo, hi, part) over [0, n) in two parts split at n / 2 (part 0 then [n / 2, n) as part
+  /// 1), on the caller's thread and the reconstructor's helper when options.threads is 2, one
+  /// after the other otherwise: for a caller's own loops between reconstructions (the model
+  /// evaluator's MLP) without a second helper thread competing for the two cores.
+  void forRange(int n, const std::function<void(int lo, int hi, int part)>& body);
 
   const ReconstructTimings& lastTimings() const;
   const Topology& topology() const;

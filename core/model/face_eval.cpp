@@ -7,7 +7,6 @@
 
 #include "core/base/error.h"
 #include "core/geometry/rla.h"
-#include "core/model/sploc.h"
 #include "core/rig/mh_body.h"
 
 namespace panoman {
@@ -47,14 +46,29 @@ double neckY(const PanoManModel& model) {
 }  // namespace
 
 ModelParams projectFace(const PanoManModel& model, const Topology& topo, const Points& target) {
-  const Rla r = computeRla(topo, model.shapeMean, target);
-  ModelParams p = neutralParams(model);
-  const Eigen::VectorXd* x[kModelKinds] = {&r.rl, &r.ra};
+  return FaceProjector(model, topo).project(target);
+}
+
+FaceProjector::FaceProjector(const PanoManModel& model, const Topology& topo)
+    : model_(model), topo_(topo) {
   for (int k = 0; k < kModelKinds; ++k) {
     const auto& comp = model.components[static_cast<std::size_t>(k)][kGroupFace].comp;
     if (comp.cols() == 0) continue;
-    const Eigen::MatrixXd W = splocWeights(comp, x[k]->transpose());
-    p.beta[k][kGroupFace] = W.row(0).transpose();
+    // The least squares of splocWeights: W = (M^T M)^+ M^T x, the same decomposition.
+    normal_[static_cast<std::size_t>(k)].emplace(Eigen::MatrixXd(comp.transpose() * comp));
+  }
+}
+
+ModelParams FaceProjector::project(const Points& target) const {
+  const Rla r = computeRla(topo_, model_.shapeMean, target);
+  ModelParams p = neutralParams(model_);
+  const Eigen::VectorXd* x[kModelKinds] = {&r.rl, &r.ra};
+  for (int k = 0; k < kModelKinds; ++k) {
+    const auto& normal = normal_[static_cast<std::size_t>(k)];
+    if (!normal) continue;
+    const auto& comp = model_.components[static_cast<std::size_t>(k)][kGroupFace].comp;
+    const Eigen::VectorXd xc = comp.transpose() * *x[k];
+    p.beta[k][kGroupFace] = normal->solve(xc);
   }
   return p;
 }

@@ -17,7 +17,10 @@
 // g's least squares spreads what no mesh can do over the whole mesh (bending the body a little
 // at the neck); a unit's projection is nearly realisable and stays local.
 
+#include <Eigen/QR>
+#include <array>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -67,6 +70,22 @@ struct RealExpressionReport {
 /// Face beta of a unit: the least-squares projection of `target`'s RL / RA (against the
 /// model's rest at alpha = 0) on the face components; other betas at the neutral.
 ModelParams projectFace(const PanoManModel& model, const Topology& topo, const Points& target);
+
+/// projectFace for many targets (the expression presets, the contact sheet): the normal
+/// equations of each kind, M^T M of the #E x K face components, are formed and factorised once
+/// (as splocWeights does per call), so a target costs its RL / RA and one M^T x.
+/// Keeps references to `model` and `topo`.
+class FaceProjector {
+ public:
+  FaceProjector(const PanoManModel& model, const Topology& topo);
+  ModelParams project(const Points& target) const;
+
+ private:
+  const PanoManModel& model_;
+  const Topology& topo_;
+  std::array<std::optional<Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>>, kModelKinds>
+      normal_;
+};
 
 /// Rigidly aligns A to B on the flagged vertices; returns the aligned A.
 Points alignedOn(const Points& A, const Points& B, const std::vector<char>& on);

@@ -101,6 +101,7 @@ std::vector<BetaPreset> faceExpressionPresets(const PanoManModel& model, const T
   const auto& types = expressionUnitTypes();
   const auto& poses = facePoseUnitNames();
   std::vector<BetaPreset> out;
+  const FaceProjector projector(model, topo);
   for (const FacePresetRecipe& r : facePresetRecipes()) {
     FaceMix mix{0, Eigen::VectorXd::Zero(static_cast<Index>(types.size())),
                 Eigen::VectorXd::Zero(static_cast<Index>(poses.size())), false};
@@ -114,7 +115,7 @@ std::vector<BetaPreset> faceExpressionPresets(const PanoManModel& model, const T
       else
         throw Error("face preset " + r.name + ": unknown unit " + name);
     }
-    const ModelParams p = projectFace(model, topo, units.apply(mix, templateV, heads));
+    const ModelParams p = projector.project(units.apply(mix, templateV, heads));
     BetaPreset b{r.name, {}};
     for (int k = 0; k < kModelKinds; ++k)
       for (Index c = 0; c < p.beta[k][kGroupFace].size(); ++c)

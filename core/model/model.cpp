@@ -1,16 +1,17 @@
 #include "core/model/model.h"
-#include "core/model/shape_semantic.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <span>
 
 #include "core/base/error.h"
 #include "core/io/npz.h"
+#include "core/model/shape_semantic.h"
 
 namespace panoman {
 
@@ -661,9 +662,15 @@ void ModelEvaluator::blendInto(const ModelParams& params) {
     mlpIn_.head(nb) = params.beta[kKindRl][kGroupBody];
     mlpIn_.tail(nb) = params.beta[kKindRa][kGroupBody];
     mlpCoefficientsInto();
-    mlpCoeffF_ = mlpCoeff_.cast<float>();
-    mlpOutF_.noalias() = mlpHead_.transpose() * mlpCoeffF_;
-    mlpOut_ = model_.mlp.basisMean + mlpOutF_.cast<double>();
+    // The head is the largest product of an evaluation (P x 2 #E, 82 MB at the built-in sizes):
+    // on two threads when g has them, each its own rows, so the sum does not depend on it.
+    mlpOutF_.resize(2 * ne);
+    splitLoop(static_cast<int>(2 * ne), [&](int lo, int hi, int) {
+      mlpOutF_.segment(lo, hi - lo).noalias() =
+          mlpHead_.middleCols(lo, hi - lo).transpose() * mlpCoeffF_;
+      mlpOut_.segment(lo, hi - lo) =
+          model_.mlp.basisMean.segment(lo, hi - lo) + mlpOutF_.segment(lo, hi - lo).cast<double>();
+    });
     rl_ += mlpOut_.head(ne);
     ra_ += mlpOut_.tail(ne);
   }
@@ -693,8 +700,22 @@ void ModelEvaluator::mlpCoefficientsInto() {
   mlpInPrev_ = x;
   haveMlp_ = true;
   mlpHidden_ = mlpPre_.cwiseMax(0.0);
-  mlpCoeff_ = mlp.b2;
-  mlpCoeff_.noalias() += mlp.w2 * mlpHidden_;
+  mlpCoeff_.resize(mlp.numCoefficients());
+  mlpCoeffF_.resize(mlp.numCoefficients());
+  splitLoop(mlp.numCoefficients(), [&](int lo, int hi, int) {
+    mlpCoeff_.segment(lo, hi - lo) = mlp.b2.segment(lo, hi - lo);
+    mlpCoeff_.segment(lo, hi - lo).noalias() += mlp.w2.middleRows(lo, hi - lo) * mlpHidden_;
+    mlpCoeffF_.segment(lo, hi - lo) = mlpCoeff_.segment(lo, hi - lo).cast<float>();
+  });
+}
+
+void ModelEvaluator::splitLoop(int n, const std::function<void(int, int, int)>& body) {
+  if (recon_) {
+    recon_->forRange(n, body);
+  } else {
+    body(0, n / 2, 0);
+    body(n / 2, n, 1);
+  }
 }
 
 const Rla& ModelEvaluator::blend(const ModelParams& params) {

@@ -26,6 +26,7 @@
 #include <Eigen/SparseCore>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
@@ -278,6 +279,10 @@ class ModelEvaluator {
   const Topology& topology() const { return topo_; }
 
  private:
+  /// body(lo, hi, part) over [0, n) in two parts, on g's two threads once g exists
+  /// (Reconstructor::forRange), one after the other before.
+  void splitLoop(int n, const std::function<void(int lo, int hi, int part)>& body);
+
   const PanoManModel& model_;
   ReconstructorOptions options_;
   Topology topo_;

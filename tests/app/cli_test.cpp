@@ -140,6 +140,18 @@ TEST_F(Cli, BenchPrintsOneJsonObject) {
   EXPECT_TRUE(j.contains("drag_step_ms"));  // null with a note when there is no built-in model
 }
 
+// --only runs just the named sections; an unknown one is named in a one-line message.
+TEST_F(Cli, BenchOnlyRunsTheNamedSections) {
+  const auto r = panoman("bench --json --runs 2 --only g");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j.at("g_ms").get<double>(), 0.0);
+  EXPECT_FALSE(j.contains("eval_ms"));
+  EXPECT_FALSE(j.contains("drag_step_ms"));
+  EXPECT_FALSE(j.contains("fit_s"));
+  expectBadInput("bench --json --only g,evaluation", "evaluation");
+}
+
 TEST_F(Cli, HelpAndUsageErrors) {
   for (const char* sub : {"", "template ", "skeleton ", "rla ", "reconstruct ", "bench "})
     EXPECT_EQ(panoman(std::string(sub) + "--help").exitCode, 0) << sub;

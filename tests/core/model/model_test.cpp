@@ -556,6 +556,28 @@ TEST(ModelEval, IncrementalUpdatesMatchTheOneShotBlend) {
   }
 }
 
+// The evaluator splits the MLP's products in two at the same place on one thread as on two, so
+// the result does not depend on the thread count.
+TEST(ModelEval, TwoThreadsGiveTheOneThreadMesh) {
+  SynthSizes s;
+  s.hidden = 9;
+  s.coeffs = 7;
+  const PanoManModel m = syntheticModel(testmesh::icosphere(2), s, 13);
+  ReconstructorOptions one = modelReconstructorOptions(), two = one;
+  one.threads = 1;
+  two.threads = 2;
+  ModelEvaluator a(m, one), b(m, two);
+  std::mt19937 rng(14);
+  for (int trial = 0; trial < 3; ++trial) {
+    const ModelParams p = randomParams(m, rng, 0.7);
+    const Points& va = a.evaluate(p);
+    const Points& vb = b.evaluate(p);
+    EXPECT_EQ(a.lastCorrection(), b.lastCorrection()) << "trial " << trial;
+    EXPECT_EQ(va, vb) << "trial " << trial;
+    EXPECT_GT(a.lastCorrection().cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 TEST(ModelEval, ChangingOnlyBetaKeepsTheRest) {
   const PanoManModel m = syntheticModel(testmesh::icosphere(2), {}, 9);
   ModelEvaluator ev(m);
