@@ -577,10 +577,13 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
   // as fits and training evaluate) for comparison.
   ModelEvaluator evaluator(model, interactiveReconstructorOptions());
   ModelEvaluator cold(model, modelReconstructorOptions());
+  ModelEvaluator draft(model, draftReconstructorOptions());  // the editor's while a slider moves
   evaluator.evaluate(p);  // builds the rest shape once, as the editor does on start
   cold.evaluate(p);
+  draft.evaluate(p);
   std::vector<double> total, blend, mlp, g, iterations, coldTotal, coldG, coldIterations;
-  std::vector<double> gConnection, gFrames, gOrthonormal, gPoisson;
+  std::vector<double> gConnection, gFrames, gOrthonormal, gPoisson, draftTotal;
+  double draftMaxM = 0;
   const double start = p.beta[kKindRa][kGroupBody][0];
   for (int i = 0; i < runs; ++i) {
     p.beta[kKindRa][kGroupBody][0] = start + 0.3 * std::sin(0.2 * i);
@@ -595,7 +598,9 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
     gFrames.push_back(t.g.frames_ms);
     gOrthonormal.push_back(t.g.orthonormal_ms);
     gPoisson.push_back(t.g.poisson_ms);
-    cold.evaluate(p);
+    const Points& converged = cold.evaluate(p);
+    draftMaxM = std::max(draftMaxM, (draft.evaluate(p) - converged).rowwise().norm().maxCoeff());
+    draftTotal.push_back(draft.lastTimings().total_ms);
     const ModelTimings& c = cold.lastTimings();
     coldTotal.push_back(c.total_ms);
     coldG.push_back(c.g_ms);
@@ -638,13 +643,18 @@ nlohmann::json benchEval(const std::string& modelPath, const std::string& templa
             {"poisson", median(gPoisson)}}},
           {"eval_frame_iterations", median(iterations)},
           {"eval_cold_ms", median(coldTotal)},
+          {"eval_draft_ms", median(draftTotal)},
+          {"eval_draft_max_mm", 1e3 * draftMaxM},
+          {"eval_draft_frame_iterations", kDraftFrameIterations},
           {"eval_cold_parts_ms", {{"g", median(coldG)}}},
           {"eval_cold_frame_iterations", median(coldIterations)},
           {"eval_model", path},
           {"eval_pose",
            "template; sampled body pose, hand gesture and an expression, projected; "
            "beta.body.ra.0 swept like a dragged slider; eval_ms warm-started as in the editor, "
-           "eval_cold_ms from scratch every call"}};
+           "eval_cold_ms from scratch every call, eval_draft_ms warm-started with the frame "
+           "solve capped (the editor's while a control moves), eval_draft_max_mm its largest "
+           "vertex distance from the cold mesh"}};
 }
 
 }  // namespace panoman::app

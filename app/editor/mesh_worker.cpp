@@ -59,14 +59,8 @@ struct MeshWorker::Impl {
         budget_ms(b),
         maxUpdates(u),
         evaluator(m, interactiveReconstructorOptions()),
-        draftEvaluator(m, draftOptions()) {
+        draftEvaluator(m, draftReconstructorOptions()) {
     thread = std::thread([this] { run(); });
-  }
-
-  static ReconstructorOptions draftOptions() {
-    ReconstructorOptions o = interactiveReconstructorOptions();
-    o.maxFrameIterations = kDraftFrameIterations;
-    return o;
   }
 
   void publish(MeshResult r) {

@@ -16,9 +16,9 @@
 // g), the one with `refine` (released) the robust beta fit to the rig-posed rest, then g; the
 // result carries the posed skeleton's joints. Handles do not act on a pose by joints.
 //
-// While a slider moves (a request without `refine`), g's frame solve is capped at
-// kDraftFrameIterations nonlinear-CG steps (about 40 % less time; on the built-in model the
-// mesh differs from the converged one by ~0.02 mm); the request sent when the slider is released
+// While a slider or joint moves (a request without `refine`), g's frame solve is capped
+// (draftReconstructorOptions, core/model/model.h: `panoman bench` reports its time and how far
+// the draft is from the converged mesh); the request sent when the control is released
 // (`refine`) evaluates to g's full tolerance.
 //
 // A request whose evaluation or solve fails (non-finite parameters, a non-finite mesh, or an
@@ -41,8 +41,6 @@
 #include "core/solve/drag_session.h"
 
 namespace panoman::editor {
-
-inline constexpr int kDraftFrameIterations = 5;
 
 struct MeshRequest {
   EditorDoc doc;

@@ -232,7 +232,7 @@ struct Reconstructor::Impl {
   Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> localTri;  // per face: |ab|, cx, cy
   Frames Q, R, trial, trial2;
   bool haveWarm = false;  // R holds the previous call's solved frames for this rest shape
-  Eigen::Matrix<double, Eigen::Dynamic, 3> grad, precGrad, prevGrad, prevPrec, dir;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> grad, trialGrad, precGrad, prevGrad, prevPrec, dir;
   Eigen::Matrix<double, Eigen::Dynamic, 3> solveIn, solveOut;  // right-hand sides and solutions
   ReconstructTimings timings;
 
@@ -396,21 +396,26 @@ struct Reconstructor::Impl {
     });
   }
 
-  /// Frame energy of Appendix A, E = sum_e ||R_f0 Q_e - R_f1||_F^2 = sum_e (6 - 2 tr G_e) with
-  /// G_e = R_f0 Q_e R_f1^T, and its gradient with respect to left rotations R_t <- exp([w_t]) R_t
-  /// (#F by 3, row 0 zero: the root frame is fixed).
+  /// Frame energy of Appendix A, E = sum_e ||R_f0 Q_e - R_f1||_F^2 (= sum_e ||G_e - I||_F^2 =
+  /// sum_e (6 - 2 tr G_e) with G_e = R_f0 Q_e R_f1^T, as R_f1 is a rotation), and its gradient
+  /// with respect to left rotations R_t <- exp([w_t]) R_t (#F by 3, row 0 zero: the root frame is
+  /// fixed).
   double frameEnergy(const Frames& frames, Eigen::Matrix<double, Eigen::Dynamic, 3>* gradient) {
     const auto& EF = topo.edgeFaces();
     double part[2] = {0, 0};
     forRange(topo.numEdges(), [&](int lo, int hi, int k) {
       double energy = 0;
       for (int e = lo; e < hi; ++e) {
-        const Mat3 Ge = frames[EF(e, 0)] * Q[e] * frames[EF(e, 1)].transpose();
-        energy += (Ge - Mat3::Identity()).squaredNorm();  // = 6 - 2 tr G_e, without cancellation
+        // M = R_f0 Q_e and the difference to R_f1: one 3 x 3 product, no cancellation.
+        const Mat3 M = frames[EF(e, 0)] * Q[e];
+        const Mat3& R1 = frames[EF(e, 1)];
+        energy += (M - R1).squaredNorm();
         if (!gradient) continue;
-        // d E / d w_f0 = 4 c_e and d E / d w_f1 = -4 c_e, c_e = vee(skew(G_e)).
-        edgeTorque.row(e) << 2.0 * (Ge(2, 1) - Ge(1, 2)), 2.0 * (Ge(0, 2) - Ge(2, 0)),
-            2.0 * (Ge(1, 0) - Ge(0, 1));
+        // d E / d w_f0 = 4 c_e and d E / d w_f1 = -4 c_e, c_e = vee(skew(G_e)), from the three
+        // off-diagonal pairs of G_e = M R_f1^T: G_e(i, j) = M.row(i) . R_f1.row(j).
+        const auto g = [&](int i, int j) { return M.row(i).dot(R1.row(j)); };
+        edgeTorque.row(e) << 2.0 * (g(2, 1) - g(1, 2)), 2.0 * (g(0, 2) - g(2, 0)),
+            2.0 * (g(1, 0) - g(0, 1));
       }
       part[k] = energy;
     });
@@ -461,10 +466,14 @@ struct Reconstructor::Impl {
           EF(e, 1) == c ? Mat3(tree[EF(e, 0)] * Q[e]) : Mat3(tree[EF(e, 1)] * Q[e].transpose());
     }
     timings.warm_start = false;
-    if (options.warmStart && haveWarm && frameEnergy(R, nullptr) < frameEnergy(tree, nullptr)) {
-      timings.warm_start = true;  // keep the previous frames in R
-    } else {
+    double energy = 0;
+    if (options.warmStart && haveWarm) {
+      energy = frameEnergy(R, &grad);  // the previous call's frames, kept in R if better
+      timings.warm_start = energy < frameEnergy(tree, nullptr);
+    }
+    if (!timings.warm_start) {
       std::swap(R, tree);
+      energy = frameEnergy(R, &grad);
     }
     auto precondition = [&](const Eigen::Matrix<double, Eigen::Dynamic, 3>& g,
                             Eigen::Matrix<double, Eigen::Dynamic, 3>& out) {
@@ -475,7 +484,6 @@ struct Reconstructor::Impl {
       faceSolver.solveInto(solveIn, solveOut);
       out.bottomRows(nf - 1) = solveOut;
     };
-    double energy = frameEnergy(R, &grad);
     precondition(grad, precGrad);
     dir = -precGrad;
     int it = 0;
@@ -487,8 +495,11 @@ struct Reconstructor::Impl {
         slope = (grad.array() * dir.array()).sum();
       }
       // E(tau) ~ E + slope tau + C tau^2: try tau = 1, then the minimiser of the fitted parabola.
+      // The step tau = 1 is taken most of the time: its gradient comes with its energy, so an
+      // accepted step costs one pass over the edges.
       rotateFrames(R, dir, 1.0, trial);
-      double tau = 1.0, best = frameEnergy(trial, nullptr);
+      double tau = 1.0, best = frameEnergy(trial, &trialGrad);
+      bool bestHasGradient = true;
       const double C = best - energy - slope;
       const double tauFit = C > 0 ? std::clamp(-slope / (2.0 * C), 0.05, 4.0) : 1.0;
       if (tauFit < 0.7 || tauFit > 1.4) {  // tau = 1 is far from the parabola's minimum
@@ -497,6 +508,7 @@ struct Reconstructor::Impl {
         if (fitted < best) {
           best = fitted;
           tau = tauFit;
+          bestHasGradient = false;
           std::swap(trial, trial2);
         }
       }
@@ -504,12 +516,18 @@ struct Reconstructor::Impl {
         tau *= 0.25;
         rotateFrames(R, dir, tau, trial);
         best = frameEnergy(trial, nullptr);
+        bestHasGradient = false;
       }
       if (!(best < energy)) break;  // no descent left at rounding level
       std::swap(R, trial);
-      prevGrad = grad;
+      prevGrad.swap(grad);
       prevPrec = precGrad;
-      energy = frameEnergy(R, &grad);
+      if (bestHasGradient) {
+        grad.swap(trialGrad);
+        energy = best;
+      } else {
+        energy = frameEnergy(R, &grad);
+      }
       precondition(grad, precGrad);
       const double beta = std::max(0.0, (grad.array() * (precGrad - prevPrec).array()).sum() /
                                             (prevGrad.array() * prevPrec.array()).sum());

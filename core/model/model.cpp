@@ -546,6 +546,12 @@ ReconstructorOptions interactiveReconstructorOptions() {
   return o;
 }
 
+ReconstructorOptions draftReconstructorOptions() {
+  ReconstructorOptions o = interactiveReconstructorOptions();
+  o.maxFrameIterations = kDraftFrameIterations;
+  return o;
+}
+
 Rla modelRla(const PanoManModel& model, const ModelParams& params) {
   checkParams(model, params);
   Eigen::VectorXd x(2 * model.numComponents(kKindRl, kGroupBody));

@@ -249,6 +249,17 @@ ReconstructorOptions modelReconstructorOptions();
 /// the call history within the frame tolerance, so fits and training keep the cold options.
 ReconstructorOptions interactiveReconstructorOptions();
 
+/// Frame-solve steps of a draft evaluation (draftReconstructorOptions).
+inline constexpr int kDraftFrameIterations = 2;
+
+/// interactiveReconstructorOptions with the frame solve capped at kDraftFrameIterations
+/// nonlinear-CG steps: for the meshes shown while a control moves (the editor's sliders and
+/// joints), each replaced by a full-tolerance evaluation when the control is released. Warm
+/// started, the frames are already near the minimiser, so the cap trims the last step or two;
+/// `panoman bench` reports the time (eval_draft_ms) and the draft's largest vertex distance from
+/// the converged mesh over a slider sweep (eval_draft_max_mm).
+ReconstructorOptions draftReconstructorOptions();
+
 /// Cached evaluation for many calls on one model: the topology, one Reconstructor (its rest
 /// replaced with setRest only when alpha changes), and scratch buffers, so that the blend and
 /// the MLP allocate nothing. Gives the same result as evaluateModel (up to rounding).
