@@ -149,7 +149,9 @@ struct ClipPlayer::Impl {
     if (cancelled(job.generation)) return;
     const Topology topo(model.faces, model.numVertices(), job.path);
     const SkinningRig identityRig = rigForIdentity(*r, restShape, joints.rest);
+    if (cancelled(job.generation)) return;
     const FramePoser poser = makeFramePoser(model, job.alpha, *r);
+    if (cancelled(job.generation)) return;
     const int n = static_cast<int>(c->poses.size());
     const Eigen::RowVector3d root = joints.rest.row(0);
     if (!start(job.generation, n, c, restShape, root.transpose(), secondsSince(t0))) return;
@@ -159,13 +161,15 @@ struct ClipPlayer::Impl {
     // depends only on the frames within the window, so the kept frames are toned exactly as a
     // call on the whole clip tones them.
     const std::vector<SkeletonPose> raw = c->poses;
-    const int window = FoldFreeOptions{}.window;
+    FoldFreeOptions toning;
+    toning.cancelled = [&] { return cancelled(job.generation); };
+    const int window = toning.window;
     const auto t1 = Clock::now();
     for (int a = 0; a < n; a += kToningChunk) {
       const int b = std::min(n, a + kToningChunk);
       const int lo = std::max(0, a - window), hi = std::min(n, b + window);
       std::vector<SkeletonPose> part(raw.begin() + lo, raw.begin() + hi);
-      makeFoldFree(part, topo, restShape, identityRig);
+      if (makeFoldFree(part, topo, restShape, identityRig, toning).cancelled) return;
       for (int k = a; k < b; ++k)
         c->poses[static_cast<std::size_t>(k)] = part[static_cast<std::size_t>(k - lo)];
       for (int k = a; k < b; ++k) {

@@ -246,6 +246,10 @@ FoldFreeReport makeFoldFree(std::vector<SkeletonPose>& poses, const Topology& to
   // Per frame, the tone that unfolds it on its own.
   std::vector<JointTone> tones(static_cast<std::size_t>(nk), JointTone(nj));
   for (int k = 0; k < nk; ++k) {
+    if (o.cancelled && o.cancelled()) {
+      r.cancelled = true;
+      return r;  // nothing written to the poses yet
+    }
     JointTone& tone = tones[static_cast<std::size_t>(k)];
     for (int attempt = 0; attempt < o.maxAttempts; ++attempt) {
       const SkeletonPose p = attenuatedJoints(poses[static_cast<std::size_t>(k)], tone, skin);

@@ -13,6 +13,7 @@
 // a negative dot product, where they did not at rest). Then, per joint, the tone is the smallest
 // over a window of neighbouring frames, so a toned joint eases in and out instead of jumping.
 
+#include <functional>
 #include <vector>
 
 #include "core/geometry/mesh.h"
@@ -79,6 +80,10 @@ struct FoldFreeOptions {
   bool relaxFirst = false;
   /// Fewer rounds than posing's 60 leave a margin: the rig's body is not quite the model's mesh.
   int relaxRounds = 20;
+  /// If set, asked before each frame's toning: true stops makeFoldFree at once, the poses as
+  /// they were (FoldFreeReport::cancelled), so that a caller on a worker thread can give up a
+  /// clip nobody waits for any more.
+  std::function<bool()> cancelled;
 };
 
 struct FoldFreeReport {
@@ -88,6 +93,7 @@ struct FoldFreeReport {
   double meanSwingKept = 1;  ///< mean over toned (frame, joint) pairs of the swing kept
   double minSwingKept = 1;
   double jointShiftMeanMm = 0;  ///< mean over frames and joints of how far toning moved a joint
+  bool cancelled = false;       ///< FoldFreeOptions::cancelled stopped it; the poses are as given
 };
 
 /// Tones `poses` (in place) as described at the top, with `skin` (the identity's rig) and

@@ -321,6 +321,37 @@ TEST(FoldFree, TonesOnlyTheFramesThatFoldUntilTheSkinningDoesNot) {
             deep.local[static_cast<std::size_t>(head)]);
 }
 
+// A cancel stops the toning at the next frame and leaves every pose as it was given, also the
+// folding one it had begun to tone.
+TEST(FoldFree, ACancelLeavesThePosesAsGiven) {
+  const TemplateRig& r = rig();
+  SkeletonPose rest;
+  rest.local.assign(r.skin.joints.names.size(), Eigen::Matrix3d::Identity());
+  SkeletonPose deep = rest;
+  const auto frames = anatomicalFrames(r.skin.joints);
+  const int knee = r.skeleton.index("knee_l");
+  deep.local[static_cast<std::size_t>(knee)] =
+      Eigen::AngleAxisd(2.4, frames[static_cast<std::size_t>(knee)].flex).toRotationMatrix();
+  std::vector<SkeletonPose> poses = {deep, deep, rest};
+  int asked = 0;
+  FoldFreeOptions o;
+  o.cancelled = [&] { return ++asked > 1; };  // after the first frame's toning
+  const FoldFreeReport report = makeFoldFree(poses, r.topo, r.mesh.V, r.skin, o);
+  EXPECT_TRUE(report.cancelled);
+  EXPECT_EQ(asked, 2);
+  EXPECT_EQ(report.toned, 0);
+  for (std::size_t k = 0; k < 2; ++k)
+    EXPECT_EQ(poses[k].local[static_cast<std::size_t>(knee)],
+              deep.local[static_cast<std::size_t>(knee)])
+        << "frame " << k;
+  // Not cancelled: the same frames are toned.
+  std::vector<SkeletonPose> again = {deep, deep, rest};
+  o.cancelled = [] { return false; };
+  const FoldFreeReport full = makeFoldFree(again, r.topo, r.mesh.V, r.skin, o);
+  EXPECT_FALSE(full.cancelled);
+  EXPECT_GT(full.toned, 0);
+}
+
 TEST(FoldFree, WithRelaxFirstAFoldTheRelaxationOpensTonesNothing) {
   const TemplateRig& r = rig();
   const Topology& topo = r.topo;
