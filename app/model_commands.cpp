@@ -511,10 +511,11 @@ void runEval(const EvalArgs& a) {
   }
   if (jp) {
     std::printf(
-        "posing by joints, %d poses: refined joints %.2f mm mean, %.2f max, vertices %.2f mm "
-        "mean (the rest mesh's joints %.2f mm)\n",
-        jp->poses, jp->refined.jointMeanMm, jp->refined.jointMaxMm, jp->refined.vertexMeanMm,
-        jp->restJointMeanMm);
+        "posing by joints, %d poses: refined joints %.2f mm mean, %.2f max (%s), vertices %.2f "
+        "mm mean (the rest mesh's joints %.2f mm; the rig's own body %.2f mm, %.2f max (%s))\n",
+        jp->poses, jp->refined.jointMeanMm, jp->refined.jointMaxMm,
+        jp->refined.jointMaxName.c_str(), jp->refined.vertexMeanMm, jp->restJointMeanMm,
+        jp->rigJointMeanMm, jp->rigJointMaxMm, jp->rigJointMaxName.c_str());
     if (jp->hasDraft)
       std::printf(
           "posing by joints, draft (theta MLP): joints %.2f mm mean, %.2f max, vertices "

@@ -569,6 +569,14 @@ int main(int argc, char** argv) {
   eval->add_option("--joint-weight", evalArgs.jointPose.jointWeight,
                    "lambda of joint posing's joint stage (1/m^2)")
       ->check(CLI::Range(1e-3, 1e9));
+  eval->add_option("--joint-ridge", evalArgs.jointPose.bonesRidge,
+                   "The bones stage's ridge on its rotations (m^2/rad^2)")
+      ->check(CLI::Range(1e-8, 1e3));
+  double evalReachMm = -1;
+  eval->add_option("--joint-reach-mm", evalReachMm,
+                   "Joint stage targets at most this far from the skeleton's joints (0: the rig "
+                   "body's regressed joints)")
+      ->check(CLI::Range(0.0, 1e3));
   bool evalNoFoldRelax = false;
   eval->add_flag("--no-fold-relax", evalNoFoldRelax,
                  "Joint posing keeps PanoMan's mesh where it folds (no smoothing of folded skin)");
@@ -647,6 +655,7 @@ int main(int argc, char** argv) {
     if (*eval) {
       evalArgs.templatePath = templatePath;
       evalArgs.jointPose.relaxFolds = !evalNoFoldRelax;
+      if (evalReachMm >= 0) evalArgs.jointPose.targetReach_m = 1e-3 * evalReachMm;
       if (!evalSolver.empty()) {
         evalArgs.solver = parseSolver(evalSolver, "eval --solver");
         evalFitOptions.ik.solver = evalArgs.solver;

@@ -33,8 +33,16 @@ struct JointPoser::Impl {
 
   /// Where the joint stage takes the regressed joints: the rig-posed body's own regressed
   /// joints (header: a correctly bent elbow's regressed joint is not the skeleton's).
-  Points stageTargets(const JointPoseResult& out) const {
-    return out.rigV.rows() > 0 ? Points(model.jointRegressor * out.rigV) : out.joints;
+  Points stageTargets(const JointPoseResult& out, const JointPoseOptions& o) const {
+    if (out.rigV.rows() == 0) return out.joints;
+    Points goal = model.jointRegressor * out.rigV;
+    if (o.targetReach_m > 0)
+      for (Eigen::Index j = 0; j < goal.rows(); ++j) {
+        const Eigen::RowVector3d d = goal.row(j) - out.joints.row(j);
+        const double n = d.norm();
+        if (n > o.targetReach_m) goal.row(j) = out.joints.row(j) + d * (o.targetReach_m / n);
+      }
+    return goal;
   }
 
   // The Bones stage (header). The correction is a chain of small rotations, one per joint
@@ -51,8 +59,7 @@ struct JointPoser::Impl {
   /// Chosen when the targets were still the skeleton's joints (docs/measurements.md): smaller
   /// values met those joints slightly better and moved the vertices away from the rig's pose,
   /// as joints no bent mesh reaches pulled the limbs about; with the rig's regressed joints as
-  /// targets it keeps the corrections to g's drift.
-  static constexpr double kBonesRidge = 0.1;
+  /// targets it keeps the corrections to g's drift. JointPoseOptions::bonesRidge, 0.1.
 
   void bonesStage(const JointPoseOptions& o, JointPoseResult& out) {
     using Eigen::Index;
@@ -69,7 +76,7 @@ struct JointPoser::Impl {
     const Eigen::SparseMatrix<double>& Rg = model.jointRegressor;  // #J by #V, column-major
     const auto& W = skin.weights;                                  // #V by #J, row-major
     const Index nx = 3 + 3 * nj;
-    const Points goal = stageTargets(out);
+    const Points goal = stageTargets(out, o);
     const Eigen::Map<const Eigen::VectorXd> target(goal.data(), 3 * nj);  // row-major
     const auto cross = [](const Eigen::Vector3d& r) {
       Eigen::Matrix3d m;
@@ -97,7 +104,7 @@ struct JointPoser::Impl {
       }
       const Eigen::Map<const Eigen::VectorXd> now(J.data(), 3 * nj);
       Eigen::MatrixXd N = A.transpose() * A;
-      N.diagonal().tail(3 * nj).array() += kBonesRidge;
+      N.diagonal().tail(3 * nj).array() += o.bonesRidge;
       N.diagonal().head<3>().array() += 1e-12;
       const Eigen::VectorXd x = N.ldlt().solve(A.transpose() * (target - now));
       if (!x.allFinite()) break;
@@ -163,7 +170,7 @@ struct JointPoser::Impl {
     } else {
       shell->setTargets(evaluator.lastRl(), evaluator.lastRa());
     }
-    const Points goal = stageTargets(out);
+    const Points goal = stageTargets(out, o);
     for (int j = 0; j < model.numJoints(); ++j)
       shell->setConstraintTarget(j, goal.row(j).transpose());
     ShellSolveOptions so;

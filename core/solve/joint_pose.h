@@ -66,6 +66,14 @@ struct JointPoseOptions {
   int jointIterations = 3;
   /// lambda of the Shell stage's constraints (1 / m^2, as FitOptions::lambda).
   double jointWeight = 1e5;
+  /// The Bones stage's ridge on its rotations (m^2 / rad^2, header: eps).
+  double bonesRidge = 0.1;
+  /// How far (m) a joint stage's target may stay from the skeleton's joint: the rig-posed
+  /// body's regressed joint, moved towards the skeleton's joint until it is at most this far
+  /// from it. A bent elbow's or knee's regressed joint lies up to 4 cm from the skeleton's even
+  /// on the rig's own body (header); every other joint keeps the rig body's target. 0: the rig
+  /// body's regressed joints as they are.
+  double targetReach_m = 0;
   /// A refined pose's last step: where the mesh still folds (an edge whose two triangles face
   /// apart where they did not at rest: a crease such as the groin or the armpit pressed past 90
   /// degrees), the skin is smoothed until it does not (core/rig/fold_free.h relaxFolds).

@@ -28,7 +28,11 @@ void add(JointPosingErrors& e, const JointPoseResult& r, const PanoManModel& mod
          const Points& rigV) {
   const Eigen::VectorXd dj = (model.jointRegressor * r.V - r.joints).rowwise().norm();
   e.jointMeanMm += 1e3 * dj.mean();
-  e.jointMaxMm = std::max(e.jointMaxMm, 1e3 * dj.maxCoeff());
+  Eigen::Index worst = 0;
+  if (1e3 * dj.maxCoeff(&worst) > e.jointMaxMm) {
+    e.jointMaxMm = 1e3 * dj[worst];
+    e.jointMaxName = model.jointNames[static_cast<std::size_t>(worst)];
+  }
   const AlignedError a = rigidAlignedError(r.V, rigV);
   e.vertexMeanMm += 1e3 * a.mean;
   e.vertexMaxMm = std::max(e.vertexMaxMm, 1e3 * a.max);
@@ -78,7 +82,11 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
     rep.restJointMeanMm += 1e3 * d0.mean();
     const Eigen::VectorXd dr = (model.jointRegressor * p.V - r.joints).rowwise().norm();
     rep.rigJointMeanMm += 1e3 * dr.mean();
-    rep.rigJointMaxMm = std::max(rep.rigJointMaxMm, 1e3 * dr.maxCoeff());
+    Eigen::Index rigWorst = 0;
+    if (1e3 * dr.maxCoeff(&rigWorst) > rep.rigJointMaxMm) {
+      rep.rigJointMaxMm = 1e3 * dr[rigWorst];
+      rep.rigJointMaxName = model.jointNames[static_cast<std::size_t>(rigWorst)];
+    }
     // Mirroring, both routes, against the refined mesh reflected.
     const Points reflected = mirrorMesh(r.V, vertexMirror);
     JointPoseOptions mirrorRefine = refine;
@@ -111,12 +119,14 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
 nlohmann::json toJson(const JointPosingReport& r) {
   nlohmann::json j = {{"joint_pose_joint_mm", r.refined.jointMeanMm},
                       {"joint_pose_joint_max_mm", r.refined.jointMaxMm},
+                      {"joint_pose_joint_max_name", r.refined.jointMaxName},
                       {"joint_pose_vertex_mm", r.refined.vertexMeanMm},
                       {"joint_pose_vertex_max_mm", r.refined.vertexMaxMm},
                       {"joint_pose_s", r.refined.secondsPerPose},
                       {"joint_pose_rest_joint_mm", r.restJointMeanMm},
                       {"joint_pose_rig_joint_mm", r.rigJointMeanMm},
                       {"joint_pose_rig_joint_max_mm", r.rigJointMaxMm},
+                      {"joint_pose_rig_joint_max_name", r.rigJointMaxName},
                       {"joint_pose_poses", r.poses},
                       {"mirror_theta_mm", r.mirrorThetaMeanMm},
                       {"mirror_beta_mm", r.mirrorBetaMeanMm},

@@ -32,6 +32,7 @@ struct JointPosingOptions {
 /// Errors (mm) of one way to beta.
 struct JointPosingErrors {
   double jointMeanMm = 0, jointMaxMm = 0, vertexMeanMm = 0, vertexMaxMm = 0;
+  std::string jointMaxName;  ///< the joint of jointMaxMm
   double secondsPerPose = 0;
 };
 
@@ -47,6 +48,7 @@ struct JointPosingReport {
   /// the joint regressor itself allows. Bending squeezes the ring of vertices an elbow's or a
   /// knee's regressor averages, so a perfect copy of the rig's mesh scores this, not zero.
   double rigJointMeanMm = 0, rigJointMaxMm = 0;
+  std::string rigJointMaxName;
   /// Mirroring (core/solve/pose_mirror.h) on the same poses. theta: the mirrored rotations
   /// posed, against the refined mesh reflected (mean, after rigid alignment); beta: the refined
   /// beta mirrored by BetaMirror, the same comparison; twice: the beta mirrored twice against
@@ -60,11 +62,11 @@ JointPosingReport evaluateJointPosing(const PanoManModel& model, const TemplateR
                                       const JointPosingOptions& options = {});
 
 /// {"joint_pose_joint_mm", "joint_pose_joint_max_mm", "joint_pose_vertex_mm",
-///  "joint_pose_vertex_max_mm", "joint_pose_s", "joint_pose_draft_joint_mm",
-///  "joint_pose_draft_joint_max_mm", "joint_pose_draft_vertex_mm", "joint_pose_draft_s" (the
-///  draft's null without a theta MLP), "joint_pose_rest_joint_mm", "joint_pose_rig_joint_mm",
-///  "joint_pose_rig_joint_max_mm", "joint_pose_poses",
-///  "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"}.
+///  "joint_pose_joint_max_name", "joint_pose_vertex_max_mm", "joint_pose_s",
+///  "joint_pose_draft_joint_mm", "joint_pose_draft_joint_max_mm", "joint_pose_draft_vertex_mm",
+///  "joint_pose_draft_s" (the draft's null without a theta MLP), "joint_pose_rest_joint_mm",
+///  "joint_pose_rig_joint_mm", "joint_pose_rig_joint_max_mm", "joint_pose_rig_joint_max_name",
+///  "joint_pose_poses", "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"}.
 nlohmann::json toJson(const JointPosingReport& report);
 
 }  // namespace panoman

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "core/geometry/rla.h"
@@ -189,6 +190,36 @@ TEST(JointPose, TheEvaluationReportsEveryKey) {
         "joint_pose_draft_joint_mm", "joint_pose_draft_vertex_mm", "joint_pose_rig_joint_mm",
         "joint_pose_rig_joint_max_mm", "mirror_theta_mm", "mirror_beta_mm", "mirror_twice_max_mm"})
     EXPECT_TRUE(j.at(key).is_number()) << key;
+  for (const char* key : {"joint_pose_joint_max_name", "joint_pose_rig_joint_max_name"}) {
+    const std::string name = j.at(key).get<std::string>();
+    EXPECT_NE(std::find(model().jointNames.begin(), model().jointNames.end(), name),
+              model().jointNames.end())
+        << key << " " << name;
+  }
+}
+
+// Bent far, the rig's own body puts the elbow's and the knee's regressed joints off the
+// skeleton's; a reach moves the joint stage's targets towards the skeleton, so the worst joint
+// comes nearer to where the rotations put it, and a reach larger than every offset changes
+// nothing.
+TEST(JointPose, AReachPullsTheWorstJointTowardsTheSkeleton) {
+  JointPoser poser(model(), templateRig());
+  const SkeletonPose pose = poseFromAngles(poser.joints(), poser.axes(),
+                                           {{"elbow_l", {125, 0, 0}}, {"knee_l", {120, 0, 0}}});
+  const auto worst = [&](const JointPoseResult& r) {
+    return (model().jointRegressor * r.V - r.joints).rowwise().norm().maxCoeff();
+  };
+  const JointPoseResult plain = poser.pose(pose);
+  const double rigWorst =
+      (model().jointRegressor * plain.rigV - plain.joints).rowwise().norm().maxCoeff();
+  ASSERT_GT(rigWorst, 0.005) << "the test needs a regressed joint off the skeleton's";
+  JointPoseOptions reach;
+  reach.targetReach_m = 0.002;
+  const JointPoseResult pulled = poser.pose(pose, reach);
+  ASSERT_TRUE(pulled.V.allFinite());
+  EXPECT_LT(worst(pulled), worst(plain));
+  reach.targetReach_m = 10.0;
+  EXPECT_EQ((poser.pose(pose, reach).V - plain.V).norm(), 0.0);
 }
 
 TEST(JointPose, EachJointStageBringsTheRegressedJointsNearer) {
