@@ -1,7 +1,8 @@
 #pragma once
 // The editor's computing thread, GL-free: turns the document (parameters and handles) into the
 // mesh to draw, off the UI thread, so the viewport keeps drawing while the model evaluates
-// (Eq. 3-5, ~30-45 ms on the built-in model) or the shell solver runs.
+// (Eq. 3-5, 13-15 ms on the built-in model in `bench`, about twice that beside the renderer)
+// or the shell solver runs.
 //
 // Protocol: the UI submits the latest request whenever the document changes (a newer request
 // replaces one not yet started); the worker evaluates g(alpha, beta) when the parameters changed
