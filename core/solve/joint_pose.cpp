@@ -55,11 +55,12 @@ struct JointPoser::Impl {
   // (eps keeps the joints no regressed joint sees, e.g. a toe's, at rest) and applies the exact
   // motions, so the next pass removes the linearisation's error.
   std::vector<std::vector<int>> chain;  ///< per joint: its ancestors and itself, root first
-  /// eps (m^2 / rad^2): a correcting rotation of 0.1 rad costs what 3 cm of joint error does.
-  /// Chosen when the targets were still the skeleton's joints (docs/measurements.md): smaller
-  /// values met those joints slightly better and moved the vertices away from the rig's pose,
-  /// as joints no bent mesh reaches pulled the limbs about; with the rig's regressed joints as
-  /// targets it keeps the corrections to g's drift. JointPoseOptions::bonesRidge, 0.1.
+  // eps is JointPoseOptions::bonesRidge (m^2 / rad^2), 0.1 by default: a correcting rotation
+  // of 0.1 rad costs what 3 cm of joint error does. Chosen when the targets were still the
+  // skeleton's joints (docs/measurements.md): smaller values met those joints slightly better
+  // and moved the vertices away from the rig's pose, as joints no bent mesh reaches pulled the
+  // limbs about; with the rig's regressed joints as targets it keeps the corrections to g's
+  // drift, and 0.01 leaves two more presets folded.
 
   void bonesStage(const JointPoseOptions& o, JointPoseResult& out) {
     using Eigen::Index;
