@@ -73,13 +73,13 @@ void runTemplate(const std::string& templatePath, const std::string& out) {
 /// optionally the template with a small octahedron at every joint (`obj`, for viewing) and a
 /// table of the joints on stdout.
 void runSkeleton(const std::string& templatePath, const std::string& out, const std::string& obj,
-                 bool table, bool geometric) {
+                 bool table, bool geometric, const MhJointFitOptions& fit) {
   const TriMesh mesh = loadTemplate(templatePath);
   Skeleton skeleton = computeTemplateSkeleton(mesh.V, mesh.F);
   MhJointFitReport report;
   if (!geometric)
-    skeleton = fitMhJointRegressor(
-        skeleton, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"), mesh.V, {}, &report);
+    skeleton = fitMhJointRegressor(skeleton, loadMakeHumanAssets(defaultAssetsDir() + "/makehuman"),
+                                   mesh.V, mesh.F, fit, &report);
   writeSkeleton(out, skeleton);
   if (!geometric) {  // after the write, so a bad --out gives its one line only
     double fitted = 0, before = 0;
@@ -92,6 +92,23 @@ void runSkeleton(const std::string& templatePath, const std::string& out, const 
                  "refitted %zu joints (and their mirror images) over MakeHuman's people: %.2f mm "
                  "mean on the validation people (geometric joints: %.2f mm)\n",
                  report.joints.size(), fitted / n, before / n);
+    if (!report.posedMm.empty()) {
+      double posed = 0, posedBefore = 0, restBefore = 0;
+      for (std::size_t j = 0; j < report.joints.size(); ++j) {
+        posed += report.posedMm[j];
+        posedBefore += report.posedRestOnlyMm[j];
+        restBefore += report.restOnlyMm[j];
+        if (table)
+          std::fprintf(stderr,
+                       "  %-10s rest %6.2f mm (rest-fitted %6.2f), posed %6.2f mm (%6.2f), mu %g\n",
+                       report.joints[j].c_str(), report.validationMm[j], report.restOnlyMm[j],
+                       report.posedMm[j], report.posedRestOnlyMm[j], report.posedWeight[j]);
+      }
+      std::fprintf(stderr,
+                   "posed validation bodies: regressed joints %.2f mm mean from the posed "
+                   "skeleton's (fitted on rest bodies alone: %.2f mm; their rest %.2f mm)\n",
+                   posed / n, posedBefore / n, restBefore / n);
+    }
   }
   const Points J = regressJoints(skeleton, mesh.V);
   if (!obj.empty()) {
@@ -372,6 +389,12 @@ int main(int argc, char** argv) {
   skel->add_flag("--geometric", skelGeometric,
                  "Only the construction from the mesh, without the fit to MakeHuman's joints");
   skel->add_option("--template", templatePath, "Template file (.zae or .dae)");
+  MhJointFitOptions skelFit;
+  skel->add_option("--posed-people", skelFit.posedPeople,
+                   "People whose posed bodies also train the regressor (0: rest bodies alone)")
+      ->check(CLI::Range(0, 160));
+  skel->add_option("--poses-per-person", skelFit.posesPerPerson, "Poses of each posed person")
+      ->check(CLI::Range(1, 100));
   auto* faceLm =
       app.add_subcommand("face-landmarks", "Write the template's face landmarks as JSON");
   std::string faceLmOut;
@@ -637,7 +660,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*tmpl) runTemplate(templatePath, tmplOut);
-    if (*skel) runSkeleton(templatePath, skelOut, skelObj, skelTable, skelGeometric);
+    if (*skel) runSkeleton(templatePath, skelOut, skelObj, skelTable, skelGeometric, skelFit);
     if (*faceLm) runFaceLandmarks(templatePath, faceLmOut);
     if (*expr) runExpression(templatePath, exprRest, exprSettings, exprOut);
     if (*rla) runRla(restPath, posePath, rlaOut);

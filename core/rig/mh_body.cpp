@@ -10,6 +10,9 @@
 
 #include "core/base/error.h"
 #include "core/base/message_text.h"
+#include "core/rig/plausible_pose.h"
+#include "core/rig/pose_sampler.h"
+#include "core/rig/template_rig.h"
 
 namespace panoman {
 namespace {
@@ -259,11 +262,95 @@ RowSparse mhSkinWeights(const MhWeights& weights, const MhSkeleton& mhSkeleton,
   return out;
 }
 
+RowSparse symmetrisedSkinWeights(const RowSparse& W, const std::vector<int>& mirror,
+                                 const std::vector<std::string>& names) {
+  if (static_cast<Eigen::Index>(mirror.size()) != W.rows() ||
+      static_cast<Eigen::Index>(names.size()) != W.cols())
+    throw Error("symmetrised skin weights: the mirror map or the names do not fit the weights");
+  const int nj = static_cast<int>(names.size());
+  std::vector<int> partner(nj);
+  for (int j = 0; j < nj; ++j) {
+    const auto it = std::find(names.begin(), names.end(), partnerName(names[j]));
+    partner[j] = it == names.end() ? j : static_cast<int>(it - names.begin());
+  }
+  std::vector<Eigen::Triplet<double>> t;
+  for (int v = 0; v < W.outerSize(); ++v)
+    for (RowSparse::InnerIterator it(W, v); it; ++it) {
+      t.emplace_back(v, static_cast<int>(it.col()), 0.5 * it.value());
+      t.emplace_back(mirror[v], partner[it.col()], 0.5 * it.value());
+    }
+  RowSparse out(W.rows(), W.cols());
+  out.setFromTriplets(t.begin(), t.end());
+  return out;
+}
+
+namespace {
+
+/// One posed body for the regressor fit: its rest, the skinned pose, and every joint's global
+/// rigid motion x' = R x + t.
+struct PosedBody {
+  Points rest, posed;
+  std::vector<Eigen::Matrix3d> R;
+  std::vector<Vec3> t;
+};
+
+/// `posesEach` poses of each of `people` (rest bodies), skinned with `weights` on joints
+/// regressed by `skeleton`.
+std::vector<PosedBody> posedBodies(const std::vector<Points>& people, int posesEach,
+                                   const Skeleton& skeleton, const RowSparse& weights,
+                                   const Topology& topo, std::uint64_t seed) {
+  std::vector<PosedBody> out;
+  for (std::size_t i = 0; i < people.size(); ++i) {
+    SkinningRig skin;
+    skin.joints = Joints{skeleton.names, skeleton.parents, regressJoints(skeleton, people[i])};
+    skin.weights = weights;
+    setTwistJoints(skin, people[i], twistJointNames());
+    const std::vector<JointFrame> frames = anatomicalFrames(skin.joints);
+    std::mt19937_64 rng(seed * 7919ULL + i);
+    for (int k = 0; k < posesEach; ++k) {
+      // A body pose with a hand gesture on it (the gesture rotates only finger joints, which
+      // the body pose leaves at rest).
+      SkeletonPose drawn = sampleBodyPose(skin.joints, frames, rng);
+      const SkeletonPose hands = sampleHandPose(skin.joints, frames, rng);
+      for (std::size_t j = 0; j < drawn.local.size(); ++j)
+        drawn.local[j] = drawn.local[j] * hands.local[j];
+      PlausiblePose p = makePlausible(topo, people[i], people[i], skin, drawn);
+      PosedBody b{people[i], std::move(p.V), {}, {}};
+      skeletonTransforms(skin.joints, p.pose, b.R, b.t);
+      out.push_back(std::move(b));
+    }
+  }
+  return out;
+}
+
+/// Rows of `b`: the skinned positions minus the rigid motion of bone `bone` (x negated when
+/// `mirrored`), k by 3.
+Eigen::MatrixXd boneOffsets(const PosedBody& b, const std::vector<int>& rows, int bone,
+                            bool mirrored) {
+  Eigen::MatrixXd X(rows.size(), 3);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Vec3 x = b.rest.row(rows[i]).transpose();
+    const Vec3 moved =
+        bone < 0
+            ? x
+            : Vec3(b.R[static_cast<std::size_t>(bone)] * x + b.t[static_cast<std::size_t>(bone)]);
+    X.row(static_cast<Eigen::Index>(i)) = b.posed.row(rows[i]) - moved.transpose();
+  }
+  if (mirrored) X.col(0) *= -1;
+  return X;
+}
+
+}  // namespace
+
 Skeleton fitMhJointRegressor(const Skeleton& geometric, const MakeHumanAssets& mh,
-                             const Points& templateV, const MhJointFitOptions& options,
-                             MhJointFitReport* report) {
-  if (options.people < 1 || options.validationPeople < 1 || options.nearestVertices < 1)
-    throw Error("joint regressor fit: needs at least one training and one validation person");
+                             const Points& templateV, const Triangles& F,
+                             const MhJointFitOptions& options, MhJointFitReport* report) {
+  if (options.people < 1 || options.validationPeople < 1 || options.nearestVertices < 1 ||
+      options.posedPeople < 0 || options.posedPeople > options.people ||
+      (options.posedPeople > 0 && options.posesPerPerson < 1))
+    throw Error(
+        "joint regressor fit: needs at least one training and one validation person, "
+        "and at most as many posed people as people");
   const int nv = static_cast<int>(templateV.rows());
   if (nv != kMhBodyVertexCount || geometric.regressor.cols() != nv)
     throw Error("joint regressor fit: the template and the skeleton must have " +
@@ -287,6 +374,29 @@ Skeleton fitMhJointRegressor(const Skeleton& geometric, const MakeHumanAssets& m
   };
   const auto train = draw(options.people, 1, true);
   const auto validation = draw(options.validationPeople, 2, false);
+
+  // Posed bodies, skinned on the joints of the rows fitted on rest bodies alone.
+  std::vector<PosedBody> posedTrain, posedValidation;
+  Skeleton restOnly;
+  if (options.posedPeople > 0) {
+    MhJointFitOptions rest = options;
+    rest.posedPeople = 0;
+    MhJointFitReport restReport;
+    restOnly = fitMhJointRegressor(geometric, mh, templateV, F, rest, &restReport);
+    if (report) report->restOnlyMm = restReport.validationMm;
+    const Topology topo(F, nv, "template");
+    const RowSparse weights = symmetrisedSkinWeights(
+        mhSkinWeights(mh.weights, mh.skeleton, geometric, nv), mirror, geometric.names);
+    std::vector<Points> pt, pv;
+    for (int i = 0; i < options.posedPeople; ++i)
+      pt.push_back(train[static_cast<std::size_t>(i)].first);
+    const int nvp = std::max(1, std::min(options.validationPeople, options.posedPeople / 4));
+    for (int i = 0; i < nvp; ++i) pv.push_back(validation[static_cast<std::size_t>(i)].first);
+    posedTrain = posedBodies(pt, options.posesPerPerson, restOnly, weights, topo, options.seed);
+    posedValidation =
+        posedBodies(pv, options.posesPerPerson, restOnly, weights, topo, options.seed + 1);
+  }
+  const bool posed = !posedTrain.empty();
 
   const std::vector<MhJointPair>& pairs = mhJointPairs();
   std::map<std::string, int> pairOf;
@@ -343,35 +453,73 @@ Skeleton fitMhJointRegressor(const Skeleton& geometric, const MakeHumanAssets& m
         A += X * X.transpose();
         b += X * r;
       });
-    const double scale = A.trace() / n;
-    double bestErr = std::numeric_limits<double>::infinity(), bestLambda = 0;
-    Eigen::VectorXd best = w0;
-    for (const double lambda : lambdas) {
-      Eigen::MatrixXd M = A;
-      M.diagonal().array() += lambda * scale;
-      const Eigen::LLT<Eigen::MatrixXd> llt(M);
-      const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
-      const Eigen::VectorXd mb = llt.solve(b), m1 = llt.solve(ones);
-      const double mu = -ones.dot(mb) / ones.dot(m1);
-      Eigen::VectorXd w = w0 - mb - mu * m1;
-      if (midline) {  // exactly mirror-symmetric: the mean of w and its mirror image
-        Eigen::VectorXd ws(n);
-        for (int i = 0; i < n; ++i) {
-          const auto at = std::lower_bound(support.begin(), support.end(), mirrored[i]);
-          ws[i] = 0.5 * (w[i] + w[at - support.begin()]);
-        }
-        w = ws;
-      }
-      double err = 0;
-      int terms = 0;
+    // Equations of one posed body: the regressed joint's offset from the posed skeleton's,
+    // D^T w with target 0, on both sides as above.
+    const int parent = geometric.parents[static_cast<std::size_t>(j)];
+    const int partnerJoint = midline ? j : geometric.index(partnerName(name));
+    const int partnerParent = geometric.parents[static_cast<std::size_t>(partnerJoint)];
+    auto posedEquations = [&](const PosedBody& body, auto&& use) {
+      use(boneOffsets(body, support, parent, false), Vec3(Vec3::Zero()));
+      use(boneOffsets(body, mirrored, partnerParent, true), Vec3(Vec3::Zero()));
+    };
+    Eigen::MatrixXd Ap = Eigen::MatrixXd::Zero(n, n);
+    Eigen::VectorXd bp = Eigen::VectorXd::Zero(n);
+    for (const PosedBody& body : posedTrain)
+      posedEquations(body, [&](Eigen::MatrixXd X, const Vec3& c) {
+        const Eigen::RowVector3d mean = X.colwise().mean();
+        const Vec3 r = X.transpose() * w0 - c;
+        X.rowwise() -= mean;
+        Ap += X * X.transpose();
+        bp += X * r;
+      });
+    // mu per posed equation relative to a rest one, times the ratio of their counts: mu = 1
+    // weighs all posed bodies together as much as all rest bodies.
+    const double ratio =
+        posed ? static_cast<double>(train.size()) / static_cast<double>(posedTrain.size()) : 0.0;
+    const std::vector<double> mus =
+        posed ? std::vector<double>{0.0, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0} : std::vector<double>{0.0};
+    auto validationErrors = [&](const Eigen::VectorXd& w) {
+      double err = 0, perr = 0;
+      int terms = 0, pterms = 0;
       for (const auto& person : validation)
         equations(person, [&](const Eigen::MatrixXd& X, const Vec3& c) {
           err += (X.transpose() * w - c).norm();
           ++terms;
         });
-      err /= terms;
-      if (err < bestErr) bestErr = err, bestLambda = lambda, best = w;
-    }
+      for (const PosedBody& body : posedValidation)
+        posedEquations(body, [&](const Eigen::MatrixXd& X, const Vec3& c) {
+          perr += (X.transpose() * w - c).norm();
+          ++pterms;
+        });
+      return std::pair<double, double>{err / terms, pterms ? perr / pterms : 0.0};
+    };
+    const double scale = A.trace() / n;
+    double bestErr = std::numeric_limits<double>::infinity(), bestLambda = 0, bestScore = bestErr;
+    double bestPosedErr = 0, bestMu = 0;
+    Eigen::VectorXd best = w0;
+    for (const double posedWeight : mus)
+      for (const double lambda : lambdas) {
+        Eigen::MatrixXd M = A + (posedWeight * ratio) * Ap;
+        M.diagonal().array() += lambda * scale;
+        const Eigen::LLT<Eigen::MatrixXd> llt(M);
+        const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
+        const Eigen::VectorXd mb = llt.solve(b + (posedWeight * ratio) * bp), m1 = llt.solve(ones);
+        const double mu = -ones.dot(mb) / ones.dot(m1);
+        Eigen::VectorXd w = w0 - mb - mu * m1;
+        if (midline) {  // exactly mirror-symmetric: the mean of w and its mirror image
+          Eigen::VectorXd ws(n);
+          for (int i = 0; i < n; ++i) {
+            const auto at = std::lower_bound(support.begin(), support.end(), mirrored[i]);
+            ws[i] = 0.5 * (w[i] + w[at - support.begin()]);
+          }
+          w = ws;
+        }
+        const auto [err, perr] = validationErrors(w);
+        // Where the joint is at rest and where it stays when posed count alike.
+        if (err + perr < bestScore)
+          bestScore = err + perr, bestErr = err, bestPosedErr = perr, bestLambda = lambda,
+          bestMu = posedWeight, best = w;
+      }
     rows[j] = {support, best};
     if (!midline) {
       std::vector<int> sr(n);
@@ -390,6 +538,18 @@ Skeleton fitMhJointRegressor(const Skeleton& geometric, const MakeHumanAssets& m
       report->validationMm.push_back(1000 * bestErr);
       report->geometricMm.push_back(1000 * geo / terms);
       report->lambda = std::max(report->lambda, bestLambda);
+      if (posed) {
+        report->posedMm.push_back(1000 * bestPosedErr);
+        report->posedWeight.push_back(bestMu);
+        // The rest-only row, measured on the same posed bodies.
+        Eigen::VectorXd wr = Eigen::VectorXd::Zero(n);
+        for (RowSparse::InnerIterator it(restOnly.regressor, j); it; ++it) {
+          const auto at =
+              std::lower_bound(support.begin(), support.end(), static_cast<int>(it.col()));
+          if (at != support.end() && *at == it.col()) wr[at - support.begin()] = it.value();
+        }
+        report->posedRestOnlyMm.push_back(1000 * validationErrors(wr).second);
+      }
     }
   }
 

@@ -113,12 +113,24 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> mhSkinWeights(const MhWeights& weig
                                                            int vertexCount,
                                                            double minWeight = 1e-3);
 
+/// The mean of skin weights W (#V by #J) and their mirror image (vertex i <-> its partner in
+/// `mirror`, joint _l <-> _r by name), so left and right skin move alike exactly; the artists'
+/// weights are nearly but not exactly symmetric.
+Eigen::SparseMatrix<double, Eigen::RowMajor> symmetrisedSkinWeights(
+    const Eigen::SparseMatrix<double, Eigen::RowMajor>& W, const std::vector<int>& mirror,
+    const std::vector<std::string>& names);
+
 /// How fitMhJointRegressor did, per fitted joint.
 struct MhJointFitReport {
   std::vector<std::string> joints;     ///< the fitted joints
   std::vector<double> validationMm;    ///< mean distance (mm) on the validation people
   std::vector<double> geometricMm;     ///< the same for the geometric regressor it started from
   double lambda = 0;                   ///< the ridge weight chosen on the validation people
+  /// With posed bodies (MhJointFitOptions::posedPeople > 0), per fitted joint: the mean distance
+  /// (mm) on the validation people's posed bodies between the regressed joint and where the
+  /// skeleton puts it, for the fitted row and for the row fitted on rest bodies alone, and the
+  /// posed weight chosen.
+  std::vector<double> posedMm, posedRestOnlyMm, restOnlyMm, posedWeight;
 };
 
 struct MhJointFitOptions {
@@ -126,6 +138,11 @@ struct MhJointFitOptions {
   int validationPeople = 60;    ///< drawn from another stream, choose the ridge weight
   std::uint64_t seed = 17;
   int nearestVertices = 48;     ///< support: the geometric row's vertices and this many nearest
+  /// Posed bodies: this many training people (and a quarter as many validation people) each
+  /// skinned with the artist weights in `posesPerPerson` poses of the pose sampler (a body pose
+  /// and a hand gesture); 0 fits rest bodies alone.
+  int posedPeople = 24;
+  int posesPerPerson = 8;
 };
 
 /// The joint regressor fitted over MakeHuman's macro population (as SMPL learns its own): rows of
@@ -136,10 +153,22 @@ struct MhJointFitOptions {
 /// c_p the cube centroid of person p, with lambda chosen from a grid by the validation people.
 /// Left joints are fitted on left and mirrored right data together and the right rows are their
 /// mirror images; midline joints are fitted on symmetric supports with mirrored data too.
+///
+/// With posed bodies (options.posedPeople > 0) the rows are fitted once on rest bodies, then
+/// again with a second term mu sum_q |D_q^T w|^2 over posed bodies q: D_q holds, per support
+/// vertex, its skinned position minus where the rigid motion of the joint's parent bone takes
+/// it, so D_q^T w (w affine) is how far the regressed joint of the posed body lies from the
+/// posed skeleton's joint. A bent elbow squeezes the ring of vertices a rest-fitted row averages;
+/// this term moves the row towards vertices the bend does not move (the hinge's sides, the
+/// parent bone). Poses: the pose sampler toned where the skin fails (makePlausible), skinned
+/// with the artist weights; mu (with lambda) is chosen by the sum of the rest and the posed
+/// validation errors, mu = 0 among the choices.
 ///   geometric  the template skeleton (computeTemplateSkeleton)
 ///   templateV  #V by 3 template positions, for the nearest vertices and the mirror map
+///   F          the template's triangles (the posed bodies' skin checks)
 Skeleton fitMhJointRegressor(const Skeleton& geometric, const MakeHumanAssets& mh,
-                             const Points& templateV, const MhJointFitOptions& options = {},
+                             const Points& templateV, const Triangles& F,
+                             const MhJointFitOptions& options = {},
                              MhJointFitReport* report = nullptr);
 
 }  // namespace panoman

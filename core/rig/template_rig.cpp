@@ -33,38 +33,6 @@ const std::vector<std::string>& twistJointNames() {
   return names;
 }
 
-namespace {
-
-/// The mean of the weights and their mirror image (vertex i <-> its mirror partner, joint _l <->
-/// _r), so left and right skin move alike exactly; the artists' weights are nearly but not exactly
-/// symmetric.
-Eigen::SparseMatrix<double, Eigen::RowMajor> symmetrised(
-    const Eigen::SparseMatrix<double, Eigen::RowMajor>& W, const Points& V,
-    const std::vector<std::string>& names) {
-  const std::vector<int> mirror = mirrorMap(V);
-  const int nj = static_cast<int>(names.size());
-  std::vector<int> partner(nj);
-  for (int j = 0; j < nj; ++j) {
-    std::string n = names[j];
-    const std::string tail = n.size() > 2 ? n.substr(n.size() - 2) : "";
-    if (tail == "_l") n.back() = 'r';
-    if (tail == "_r") n.back() = 'l';
-    const auto it = std::find(names.begin(), names.end(), n);
-    partner[j] = it == names.end() ? j : static_cast<int>(it - names.begin());
-  }
-  std::vector<Eigen::Triplet<double>> t;
-  for (int v = 0; v < W.outerSize(); ++v)
-    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it) {
-      t.emplace_back(v, static_cast<int>(it.col()), 0.5 * it.value());
-      t.emplace_back(mirror[v], partner[it.col()], 0.5 * it.value());
-    }
-  Eigen::SparseMatrix<double, Eigen::RowMajor> out(W.rows(), W.cols());
-  out.setFromTriplets(t.begin(), t.end());
-  return out;
-}
-
-}  // namespace
-
 TemplateRig buildTemplateRig(const std::string& templatePath, const std::string& assetsDir) {
   TriMesh mesh = loadTemplate(templatePath);
   Topology topo(mesh.F, static_cast<int>(mesh.V.rows()), templatePath);
@@ -78,9 +46,9 @@ TemplateRig buildTemplateRig(const std::string& templatePath, const std::string&
   const std::string rigs = assetsDir + "/makehuman/rigs/";
   const int nv = static_cast<int>(rig.mesh.V.rows());
   const MhSkeleton mhSkeleton = readMhSkeleton(rigs + "default.mhskel");
-  rig.skin.weights = symmetrised(
+  rig.skin.weights = symmetrisedSkinWeights(
       mhSkinWeights(readMhWeights(rigs + "default_weights.mhw"), mhSkeleton, rig.skeleton, nv),
-      rig.mesh.V, rig.skeleton.names);
+      mirrorMap(rig.mesh.V), rig.skeleton.names);
   setTwistJoints(rig.skin, rig.mesh.V, twistJointNames());
   return rig;
 }

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 #include <string>
 
@@ -153,13 +154,50 @@ TEST(MhSkinWeights, ArePartitionsOfUnityOnTheRightSide) {
   EXPECT_THROW(mhSkinWeights(empty, mh().skeleton, rig().skeleton, 10), Error);
 }
 
+TEST(MhJointRegressor, PosedBodiesKeepBentJointsOnTheSkeleton) {
+  const Skeleton geometric = computeTemplateSkeleton(rig().mesh.V, rig().mesh.F);
+  MhJointFitOptions o;
+  o.people = 30;
+  o.validationPeople = 12;
+  o.posedPeople = 8;
+  o.posesPerPerson = 4;
+  MhJointFitReport report;
+  const Skeleton fitted =
+      fitMhJointRegressor(geometric, mh(), rig().mesh.V, rig().mesh.F, o, &report);
+  EXPECT_NO_THROW(validateSkeleton(fitted, static_cast<int>(rig().mesh.V.rows()), "fitted"));
+  const std::size_t n = report.joints.size();
+  ASSERT_EQ(report.posedMm.size(), n);
+  ASSERT_EQ(report.posedRestOnlyMm.size(), n);
+  ASSERT_EQ(report.restOnlyMm.size(), n);
+  double posed = 0, restOnly = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    // The rows fitted on rest bodies alone are among the choices (mu = 0), so the chosen row is
+    // no worse on the sum of the two validation errors.
+    EXPECT_LE(report.validationMm[j] + report.posedMm[j],
+              report.restOnlyMm[j] + report.posedRestOnlyMm[j] + 1e-6)
+        << report.joints[j];
+    posed += report.posedMm[j];
+    restOnly += report.posedRestOnlyMm[j];
+  }
+  // On posed bodies the fit never saw, bent joints stay much nearer the posed skeleton's.
+  EXPECT_LT(posed, 0.5 * restOnly);
+  const auto knee = std::find(report.joints.begin(), report.joints.end(), "knee_l");
+  ASSERT_NE(knee, report.joints.end());
+  const std::size_t k = static_cast<std::size_t>(knee - report.joints.begin());
+  EXPECT_LT(report.posedMm[k], 0.5 * report.posedRestOnlyMm[k]);
+
+  o.posedPeople = o.people + 1;  // more posed people than people
+  EXPECT_THROW(fitMhJointRegressor(geometric, mh(), rig().mesh.V, rig().mesh.F, o), Error);
+}
+
 TEST(MhJointRegressor, FitsMakeHumansJointsBetterAndStaysAffineAndSymmetric) {
   const Skeleton geometric = computeTemplateSkeleton(rig().mesh.V, rig().mesh.F);
   MhJointFitOptions o;
   o.people = 40;
   o.validationPeople = 15;
   MhJointFitReport report;
-  const Skeleton fitted = fitMhJointRegressor(geometric, mh(), rig().mesh.V, o, &report);
+  const Skeleton fitted =
+      fitMhJointRegressor(geometric, mh(), rig().mesh.V, rig().mesh.F, o, &report);
   EXPECT_NO_THROW(validateSkeleton(fitted, static_cast<int>(rig().mesh.V.rows()), "fitted"));
   ASSERT_EQ(report.joints.size(), report.validationMm.size());
   double before = 0, after = 0;

@@ -158,7 +158,8 @@ TEST_F(TemplateSkeleton, MatchesTheCommittedAsset) {
   const std::string path = std::string(PANOMAN_ASSETS_DIR) + "/skeleton.json";
   const Skeleton committed = readSkeleton(path, static_cast<int>(mesh->V.rows()));
   const Skeleton fitted = fitMhJointRegressor(
-      *skeleton, loadMakeHumanAssets(std::string(PANOMAN_ASSETS_DIR) + "/makehuman"), mesh->V);
+      *skeleton, loadMakeHumanAssets(std::string(PANOMAN_ASSETS_DIR) + "/makehuman"), mesh->V,
+      mesh->F);
   ASSERT_EQ(committed.names, fitted.names);
   ASSERT_EQ(committed.parents, fitted.parents);
   for (int j = 0; j < fitted.numJoints(); ++j) {
