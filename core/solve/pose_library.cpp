@@ -12,6 +12,7 @@
 #include "core/io/atomic_file.h"
 #include "core/io/bvh.h"
 #include "core/io/file_bytes.h"
+#include "core/rig/fold_free.h"
 #include "core/rig/pose_sampler.h"
 #include "core/rig/retarget.h"
 #include "core/rig/skeleton.h"
@@ -78,8 +79,18 @@ SkeletonPose withAngles(const Joints& joints, const std::vector<JointAxes>& axes
 
 std::string bvhTitle(const std::string& file) { return fs::path(file).stem().string(); }
 
-void addClip(PoseLibrary& lib, const Joints& joints, const std::vector<JointAxes>& axes,
-             const std::string& path, int frames) {
+/// A recorded pose toned where the template's own skinning of it folds (makeFoldFree, as
+/// `animate` tones a clip): a pose from another body presses our arms into our wider chest.
+SkeletonPose toned(const TemplateRig& rig, SkeletonPose pose, bool tone) {
+  if (!tone) return pose;
+  std::vector<SkeletonPose> one{std::move(pose)};
+  makeFoldFree(one, rig.topo, rig.mesh.V, rig.skin);
+  return std::move(one.front());
+}
+
+void addClip(PoseLibrary& lib, const TemplateRig& rig, const std::vector<JointAxes>& axes,
+             const std::string& path, int frames, bool tone) {
+  const Joints& joints = rig.skin.joints;
   if (!fs::exists(path)) return;
   BvhReadOptions ro;
   ro.keepRowsBeyondFrameCount = true;  // Boxing_Toes.bvh holds one row more than it declares
@@ -91,16 +102,18 @@ void addClip(PoseLibrary& lib, const Joints& joints, const std::vector<JointAxes
     const int frame =
         static_cast<int>((static_cast<long long>(2 * i + 1) * motion.frameCount()) / (2 * n));
     lib.presets.push_back(bodyPreset(bvhTitle(path) + " frame " + std::to_string(frame), "mocap",
-                                     joints, axes, retarget.pose(frame)));
+                                     joints, axes, toned(rig, retarget.pose(frame), tone)));
   }
 }
 
-void addMakeHumanPose(PoseLibrary& lib, const Joints& joints, const std::vector<JointAxes>& axes,
-                      const std::string& path, const std::string& name) {
+void addMakeHumanPose(PoseLibrary& lib, const TemplateRig& rig, const std::vector<JointAxes>& axes,
+                      const std::string& path, const std::string& name, bool tone) {
+  const Joints& joints = rig.skin.joints;
   if (!fs::exists(path)) return;
   const BvhMotion motion = readBvh(path);
   const Retargeter retarget(motion, joints, retargetMapFor(motion, path), path, bvhAxesFor(motion));
-  lib.presets.push_back(bodyPreset(name, "rest", joints, axes, retarget.pose(0), true));
+  lib.presets.push_back(
+      bodyPreset(name, "rest", joints, axes, toned(rig, retarget.pose(0), tone), true));
 }
 
 Error presetError(const std::string& source, const std::string& what) {
@@ -139,9 +152,10 @@ PoseLibrary builtinPoseLibrary(const TemplateRig& rig, const BuiltinPoseOptions&
     aim(joints, t, el, wr, Vec3(x, 0, 0));
   }
   lib.presets.push_back(bodyPreset("T-pose", "rest", joints, axes, t));
-  addMakeHumanPose(lib, joints, axes, assets + "/makehuman/poses/tpose.bvh", "MakeHuman T-pose");
-  addMakeHumanPose(lib, joints, axes, assets + "/makehuman/poses/benchmark.bvh",
-                   "MakeHuman benchmark");
+  addMakeHumanPose(lib, rig, axes, assets + "/makehuman/poses/tpose.bvh", "MakeHuman T-pose",
+                   o.toneFolds);
+  addMakeHumanPose(lib, rig, axes, assets + "/makehuman/poses/benchmark.bvh", "MakeHuman benchmark",
+                   o.toneFolds);
 
   // Poses made with the joints (angles in the joint frames, README "Posing by joints").
   const SkeletonPose sitting = withAngles(joints, axes,
@@ -186,8 +200,8 @@ PoseLibrary builtinPoseLibrary(const TemplateRig& rig, const BuiltinPoseOptions&
                                                rest);
   lib.presets.push_back(bodyPreset("contrapposto", "body", joints, axes, contrapposto));
 
-  addClip(lib, joints, axes, o.bvhDir + "/01_01.bvh", o.framesPerClip);
-  addClip(lib, joints, axes, o.bvhDir + "/Boxing_Toes.bvh", o.framesPerClip);
+  addClip(lib, rig, axes, o.bvhDir + "/01_01.bvh", o.framesPerClip, o.toneFolds);
+  addClip(lib, rig, axes, o.bvhDir + "/Boxing_Toes.bvh", o.framesPerClip, o.toneFolds);
 
   // The hand gestures, per hand.
   for (const std::string g : {"fist", "point", "pinch", "ok", "spread", "relaxed"})

@@ -50,6 +50,9 @@ struct BuiltinPoseOptions {
   std::string assetsDir;  ///< empty: defaultAssetsDir() (assets/makehuman/poses/*.bvh)
   std::string bvhDir = "/usr/share/assimp/models/BVH";  ///< 01_01.bvh, Boxing_Toes.bvh
   int framesPerClip = 12;                               ///< frames evenly spread over each clip
+  /// The recorded poses (mocap frames, MakeHuman's BVH poses) toned where the template's
+  /// skinning of them folds (core/rig/fold_free.h), as `animate` tones a clip.
+  bool toneFolds = true;
 };
 
 /// The built-in presets on the template's skeleton (rig.skin.joints). A clip or BVH file that

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "core/io/template_mesh.h"
+#include "core/rig/fold_free.h"
 #include "core/rig/pose_sampler.h"
 #include "tests/support/files.h"
 
@@ -55,6 +56,35 @@ TEST(PoseLibrary, BuiltinsAreNamedOnceAndHoldWhatTheIssueAsks) {
   if (fs::exists("/usr/share/assimp/models/BVH/01_01.bvh")) {
     EXPECT_EQ(mocap, 24);
   }
+}
+
+TEST(PoseLibrary, RecordedPosesAreTonedWhereTheSkinningFolds) {
+  if (!fs::exists("/usr/share/assimp/models/BVH/01_01.bvh")) GTEST_SKIP() << "no assimp BVH clips";
+  BuiltinPoseOptions o;
+  o.assetsDir = PANOMAN_ASSETS_DIR;
+  o.toneFolds = false;
+  const PoseLibrary raw = builtinPoseLibrary(templateRig(), o);
+  const TemplateRig& rig = templateRig();
+  const std::vector<JointAxes> axes = jointAxes(rig.skin.joints);
+  auto folds = [&](const PosePreset& p) {
+    const Points V = skinMesh(rig.skin, rig.mesh.V, applyPreset(rig.skin.joints, axes, p, {}));
+    return foldedEdgeList(rig.topo, rig.mesh.V, V, FoldFreeOptions{}.minRestCos).size();
+  };
+  std::size_t before = 0, after = 0;
+  ASSERT_EQ(raw.presets.size(), builtins().presets.size());
+  for (std::size_t i = 0; i < raw.presets.size(); ++i) {
+    const PosePreset &r = raw.presets[i], &t = builtins().presets[i];
+    ASSERT_EQ(r.name, t.name);
+    const std::size_t fr = folds(r), ft = folds(t);
+    EXPECT_LE(ft, fr) << r.name;  // toning never adds a fold
+    if (r.category != "mocap" && r.name.rfind("MakeHuman", 0) != 0) {
+      EXPECT_EQ(r.jointsDeg, t.jointsDeg) << r.name;  // poses made here are not toned
+    }
+    before += fr;
+    after += ft;
+  }
+  EXPECT_GT(before, 0u);  // the recorded poses fold under our skinning as they are
+  EXPECT_LT(after, before);
 }
 
 TEST(PoseLibrary, TheTPoseHoldsTheArmsLevelAndBothTPosesAgree) {
