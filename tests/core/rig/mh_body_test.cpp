@@ -195,6 +195,7 @@ TEST(MhJointRegressor, FitsMakeHumansJointsBetterAndStaysAffineAndSymmetric) {
   MhJointFitOptions o;
   o.people = 40;
   o.validationPeople = 15;
+  o.posedPeople = 0;  // rest bodies alone: the posed term has a test of its own
   MhJointFitReport report;
   const Skeleton fitted =
       fitMhJointRegressor(geometric, mh(), rig().mesh.V, rig().mesh.F, o, &report);

@@ -21,6 +21,7 @@
 #include "core/io/template_mesh.h"
 #include "core/rig/mh_body.h"
 #include "tests/support/files.h"
+#include "tests/support/sanitizer.h"
 #include "tests/support/test_meshes.h"
 
 using namespace panoman;
@@ -155,6 +156,9 @@ TEST_F(TemplateSkeleton, MatchesTheCommittedAsset) {
   // assets/skeleton.json is `panoman skeleton --out assets/skeleton.json`: this construction with
   // the joints that MakeHuman places refitted over its people; regenerate it with that command
   // when either changes.
+  if (testsan::kAddressSanitizer)
+    GTEST_SKIP() << "the default fit skins 240 posed bodies, minutes under AddressSanitizer; the "
+                    "Release suite checks the asset (here and Cli.SkeletonWritesTheCommittedAsset)";
   const std::string path = std::string(PANOMAN_ASSETS_DIR) + "/skeleton.json";
   const Skeleton committed = readSkeleton(path, static_cast<int>(mesh->V.rows()));
   const Skeleton fitted = fitMhJointRegressor(
